@@ -1,0 +1,58 @@
+# Thin entry points; the work is done by the Python modules they name.
+# `make demo` and `make test` set everything up on a fresh machine (via `setup`).
+
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+SPEC   := models.walkerx.robot:robot_spec
+
+.PHONY: help setup demo test models check-models check-generated exporter lint format clean
+
+help:
+	@sed -n 's/^## //p' $(MAKEFILE_LIST)
+
+## setup            create .venv with the pinned dependencies (does nothing when up to date)
+setup: $(STAMP)
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -e ".[dev]"
+	touch $(STAMP)
+
+## demo             build the model and the symbolic robot layer, print the model summary
+demo: setup models
+	$(PY) -m codegen.robot.summary $(SPEC)
+
+## test             run the test suite
+test: setup
+	$(PY) -m pytest -q
+
+## models           rewrite models/walkerx/walkerx.urdf and walkerx_scene.xml from their source
+models: setup
+	$(PY) -m models.walkerx.generate
+
+## check-models     fail if the committed model files differ from what their source writes
+check-models: setup
+	$(PY) -m models.walkerx.generate --check
+
+## check-generated  fail if any committed generated file differs from a fresh generation
+check-generated: check-models
+
+## exporter         build the C++ robot-layer exporter (cached under build/exporter)
+exporter: setup
+	$(PY) -m codegen.robot.exporter --build
+
+## lint             ruff check and format check
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+## format           ruff format and autofix
+format: setup
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+## clean            remove build outputs (keeps .venv)
+clean:
+	rm -rf build results

@@ -1,0 +1,1 @@
+"""The robot layer: Pinocchio templated on casadi::SX, exported as casadi Functions."""

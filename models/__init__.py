@@ -1,0 +1,1 @@
+"""Robot models: one Python description per robot, written out as URDF and MJCF."""

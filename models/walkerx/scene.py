@@ -1,0 +1,109 @@
+"""The MuJoCo scene around the WalkerX-like robot: servos, sensors, the box and its contacts.
+
+Contact model (see README.md): each plate touches the box through one contact point, a pad
+sphere of radius PAD_RADIUS whose surface is the plate's contact face, paired only with the
+box, condim 6, elliptic cone. One point makes MuJoCo's torsional friction (a length) the
+paper's lambda exactly, and condim 6 adds rolling friction, also a length, standing for the
+centre-of-pressure limits (9f), (9g); a box-on-box face contact would instead make several
+points whose spread adds torsion capacity beyond lambda f_n.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from models.description import RobotDescription, box_inertia
+from models.mjcf_writer import robot_bodies
+from models.walkerx import arms, grasp
+from models.xmlfmt import num, nums
+
+TIMESTEP = 0.0005  # physics step [s]; the controller runs at 1 ms
+TRUE_MU = 0.2  # sliding friction plate-box
+TRUE_LAMBDA = 0.0133  # torsional friction [m]
+ROLLING = min(arms.PLATE_SIZE[0], arms.PLATE_SIZE[2]) / 2  # [m], the smaller CoP half-side
+PAD_RADIUS = 1.0  # [m]; large, so the contact point stays near the face centre
+CONTACT_SOLREF = (0.005, 1.0)
+CONTACT_SOLIMP = (0.95, 0.99, 0.001)
+# Position servos [N m/rad], [N m s/rad]: stiff and well damped on the reflected inertias.
+SERVO_KP = [600.0, 600.0, 300.0, 300.0, 40.0, 40.0, 40.0]
+SERVO_KV = [20.0, 20.0, 10.0, 10.0, 1.2, 1.2, 1.2]
+FLOOR_Z = -1.0  # [m] below the torso origin
+
+
+def _attach(link: str) -> list[str]:
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        if link == f"{side}_plate":
+            half = arms.PLATE_SIZE[1] / 2
+            centre = (0.0, sign * (PAD_RADIUS - half), 0.0)
+            return [
+                f'<geom name="{side}_pad" type="sphere" size="{num(PAD_RADIUS)}" pos="{nums(centre)}"'
+                ' contype="0" conaffinity="0" mass="0" group="3" rgba="0 0 0 0"/>'
+            ]
+    return []
+
+
+def scene_xml(
+    desc: RobotDescription,
+    joint_names: list[str],
+    q_grasp: np.ndarray,
+    box_pos: np.ndarray,
+    box_quat: np.ndarray,
+    header: str,
+) -> str:
+    joints = {j.name: j for j in desc.revolute_joints()}
+    half = np.asarray(grasp.BOX_SIZE) / 2
+    I = box_inertia(grasp.BOX_MASS, *grasp.BOX_SIZE)
+    out = [
+        f"<!-- {header} -->",
+        '<mujoco model="walkerx_scene">',
+        '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
+        f'  <option timestep="{num(TIMESTEP)}" integrator="implicitfast" cone="elliptic" impratio="10"/>',
+        '  <visual><global offwidth="1280" offheight="960"/></visual>',
+        "  <worldbody>",
+        '    <light name="sun" pos="0.5 0 1.5" dir="-0.3 0 -1" directional="true"/>',
+        f'    <geom name="floor" type="plane" pos="0 0 {num(FLOOR_Z)}" size="2 2 0.05" rgba="0.8 0.8 0.8 1"/>',
+    ]
+    out += robot_bodies(desc, _attach, indent=4)
+    out += [
+        f'    <body name="object" pos="{nums(box_pos)}" quat="{nums(box_quat)}">',
+        '      <freejoint name="object_free"/>',
+        f'      <inertial pos="0 0 0" mass="{num(grasp.BOX_MASS)}" diaginertia="{nums((I[0][0], I[1][1], I[2][2]))}"/>',
+        f'      <geom name="object_geom" type="box" size="{nums(half)}" mass="0" rgba="0.8 0.6 0.3 1"/>',
+        '      <site name="object" pos="0 0 0" size="0.01"/>',
+        "    </body>",
+        "  </worldbody>",
+        "  <contact>",
+    ]
+    for side in ("left", "right"):
+        out.append(
+            f'    <pair name="{side}_grip" geom1="{side}_pad" geom2="object_geom" condim="6"'
+            f' friction="{nums((TRUE_MU, TRUE_MU, TRUE_LAMBDA, ROLLING, ROLLING))}"'
+            f' solref="{nums(CONTACT_SOLREF)}" solimp="{nums(CONTACT_SOLIMP)}"/>'
+        )
+    out += ["  </contact>", "  <actuator>"]
+    for name in joint_names:
+        j, k = joints[name], int(name[-1]) - 1
+        out.append(
+            f'    <position name="{name}" joint="{name}" kp="{num(SERVO_KP[k])}" kv="{num(SERVO_KV[k])}"'
+            f' ctrlrange="{num(j.lower)} {num(j.upper)}" forcerange="{num(-j.effort)} {num(j.effort)}"/>'
+        )
+    out += ["  </actuator>", "  <sensor>"]
+    for side in ("left", "right"):
+        out.append(f'    <force name="{side}_ft_force" site="{side}_ft"/>')
+        out.append(f'    <torque name="{side}_ft_torque" site="{side}_ft"/>')
+    for name in joint_names:
+        out.append(f'    <jointpos name="{name}_q" joint="{name}"/>')
+    for name in joint_names:
+        out.append(f'    <jointvel name="{name}_dq" joint="{name}"/>')
+    for name in joint_names:
+        out.append(f'    <jointactuatorfrc name="{name}_tau" joint="{name}"/>')
+    out += [
+        '    <framepos name="object_pos" objtype="site" objname="object"/>',
+        '    <framequat name="object_quat" objtype="site" objname="object"/>',
+        "  </sensor>",
+        "  <keyframe>",
+        f'    <key name="grasp" qpos="{nums(list(q_grasp) + list(box_pos) + list(box_quat))}" ctrl="{nums(q_grasp)}"/>',
+        "  </keyframe>",
+        "</mujoco>",
+    ]
+    return "\n".join(out) + "\n"
