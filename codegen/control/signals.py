@@ -1,0 +1,85 @@
+"""The controller's signal layouts: input u, state x, parameters p, output y, and the contexts
+passed between the stages of one tick. Every layout is a contract shared by the Python
+reference, the generated C (offset macros) and the FMU (variable names)."""
+
+from __future__ import annotations
+
+from codegen.control.layout import Block, Layout
+from codegen.control.spec import ControllerSpec
+
+
+def input_layout(n: int) -> Layout:
+    return Layout(
+        "u",
+        [
+            Block("q", (n, 1), "rad", "measured joint positions"),
+            Block("dq", (n, 1), "rad/s", "measured joint velocities"),
+            Block("tau", (n, 1), "N m", "measured joint torques"),
+            Block("wrench", (6, 2), "N | N m", "F/T wrenches [f; m], sensor frames, left then right"),
+        ],
+    )
+
+
+def state_layout(n: int) -> Layout:
+    return Layout(
+        "x",
+        [
+            Block("initialized", (1, 1), "1", "0 until the first tick has set the set-points"),
+            Block("obs_s", (n, 1), "N m s", "observer integral (13)"),
+            Block("obs_r", (n, 1), "N m", "last tau_ext_hat (13)"),
+            Block("q_ref", (n, 1), "rad", "last position command"),
+            Block("v_j", (n, 1), "rad/s", "joint admittance velocity (14)"),
+            Block("pid_int", (1, 1), "N s", "internal force error integral (10)"),
+            Block("p_a_d", (3, 1), "m", "desired object position (8)"),
+            Block("R_a_d", (3, 3), "1", "desired object orientation (8)"),
+            Block("p_r_d", (3, 1), "m", "desired relative position of Sigma_2 in Sigma_1 (11)"),
+            Block("R_r_d", (3, 3), "1", "desired relative orientation (11)"),
+            Block("q_d", (n, 1), "rad", "joint admittance equilibrium (14)"),
+            Block("target", (1, 1), "N", "last W*_r,dx"),
+        ],
+    )
+
+
+def output_layout(n: int) -> Layout:
+    return Layout(
+        "y",
+        [
+            Block("q_cmd", (n, 1), "rad", "position command"),
+            Block("dq_cmd", (n, 1), "rad/s", "velocity command (level 2)"),
+            Block("dq_1", (n, 1), "rad/s", "level-1 solution"),
+            Block("internal_force_target", (1, 1), "N", "W*_r,dx"),
+            Block("internal_force", (1, 1), "N", "measured W_r,x"),
+            Block("W_r", (6, 1), "N | N m", "measured internal wrench, Sigma_1"),
+            Block("W_r_d_star", (6, 1), "N | N m", "internal wrench reference after the PID (10)"),
+            Block("W_c", (12, 1), "N | N m", "measured contact wrenches, contact frames"),
+            Block("tau_ext_hat", (n, 1), "N m", "observer estimate (13)"),
+            Block("tau_l_hat", (n, 1), "N m", "arm disturbance estimate (13)"),
+            Block("priority_violation", (1, 1), "m/s | rad/s", "|J_c (dq_cmd - dq_1)|_inf"),
+        ],
+    )
+
+
+# Tunable parameters, in this order: spec field name -> layout block.
+TUNABLE_VECTORS6 = ("K_a", "B_a", "K_r", "B_r")
+TUNABLE_JOINT = ("K_obs", "Lambda_j", "B_j", "K_j", "viscous_friction", "coulomb_friction")
+TUNABLE_SCALARS = (
+    "k_p", "k_i", "k_d", "pid_integral_limit", "rho", "mu", "lam", "delta_y", "delta_z",
+    "normal_force_max", "internal_force_min", "regularisation", "constant_internal_force",
+    "max_command_lead", "coulomb_velocity",
+)  # fmt: skip
+
+
+def param_layout(spec: ControllerSpec) -> Layout:
+    meta = {name: m for name, _, m in spec.numeric_fields()}
+    n = len(spec.robot.joints)
+    blocks = [Block(k, (6, 1), meta[k]["unit"], meta[k]["doc"]) for k in TUNABLE_VECTORS6]
+    blocks += [Block(k, (n, 1), meta[k]["unit"], meta[k]["doc"]) for k in TUNABLE_JOINT]
+    blocks += [Block(k, (1, 1), meta[k]["unit"], meta[k]["doc"]) for k in TUNABLE_SCALARS]
+    blocks.append(Block("constant_mode", (1, 1), "1", "1: W*_r,dx = constant_internal_force, 0: from QP (9)"))
+    return Layout("p", blocks)
+
+
+def param_values(spec: ControllerSpec) -> dict:
+    values = {b.name: getattr(spec, b.name) for b in param_layout(spec).blocks if b.name != "constant_mode"}
+    values["constant_mode"] = 1.0 if spec.internal_force_mode == "constant" else 0.0
+    return values

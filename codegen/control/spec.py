@@ -1,0 +1,137 @@
+"""ControllerSpec: everything the clamping controller is generated from, validated.
+
+Gains are diagonals. Wrench and twist blocks are ordered [force/linear (3); moment/angular (3)]
+(Pinocchio's order; the paper writes [m; f]). Joint vectors follow the robot spec's order.
+Every field has a unit, an allowed range and whether it is a run-time tunable parameter
+(CtlParams, FMU parameter) or fixed at generation (dimensions, sample time, limits).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+
+from codegen.robot.spec import RobotSpec
+
+
+class SpecError(ValueError):
+    """A controller spec field is invalid; the message names the field and its allowed range."""
+
+
+def _f(default, unit: str, lo: float, hi: float, doc: str, tunable: bool = True, lo_open: bool = False):
+    return field(
+        default=default,
+        metadata={"unit": unit, "lo": lo, "hi": hi, "doc": doc, "tunable": tunable, "lo_open": lo_open},
+    )
+
+
+INF = math.inf
+N = 14  # joints of the WalkerX-like robot; other robots give their own vectors
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    name: str
+    robot: RobotSpec
+    # Object frame: its orientation in each contact frame at the nominal grasp (3x3, row-major
+    # nested tuples); its origin is the midpoint of the two contact points.
+    object_rotation_in_left: tuple
+    object_rotation_in_right: tuple
+    viscous_friction: tuple = _f((), "N m s/rad", 0, INF, "joint friction model: viscous coefficient (13)")
+    coulomb_friction: tuple = _f((), "N m", 0, INF, "joint friction model: Coulomb coefficient (13)")
+    dt: float = _f(0.001, "s", 0, 0.01, "sample time", tunable=False, lo_open=True)
+    # (8) object admittance
+    K_a: tuple = _f((800.0, 800.0, 800.0, 40.0, 40.0, 40.0), "N/m | N m/rad", 0, INF, "object stiffness (8)")
+    B_a: tuple = _f(
+        (160.0, 160.0, 160.0, 4.0, 4.0, 4.0), "N s/m | N m s/rad", 0, INF, "object damping (8)", lo_open=True
+    )
+    # (10) internal-wrench PID with velocity feedback
+    k_p: float = _f(0.5, "1", 0, 100, "internal force PID proportional gain (10)")
+    k_i: float = _f(5.0, "1/s", 0, 1000, "internal force PID integral gain (10)")
+    k_d: float = _f(5.0, "N s/m", 0, 1000, "internal force PID velocity-feedback gain (10)")
+    pid_integral_limit: float = _f(30.0, "N", 0, 1000, "anti-windup: bound of k_i times the integral (10)")
+    # (11) internal admittance: x (the squeeze direction) is force-controlled, no stiffness
+    K_r: tuple = _f((0.0, 400.0, 400.0, 20.0, 20.0, 20.0), "N/m | N m/rad", 0, INF, "internal stiffness (11)")
+    B_r: tuple = _f(
+        (60.0, 200.0, 200.0, 4.0, 4.0, 4.0), "N s/m | N m s/rad", 0, INF, "internal damping (11)", lo_open=True
+    )
+    # (13) momentum observer
+    K_obs: tuple = _f((50.0,) * N, "1/s", 0, 500, "momentum observer gain (13)", lo_open=True)
+    # (14) joint admittance
+    Lambda_j: tuple = _f((0.3,) * N, "kg m^2", 0, INF, "joint admittance inertia (14)", lo_open=True)
+    B_j: tuple = _f((4.0,) * N, "N m s/rad", 0, INF, "joint admittance damping (14)")
+    K_j: tuple = _f((10.0,) * N, "N m/rad", 0, INF, "joint admittance stiffness (14)")
+    # (15) level-1 damping
+    rho: float = _f(1e-4, "1", 0, 1, "damping of the level-1 QP against singular configurations (15)")
+    # (9) friction-cone QP
+    mu: float = _f(0.15, "1", 0, 2, "safe sliding friction coefficient (9d)", lo_open=True)
+    lam: float = _f(0.01, "m", 0, 1, "safe torsional friction coefficient (9e)")
+    delta_y: float = _f(0.08, "m", 0, 1, "plate side along the contact y axis (9g)", lo_open=True)
+    delta_z: float = _f(0.10, "m", 0, 1, "plate side along the contact z axis (9f)", lo_open=True)
+    cone_faces: int = _f(8, "1", 4, 32, "faces of the pyramid inscribed in the friction cone (9d)", tunable=False)
+    normal_force_max: float = _f(
+        80.0, "N", 0, 10000, "most a plate may push (9c), from the arm's efforts", lo_open=True
+    )
+    internal_force_min: float = _f(10.0, "N", 0, 10000, "least squeeze ever targeted, to keep contact")
+    regularisation: float = _f(1e-4, "1", 0, 1, "weight of |W_c|^2 in the friction QP objective (9a)", lo_open=True)
+    internal_force_mode: str = "optimized"  # 'optimized' (QP (9)) or 'constant'
+    constant_internal_force: float = _f(12.0, "N", 0, 10000, "W*_r,dx in 'constant' mode")
+    # Joint limits used by (15), (16) and the command clamp, shrunk by a margin [rad].
+    position_margin: float = _f(0.0, "rad", 0, 0.5, "margin inside the URDF position limits", tunable=False)
+    max_command_lead: float = _f(
+        0.15, "rad", 0, 1, "how far the position command may lead the measured q", lo_open=True
+    )
+    coulomb_velocity: float = _f(
+        0.02, "rad/s", 0, 1, "velocity scale of the smooth sign in the Coulomb model", lo_open=True
+    )
+
+    # ------------------------------------------------------------------
+    def numeric_fields(self):
+        """(name, value, metadata) of every number-valued field."""
+        return [(f.name, getattr(self, f.name), f.metadata) for f in fields(self) if f.metadata]
+
+    def validate(self) -> None:
+        """Raises SpecError naming the first bad field and its allowed range."""
+        self.robot.validate()
+        n = len(self.robot.joints)
+        sizes = {"K_a": 6, "B_a": 6, "K_r": 6, "B_r": 6}
+        for name, value, meta in self.numeric_fields():
+            lo, hi, unit = meta["lo"], meta["hi"], meta["unit"]
+            bracket = "(" if meta["lo_open"] else "["
+            allowed = f"{bracket}{lo}, {hi}] [{unit}]"
+            values = value if isinstance(value, tuple) else (value,)
+            if isinstance(value, tuple):
+                want = sizes.get(name, n)
+                if len(value) != want:
+                    raise SpecError(f"{name}: {len(value)} values, expected {want}")
+            for k, v in enumerate(values):
+                label = f"{name}[{k}]" if isinstance(value, tuple) else name
+                if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) and v != INF:
+                    raise SpecError(f"{label}: {v!r} is not a number; allowed {allowed}")
+                if v < lo or v > hi or (meta["lo_open"] and v == lo):
+                    raise SpecError(f"{label}: {v} is outside the allowed range {allowed}")
+        if self.internal_force_mode not in ("optimized", "constant"):
+            raise SpecError(f"internal_force_mode: {self.internal_force_mode!r}, allowed 'optimized' or 'constant'")
+        if self.internal_force_min > self.normal_force_max:
+            raise SpecError(
+                f"internal_force_min: {self.internal_force_min} exceeds normal_force_max {self.normal_force_max} [N]"
+            )
+        for name in ("object_rotation_in_left", "object_rotation_in_right"):
+            R = np.array(getattr(self, name), dtype=float)
+            if R.shape != (3, 3) or np.abs(R @ R.T - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0:
+                raise SpecError(f"{name}: must be a 3x3 rotation matrix (orthonormal, det +1)")
+        if not self.name.isidentifier():
+            raise SpecError(f"name: {self.name!r} must be a C identifier")
+
+    def to_json(self) -> str:
+        """Canonical JSON (sorted keys); the URDF enters by its content hash."""
+        d = asdict(self)
+        d["robot"] = json.loads(self.robot.to_json())
+        return json.dumps(d, sort_keys=True)
+
+    def hash(self) -> str:
+        return hashlib.sha256(self.to_json().encode()).hexdigest()

@@ -1,0 +1,287 @@
+"""One controller tick as four casadi Functions, with the three QP solves between them.
+
+    check(u)                -> code, index                    sensor plausibility (hold if bad)
+    sense(u, x, p)          -> c1, friction QP data (9)       kinematics, F/T -> W_c, G, E-bar, Q,
+                                                              observer (13), errors, bounds
+    [solve QP (9)]          -> w*, ok
+    task(u, p, c1, w, ok)   -> c2, level-1 data (15)          W*_r,dx, PID (10), admittances (8),
+                                                              (11), (14)
+    [solve QP (15)]         -> dq1
+    nullspace(c2, dq1)      -> level-2 data (16)
+    [solve QP (16)]         -> dq
+    command(u, p, c2, dq1, dq) -> y, x_next                   q_cmd, priority violation
+
+All math is here; whoever runs the tick (the Python reference, the generated C) only calls the
+Functions and the solvers in this order. c1 and c2 are flat context vectors (signals.py style
+layouts) so the C side needs no knowledge of their contents.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from codegen.control import friction_qp, hqp
+from codegen.control.contact_wrench import contact_wrench
+from codegen.control.grasp_map import grasp_matrices, object_pose
+from codegen.control.input_check import input_bounds, input_check
+from codegen.control.internal_admittance import internal_admittance, internal_wrench_pid
+from codegen.control.joint_admittance import joint_admittance
+from codegen.control.layout import Block, Layout
+from codegen.control.object_admittance import object_admittance, pose_error
+from codegen.control.observer import friction_torque, momentum_observer
+from codegen.control.signals import input_layout, output_layout, param_layout, state_layout
+from codegen.control.spec import ControllerSpec
+from codegen.robot.functions import RobotFunctions
+
+QP_NAMES = ("friction", "level1", "level2")
+QP_OUT = ("qp_P", "qp_q", "qp_A", "qp_l", "qp_u")  # OSQP form: min 1/2 x^T P x + q^T x, l <= A x <= u
+
+
+@dataclass(frozen=True)
+class ControllerFunctions:
+    spec: ControllerSpec
+    robot: RobotFunctions
+    u: Layout
+    x: Layout
+    p: Layout
+    y: Layout
+    c1: Layout
+    c2: Layout
+    check: ca.Function
+    sense: ca.Function
+    task: ca.Function
+    nullspace: ca.Function
+    command: ca.Function
+    q_min: np.ndarray
+    q_max: np.ndarray
+    v_max: np.ndarray
+
+    def stages(self) -> list[ca.Function]:
+        return [self.check, self.sense, self.task, self.nullspace, self.command]
+
+    def qp_functions(self) -> dict[str, tuple[ca.Function, int]]:
+        """name -> (stage, k): outputs k..k+4 of the stage are that QP's (P, q, A, l, u)."""
+        return {"friction": (self.sense, 1), "level1": (self.task, 1), "level2": (self.nullspace, 0)}
+
+
+def _blockdiag_rot(R1, R2):
+    """diag(R1, R1, R2, R2): contact-frame twists/wrenches of both contacts -> base axes."""
+    return ca.diagcat(R1, R1, R2, R2)
+
+
+def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
+    """The four stage Functions of `spec` on `robot` (validates the spec first)."""
+    spec.validate()
+    n = robot.n
+    rs = spec.robot
+    U, X, P, Y = input_layout(n), state_layout(n), param_layout(spec), output_layout(n)
+    dt = spec.dt
+    q_min = robot.limits.lower + spec.position_margin
+    q_max = robot.limits.upper - spec.position_margin
+    v_max = robot.limits.velocity
+    R1a = ca.DM(np.array(spec.object_rotation_in_left))
+    R2a = ca.DM(np.array(spec.object_rotation_in_right))
+    C1 = Layout(
+        "c1",
+        [
+            Block("x", (X.size, 1)),
+            Block("J_c", (12, n)),
+            Block("R1", (3, 3)),
+            Block("R2", (3, 3)),
+            Block("W_c", (12, 1)),
+            Block("W_a", (6, 1)),
+            Block("W_r", (6, 1)),
+            Block("xt_a", (6, 1)),
+            Block("xt_r", (6, 1)),
+            Block("xdot_r", (6, 1)),
+            Block("Q", (12, 12)),
+            Block("e", (12, 1)),
+            Block("tau_ext", (n, 1)),
+            Block("tau_l", (n, 1)),
+            Block("b_m", (n, 1)),
+            Block("b_M", (n, 1)),
+        ],
+    )
+    C2 = Layout(
+        "c2",
+        [
+            Block("x", (X.size, 1)),
+            Block("J_c", (12, n)),
+            Block("b_m", (n, 1)),
+            Block("b_M", (n, 1)),
+            Block("dq_c", (n, 1)),
+            Block("target", (1, 1)),
+            Block("W_r", (6, 1)),
+            Block("W_r_d_star", (6, 1)),
+            Block("W_c", (12, 1)),
+            Block("tau_ext", (n, 1)),
+            Block("tau_l", (n, 1)),
+        ],
+    )
+
+    # ---- sense -------------------------------------------------------------------------
+    u, x, p = U.sym(), X.sym(), P.sym()
+    iu, ix, ip = U.unpack(u), X.unpack(x), P.unpack(p)
+    q, dq, tau, wr = iu["q"], iu["dq"], iu["tau"], iu["wrench"]
+    p1, R1 = robot.frame[rs.left_contact](q)
+    p2, R2 = robot.frame[rs.right_contact](q)
+    ps1, Rs1 = robot.frame[rs.ft_frames[0]](q)
+    ps2, Rs2 = robot.frame[rs.ft_frames[1]](q)
+    J = ca.sparsify(robot.J_c(q))
+    M, Cm, g = robot.M(q), robot.C(q, dq), robot.g(q)
+    W1, W1b = contact_wrench(wr[:, 0], ps1, Rs1, p1, R1)
+    W2, W2b = contact_wrench(wr[:, 1], ps2, Rs2, p2, R2)
+    W_c, W_cb = ca.vertcat(W1, W2), ca.vertcat(W1b, W2b)
+    pa, Ra = object_pose(p1, R1, p2, R2, R1a, R2a)
+    G, E, Q, Q_inv = grasp_matrices(p1, R1, p2, R2, pa)
+    W_a, W_r = G @ W_c, E @ W_c
+    p_r, R_r = R1.T @ (p2 - p1), R1.T @ R2
+
+    first = ix["initialized"] < 0.5
+
+    def keep(new, old):
+        return ca.if_else(first, new, old)
+
+    s0 = keep(M @ dq, ix["obs_s"])
+    r0 = keep(ca.SX.zeros(n), ix["obs_r"])
+    q_ref = keep(q, ix["q_ref"])
+    x1 = {
+        "initialized": 1.0,
+        "q_ref": q_ref,
+        "v_j": keep(ca.SX.zeros(n), ix["v_j"]),
+        "pid_int": keep(0.0, ix["pid_int"]),
+        "p_a_d": keep(pa, ix["p_a_d"]),
+        "R_a_d": keep(Ra, ix["R_a_d"]),
+        "p_r_d": keep(p_r, ix["p_r_d"]),
+        "R_r_d": keep(R_r, ix["R_r_d"]),
+        "q_d": keep(q, ix["q_d"]),
+        "target": keep(ip["internal_force_min"], ix["target"]),
+    }
+    tau_f = friction_torque(dq, ip["viscous_friction"], ip["coulomb_friction"], ip["coulomb_velocity"])
+    r, s_new = momentum_observer(M, Cm, g, tau, tau_f, dq, s0, r0, ip["K_obs"], dt)
+    x1["obs_s"], x1["obs_r"] = s_new, r
+    tau_l = r + J.T @ W_cb
+    xt_a = pose_error(pa, Ra, x1["p_a_d"], x1["R_a_d"])
+    xt_r = pose_error(p_r, R_r, x1["p_r_d"], x1["R_r_d"])
+    Rb = _blockdiag_rot(R1, R2)
+    xdot = Q_inv.T @ (Rb.T @ (J @ dq))  # (6): [xdot_a; xdot_r] from the contact twists
+    b_m, b_M = hqp.velocity_bounds(q, q_ref, q_min, q_max, v_max, ip["max_command_lead"], dt)
+    fqp = friction_qp.friction_qp_data(
+        G, E, W_a, ip["mu"], ip["lam"], ip["delta_y"], ip["delta_z"], ip["normal_force_max"],
+        ip["regularisation"], spec.cone_faces,
+    )  # fmt: skip
+    c1 = C1.pack(
+        {
+            "x": X.pack(x1),
+            "J_c": J,
+            "R1": R1,
+            "R2": R2,
+            "W_c": W_c,
+            "W_a": W_a,
+            "W_r": W_r,
+            "xt_a": xt_a,
+            "xt_r": xt_r,
+            "xdot_r": xdot[6:12],
+            "Q": Q,
+            "e": E[0, :].T,
+            "tau_ext": r,
+            "tau_l": tau_l,
+            "b_m": b_m,
+            "b_M": b_M,
+        }  # fmt: skip
+    )
+    sense = ca.Function("sense", [u, x, p], [c1, *fqp], ["u", "x", "p"], ["c1", *QP_OUT], {"cse": True})
+
+    # ---- task --------------------------------------------------------------------------
+    u, p, c1s = U.sym(), P.sym(), C1.sym()
+    w, ok = ca.SX.sym("w", 12), ca.SX.sym("ok")
+    iu, ip, k1 = U.unpack(u), P.unpack(p), C1.unpack(c1s)
+    xs = X.unpack(k1["x"])
+    optimized = ca.fmax(ca.dot(k1["e"], w), ip["internal_force_min"])
+    target = ca.if_else(
+        ip["constant_mode"] > 0.5, ip["constant_internal_force"], ca.if_else(ok > 0.5, optimized, xs["target"])
+    )
+    target = ca.fmin(target, ip["normal_force_max"])
+    W_rd_star, pid_int = internal_wrench_pid(
+        target, k1["W_r"], k1["xdot_r"], xs["pid_int"], dt, ip["k_p"], ip["k_i"], ip["k_d"], ip["pid_integral_limit"]
+    )
+    xdot_r_c = internal_admittance(k1["W_r"], W_rd_star, k1["xt_r"], ip["K_r"], ip["B_r"])
+    xdot_a_c = object_admittance(k1["W_a"], k1["xt_a"], ip["K_a"], ip["B_a"])
+    xdot_cmd = _blockdiag_rot(k1["R1"], k1["R2"]) @ (k1["Q"].T @ ca.vertcat(xdot_a_c, xdot_r_c))
+    # Keep J_c's structural zeros (left contact rows do not depend on right joints, and so on).
+    Js = _with_sparsity(k1["J_c"], J.sparsity())
+    l1 = hqp.level1_data(Js, xdot_cmd, k1["b_m"], k1["b_M"], ip["rho"])
+    v_j = joint_admittance(k1["tau_l"], xs["v_j"], iu["q"], xs["q_d"], ip["Lambda_j"], ip["B_j"], ip["K_j"], dt)
+    x2 = dict(xs)
+    x2.update({"pid_int": pid_int, "v_j": v_j, "target": target})
+    c2 = C2.pack(
+        {
+            "x": X.pack(x2),
+            "J_c": Js,
+            "b_m": k1["b_m"],
+            "b_M": k1["b_M"],
+            "dq_c": v_j,
+            "target": target,
+            "W_r": k1["W_r"],
+            "W_r_d_star": W_rd_star,
+            "W_c": k1["W_c"],
+            "tau_ext": k1["tau_ext"],
+            "tau_l": k1["tau_l"],
+        }  # fmt: skip
+    )
+    task = ca.Function(
+        "task", [u, p, c1s, w, ok], [c2, *l1], ["u", "p", "c1", "w", "ok"], ["c2", *QP_OUT], {"cse": True}
+    )
+
+    # ---- null --------------------------------------------------------------------------
+    c2s, dq1 = C2.sym(), ca.SX.sym("dq1", n)
+    k2 = C2.unpack(c2s)
+    J2 = _with_sparsity(k2["J_c"], J.sparsity())
+    l2 = hqp.level2_data(J2, dq1, k2["dq_c"], k2["b_m"], k2["b_M"])
+    nullspace = ca.Function("nullspace", [c2s, dq1], list(l2), ["c2", "dq1"], list(QP_OUT), {"cse": True})
+
+    # ---- command -----------------------------------------------------------------------
+    u, p, c2s = U.sym(), P.sym(), C2.sym()
+    dq1, dqs = ca.SX.sym("dq1", n), ca.SX.sym("dq", n)
+    k2 = C2.unpack(c2s)
+    xs = X.unpack(k2["x"])
+    q_cmd = ca.fmin(ca.fmax(xs["q_ref"] + dt * dqs, q_min), q_max)
+    x3 = dict(xs)
+    x3["q_ref"] = q_cmd
+    J3 = _with_sparsity(k2["J_c"], J.sparsity())
+    viol = ca.mmax(ca.fabs(J3 @ (dqs - dq1)))
+    W_r = k2["W_r"]
+    y = Y.pack(
+        {
+            "q_cmd": q_cmd,
+            "dq_cmd": dqs,
+            "dq_1": dq1,
+            "internal_force_target": k2["target"],
+            "internal_force": W_r[0],
+            "W_r": W_r,
+            "W_r_d_star": k2["W_r_d_star"],
+            "W_c": k2["W_c"],
+            "tau_ext_hat": k2["tau_ext"],
+            "tau_l_hat": k2["tau_l"],
+            "priority_violation": viol,
+        }  # fmt: skip
+    )
+    command = ca.Function(
+        "command", [u, p, c2s, dq1, dqs], [y, X.pack(x3)], ["u", "p", "c2", "dq1", "dq"], ["y", "x_next"], {"cse": True}
+    )
+    check = input_check(U, *input_bounds(U, q_min, q_max, v_max, robot.limits.effort))
+    return ControllerFunctions(
+        spec, robot, U, X, P, Y, C1, C2, check, sense, task, nullspace, command, q_min, q_max, v_max
+    )
+
+
+def _with_sparsity(M, sp):
+    """M restricted to the pattern sp (entries outside it are structural zeros of J_c)."""
+    out = ca.SX(sp)
+    rows, cols = sp.get_triplet()
+    for r, c in zip(rows, cols):
+        out[r, c] = M[r, c]
+    return out

@@ -1,0 +1,35 @@
+"""Controller and QP status codes: one table, shared by the Python reference and the generated
+C header (enum + message table, sentinel last)."""
+
+from __future__ import annotations
+
+# (name, message); the value is the index. Worse conditions come later in the list: a tick
+# reports the worst that happened.
+CONTROLLER_STATUS = [
+    ("OK", "ok"),
+    ("FRICTION_QP_FAILED", "friction QP (9) did not converge: kept the last internal force target"),
+    (
+        "FRICTION_QP_INFEASIBLE",
+        "friction QP (9) infeasible: the load exceeds what the safe cones hold within normal_force_max; kept the last target",
+    ),  # noqa: E501
+    ("LEVEL2_FAILED", "level-2 QP (16) failed: commanded the level-1 solution"),
+    ("LEVEL1_FAILED", "level-1 QP (15) failed: holding the last command"),
+    ("INPUT_OUT_OF_RANGE", "a sensor value is outside its plausible range: holding the last command"),
+    ("INPUT_NOT_FINITE", "a sensor value is NaN or infinite: holding the last command"),
+]
+STATUS = {name: k for k, (name, _) in enumerate(CONTROLLER_STATUS)}
+
+QP_STATUS = [
+    ("SOLVED", "solved"),
+    ("MAX_ITER", "iteration limit reached"),
+    ("INFEASIBLE", "primal infeasible"),
+    ("FAILED", "solver failed"),
+    ("SKIPPED", "not solved this tick"),
+]
+QP = {name: k for k, (name, _) in enumerate(QP_STATUS)}
+
+
+def message(code: int) -> str:
+    if 0 <= code < len(CONTROLLER_STATUS):
+        return CONTROLLER_STATUS[code][1]
+    return f"unknown status {code}"

@@ -1,0 +1,56 @@
+"""The clamping-controller spec for the WalkerX-like robot.
+
+How the gains were chosen (time constants on the model at dt = 1 ms; closed-loop checks are in
+the simulation tests):
+- Object admittance (8): K_a/B_a = 5 1/s (0.2 s) in translation and rotation, soft enough to
+  follow a hand's push (10 N -> 12.5 mm) while the 0.4 kg box sags 4.9 mm under its weight.
+- Internal force (10), (11): the squeeze direction has no stiffness (K_r,x = 0), so it is a
+  force loop: with the servos' stiffness of about 2 kN/m per arm at the plate, B_r,x = 60 N s/m
+  gives a 30 ms first-order force response; the PID (k_p 0.5, k_i 5 1/s) removes the residual
+  error in about 0.2 s; k_d = 5 N s/m damps the relative motion. The other internal directions
+  keep the plates' relative pose with a 0.5 s (translation) and 0.2 s (rotation) time constant.
+- Observer (13): K = 50 1/s, a 20 ms estimate: fast against pushes, slow against sensor noise.
+- Joint admittance (14): Lambda 0.3 kg m^2, B 4 N m s/rad, K 10 N m/rad: natural frequency
+  5.8 rad/s, damping ratio 0.37 on the null space, dt B/Lambda = 0.013 (far from 2).
+- rho = 1e-4: removes the singular directions' blow-up without biasing the task (1e-4 of J^T J).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from codegen.control.spec import ControllerSpec
+from models.walkerx import arms, grasp
+from models.walkerx.robot import robot_spec
+
+# Object axes = base axes at the nominal grasp, so the object frame's rotation in each contact
+# frame is the transpose of that contact frame's orientation there.
+_R1a = tuple(map(tuple, grasp.CONTACT_ROTATION["left"].T))
+_R2a = tuple(map(tuple, grasp.CONTACT_ROTATION["right"].T))
+
+
+def controller_spec(**changes) -> ControllerSpec:
+    """The WalkerX controller spec; keyword arguments replace fields (validated)."""
+    spec = ControllerSpec(
+        name="walkerx",
+        robot=robot_spec(),
+        object_rotation_in_left=_R1a,
+        object_rotation_in_right=_R2a,
+        viscous_friction=tuple(arms.DAMPING) * 2,
+        coulomb_friction=tuple(arms.FRICTION) * 2,
+        delta_y=arms.PLATE_SIZE[0],
+        delta_z=arms.PLATE_SIZE[2],
+    )
+    spec = dataclasses.replace(spec, **changes)
+    spec.validate()
+    return spec
+
+
+def constant_12n_spec() -> ControllerSpec:
+    """The paper's comparison case: the internal force held at 12 N instead of QP (9)."""
+    return controller_spec(internal_force_mode="constant", constant_internal_force=12.0)
+
+
+assert np.allclose(np.array(_R1a) @ grasp.CONTACT_ROTATION["left"], np.eye(3))
