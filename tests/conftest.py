@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from codegen.robot.functions import load
@@ -16,3 +17,23 @@ def walkerx_spec():
 @pytest.fixture(scope="session")
 def walkerx(walkerx_spec):
     return load(walkerx_spec)
+
+
+@pytest.fixture(scope="session")
+def controller_functions(walkerx):
+    from codegen.control.stages import build
+    from models.walkerx.controller import controller_spec
+
+    return build(controller_spec(), walkerx)
+
+
+@pytest.fixture(scope="session")
+def grasp_q():
+    """The grasp posture of the scene's keyframe (controller joint order) [rad]."""
+    import mujoco
+
+    from models.walkerx import generate
+
+    mj = mujoco.MjModel.from_xml_path(str(generate.SCENE))
+    key = mj.key("grasp")
+    return np.array([key.qpos[mj.jnt_qposadr[mj.joint(n).id]] for n in generate.JOINT_NAMES])

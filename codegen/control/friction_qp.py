@@ -7,7 +7,8 @@ the object, so a push on the object has f_x <= 0). In OSQP form
     rows 0..5   G w = W_a (the measured total object wrench, so the load stays carried)
     per contact, in contact axes (15 rows each):
       -f_max <= f_x <= 0                                  (9c), with the most a plate may push
-      n_k . (f_y, f_z) + mu cos(pi/K) f_x <= 0, k < K      (9d) the K-face pyramid inscribed in the cone
+      n_k . (f_y, f_z) + mu cos(pi/K) f_x <= 0, k < K      (9d) the K-face pyramid inscribed in the
+                                                          cone, vertices on the contact y and z axes
       +-m_x + lambda f_x <= 0                             (9e) torsion
       +-m_y + delta_z / 2 f_x <= 0                        (9f) centre of pressure inside the plate
       +-m_z + delta_y / 2 f_x <= 0                        (9g)
@@ -40,7 +41,7 @@ def contact_rows(mu, lam, delta_y, delta_z, f_max, cone_faces: int):
     hi.append(0)
     shrink = math.cos(math.pi / cone_faces)
     for k in range(cone_faces):
-        th = 2 * math.pi * k / cone_faces
+        th = (2 * k + 1) * math.pi / cone_faces  # a vertex, not a face, on each contact axis
         rows.append(row(fx=mu * shrink, fy=math.cos(th), fz=math.sin(th)))
         lo.append(-ca.inf)
         hi.append(0)

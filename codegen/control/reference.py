@@ -27,7 +27,7 @@ from codegen.control.status import QP, STATUS
 
 @contextmanager
 def _quiet_stdout():
-    """qpOASES prints its banner from C on first use; keep the caller's output clean."""
+    """Silences C-level stdout (file descriptor 1) for the duration."""
     sys.stdout.flush()
     saved = os.dup(1)
     devnull = os.open(os.devnull, os.O_WRONLY)
@@ -53,7 +53,10 @@ class ExactQP:
         H_sp = (ones + ones.T).sparsity()
         self.n = P_sp.size1()
         opts = {"printLevel": "none", "error_on_fail": False, "sparse": False}
-        self.solver = ca.conic(name, "qpoases", {"h": H_sp, "a": A_sp}, opts)
+        m = A_sp.size1()
+        with _quiet_stdout():  # qpOASES prints its banner from C on first use
+            self.solver = ca.conic(name, "qpoases", {"h": H_sp, "a": A_sp}, opts)
+            self.solver(h=ca.DM.eye(self.n), g=np.zeros(self.n), a=ca.DM(m, self.n), lba=-1, uba=1, lbx=-1, ubx=1)
 
     def solve(self, P, q, A, l, u) -> tuple[np.ndarray, int, str]:
         big = 1e20
@@ -79,16 +82,10 @@ class ReferenceController:
     def __init__(self, functions: ControllerFunctions, params: np.ndarray | None = None):
         self.f = functions
         self.params = functions.p.pack_numeric(param_values(functions.spec)) if params is None else params
-        with _quiet_stdout():
-            self.qp = {
-                name: ExactQP(name, stage.sparsity_out(k), stage.sparsity_out(k + 2))
-                for name, (stage, k) in functions.qp_functions().items()
-            }
-            # Wake qpOASES once, silently (it prints its banner on first use).
-            for qp in self.qp.values():
-                n = qp.n
-                m = qp.solver.sparsity_in("a").size1()
-                qp.solver(h=ca.DM.eye(n), g=np.zeros(n), a=ca.DM(m, n), lba=-1, uba=1, lbx=-1, ubx=1)
+        self.qp = {
+            name: ExactQP(name, stage.sparsity_out(k), stage.sparsity_out(k + 2))
+            for name, (stage, k) in functions.qp_functions().items()
+        }
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(self.f.x.size)

@@ -147,7 +147,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
 
     s0 = keep(M @ dq, ix["obs_s"])
     r0 = keep(ca.SX.zeros(n), ix["obs_r"])
-    q_ref = keep(q, ix["q_ref"])
+    q_ref = keep(ca.fmin(ca.fmax(q, q_min), q_max), ix["q_ref"])  # commands stay inside the limits
     x1 = {
         "initialized": 1.0,
         "q_ref": q_ref,

@@ -1,0 +1,52 @@
+"""The controller spec: a bad value stops with its field and allowed range; the hash is stable."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from codegen.control.signals import param_layout, param_values
+from codegen.control.spec import SpecError
+from models.walkerx.controller import constant_12n_spec, controller_spec
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"mu": 0.0}, r"^mu: 0.0 is outside the allowed range \(0, 2\] \[1\]"),
+        ({"mu": math.nan}, r"^mu: nan is not a number"),
+        ({"dt": 0.05}, r"^dt: 0.05 is outside the allowed range \(0, 0.01\] \[s\]"),
+        ({"K_a": (1.0, 2.0)}, r"^K_a: 2 values, expected 6"),
+        ({"B_a": (1.0, 1.0, -1.0, 1.0, 1.0, 1.0)}, r"^B_a\[2\]: -1.0 is outside the allowed range \(0, inf\]"),
+        ({"K_obs": (50.0,) * 13}, r"^K_obs: 13 values, expected 14"),
+        ({"lam": 2.0}, r"^lam: 2.0 is outside the allowed range \[0, 1\] \[m\]"),
+        ({"internal_force_mode": "maximal"}, r"^internal_force_mode: 'maximal', allowed 'optimized' or 'constant'"),
+        ({"internal_force_min": 90.0}, r"^internal_force_min: 90.0 exceeds normal_force_max 80.0"),
+        (
+            {"object_rotation_in_left": ((1, 0, 0), (0, 1, 0), (0, 0, 2))},
+            r"^object_rotation_in_left: must be a 3x3 rotation",
+        ),
+        ({"name": "walker x"}, r"^name: 'walker x' must be a C identifier"),
+        ({"cone_faces": 3}, r"^cone_faces: 3 is outside the allowed range \[4, 32\]"),
+    ],
+)
+def test_bad_field_is_named_with_its_range(change, message):
+    with pytest.raises(SpecError, match=message):
+        controller_spec(**change)
+
+
+def test_hash_is_stable_and_tracks_changes():
+    a, b = controller_spec(), controller_spec()
+    assert a.hash() == b.hash() and len(a.hash()) == 64
+    assert controller_spec(k_p=0.6).hash() != a.hash()
+    assert constant_12n_spec().hash() != a.hash()
+
+
+def test_params_cover_every_tunable_field():
+    spec = constant_12n_spec()
+    layout, values = param_layout(spec), param_values(spec)
+    tunable = {name for name, _, meta in spec.numeric_fields() if meta["tunable"]}
+    assert tunable == {b.name for b in layout.blocks} - {"constant_mode"}
+    assert values["constant_mode"] == 1.0 and values["constant_internal_force"] == 12.0
+    assert layout.pack_numeric(values).shape == (layout.size,)

@@ -1,0 +1,82 @@
+"""The two HQP levels (15), (16), solved exactly: priority, null-space following, bounds."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from codegen.control import hqp
+from codegen.control.reference import ExactQP
+from codegen.control.status import QP
+
+DT = 0.001
+
+
+@pytest.fixture(scope="module")
+def levels(walkerx):
+    n = walkerx.n
+    q, q_ref = ca.SX.sym("q", n), ca.SX.sym("q_ref", n)
+    xdot, dq1, dq_c = ca.SX.sym("xdot", 12), ca.SX.sym("dq1", n), ca.SX.sym("dq_c", n)
+    lim = walkerx.limits
+    J = ca.sparsify(walkerx.J_c(q))
+    b_m, b_M = hqp.velocity_bounds(q, q_ref, lim.lower, lim.upper, lim.velocity, 0.15, DT)
+    l1 = ca.Function("l1", [q, q_ref, xdot], list(hqp.level1_data(J, xdot, b_m, b_M, 1e-4)) + [b_m, b_M])
+    l2 = ca.Function("l2", [q, q_ref, dq1, dq_c], list(hqp.level2_data(J, dq1, dq_c, b_m, b_M)))
+    s1 = ExactQP("l1", l1.sparsity_out(0), l1.sparsity_out(2))
+    s2 = ExactQP("l2", l2.sparsity_out(0), l2.sparsity_out(2))
+    return l1, l2, s1, s2
+
+
+def _solve(levels, q, q_ref, xdot, dq_c):
+    l1, l2, s1, s2 = levels
+    *d1, b_m, b_M = l1(q, q_ref, xdot)
+    dq1, st1, _ = s1.solve(*d1)
+    dq, st2, _ = s2.solve(*l2(q, q_ref, dq1, dq_c))
+    assert st1 == QP["SOLVED"] and st2 == QP["SOLVED"]
+    return dq1, dq, np.array(b_m).ravel(), np.array(b_M).ravel()
+
+
+def test_level2_keeps_the_task_and_follows_the_target_in_the_null_space(levels, walkerx, grasp_q):
+    rng = np.random.default_rng(30)
+    for _ in range(30):
+        q = np.clip(grasp_q + 0.1 * rng.normal(size=walkerx.n), walkerx.limits.lower, walkerx.limits.upper)
+        xdot, dq_c = 0.05 * rng.normal(size=12), 0.3 * rng.normal(size=walkerx.n)
+        dq1, dq, b_m, b_M = _solve(levels, q, q, xdot, dq_c)
+        J = np.array(walkerx.J_c(q))
+        assert np.linalg.norm(J @ (dq - dq1)) <= 1e-8 * max(1.0, np.linalg.norm(J @ dq1))
+        if np.all(dq > b_m + 1e-9) and np.all(dq < b_M - 1e-9):  # no bound active:
+            N = np.eye(walkerx.n) - np.linalg.pinv(J) @ J  # the null-space projection of the target
+            assert np.abs(dq - (dq1 + N @ (dq_c - dq1))).max() < 1e-8
+
+
+def test_bounds_hold_including_the_position_limits(levels, walkerx, grasp_q):
+    rng = np.random.default_rng(31)
+    lim = walkerx.limits
+    hits = 0
+    for _ in range(30):
+        q_ref = grasp_q.copy()
+        k = rng.integers(walkerx.n)
+        q_ref[k] = lim.upper[k] - 1e-4 * rng.random()  # a joint at its upper limit
+        xdot, dq_c = 0.2 * rng.normal(size=12), 3 * rng.normal(size=walkerx.n)
+        dq1, dq, b_m, b_M = _solve(levels, q_ref, q_ref, xdot, dq_c)
+        for v in (dq1, dq):
+            assert np.all(v >= b_m - 1e-9) and np.all(v <= b_M + 1e-9)
+            assert np.all(np.abs(v) <= lim.velocity + 1e-9)
+            q_next = q_ref + DT * v
+            assert np.all(q_next <= lim.upper + 1e-9) and np.all(q_next >= lim.lower - 1e-9)
+        hits += dq[k] > (lim.upper[k] - q_ref[k]) / DT - 1e-9
+    assert hits > 0  # the limit did bind in some cases
+
+
+def test_bounds_keep_the_command_close_to_the_measurement(walkerx):
+    lim = walkerx.limits
+    n = walkerx.n
+    q = (lim.lower + lim.upper) / 2
+    f = ca.Function(
+        "b", [], list(hqp.velocity_bounds(ca.DM(q), ca.DM(q + 0.2), lim.lower, lim.upper, lim.velocity, 0.15, DT))
+    )
+    b_m, b_M = (np.array(v).ravel() for v in f().values())
+    # A command leading the measurement by 0.2 rad (> 0.15) must come back, as fast as allowed.
+    assert len(b_m) == n
+    assert np.all(b_m == -lim.velocity) and np.all(b_M == -lim.velocity)
