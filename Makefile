@@ -6,8 +6,12 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 SPEC   := models.walkerx.robot:robot_spec
+CTL    := models.walkerx.controller:controller_spec
+GEN    := generated/walkerx
+OSQP   := build/osqp
+LIB    := build/runtime/libctl.so
 
-.PHONY: help setup demo test models check-models check-generated exporter lint format clean
+.PHONY: help setup demo test models check-models generate check-generated lib exporter lint format clean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -24,8 +28,8 @@ $(STAMP): pyproject.toml
 demo: setup models
 	$(PY) -m codegen.robot.summary $(SPEC)
 
-## test             run the test suite
-test: setup
+## test             run the test suite (builds the C library first)
+test: setup lib
 	$(PY) -m pytest -q
 
 ## models           rewrite models/walkerx/walkerx.urdf and walkerx_scene.xml from their source
@@ -36,8 +40,20 @@ models: setup
 check-models: setup
 	$(PY) -m models.walkerx.generate --check
 
+## generate         spec -> generated/walkerx/ (CasADi C, three OSQP workspaces, config, manifest)
+generate: setup
+	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN)
+
 ## check-generated  fail if any committed generated file differs from a fresh generation
 check-generated: check-models
+	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN) --check
+
+## lib              build the C controller (libctl.a, libctl.so) from generated/ + runtime_c/ + OSQP
+lib: $(LIB)
+$(OSQP)/VERSION: $(STAMP)
+	$(PY) -m codegen.emit.osqp_sources $(OSQP)
+$(LIB): $(OSQP)/VERSION $(wildcard runtime_c/*.c runtime_c/*.h $(GEN)/*.c $(GEN)/*.h)
+	$(MAKE) -C runtime_c -j2 GEN=../$(GEN) OSQP=../$(OSQP) OUT=../build/runtime
 
 ## exporter         build the C++ robot-layer exporter (cached under build/exporter)
 exporter: setup

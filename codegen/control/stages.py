@@ -193,7 +193,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "b_M": b_M,
         }  # fmt: skip
     )
-    sense = ca.Function("sense", [u, x, p], [c1, *fqp], ["u", "x", "p"], ["c1", *QP_OUT], {"cse": True})
+    sense = ca.Function("sense", [u, x, p], _dense_vectors([c1, *fqp]), ["u", "x", "p"], ["c1", *QP_OUT], {"cse": True})
 
     # ---- task --------------------------------------------------------------------------
     u, p, c1s = U.sym(), P.sym(), C1.sym()
@@ -233,7 +233,12 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         }  # fmt: skip
     )
     task = ca.Function(
-        "task", [u, p, c1s, w, ok], [c2, *l1], ["u", "p", "c1", "w", "ok"], ["c2", *QP_OUT], {"cse": True}
+        "task",
+        [u, p, c1s, w, ok],
+        _dense_vectors([c2, *l1]),
+        ["u", "p", "c1", "w", "ok"],
+        ["c2", *QP_OUT],
+        {"cse": True},
     )
 
     # ---- null --------------------------------------------------------------------------
@@ -241,7 +246,9 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     k2 = C2.unpack(c2s)
     J2 = _with_sparsity(k2["J_c"], J.sparsity())
     l2 = hqp.level2_data(J2, dq1, k2["dq_c"], k2["b_m"], k2["b_M"])
-    nullspace = ca.Function("nullspace", [c2s, dq1], list(l2), ["c2", "dq1"], list(QP_OUT), {"cse": True})
+    nullspace = ca.Function(
+        "nullspace", [c2s, dq1], _dense_vectors(list(l2)), ["c2", "dq1"], list(QP_OUT), {"cse": True}
+    )
 
     # ---- command -----------------------------------------------------------------------
     u, p, c2s = U.sym(), P.sym(), C2.sym()
@@ -270,12 +277,23 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         }  # fmt: skip
     )
     command = ca.Function(
-        "command", [u, p, c2s, dq1, dqs], [y, X.pack(x3)], ["u", "p", "c2", "dq1", "dq"], ["y", "x_next"], {"cse": True}
+        "command",
+        [u, p, c2s, dq1, dqs],
+        _dense_vectors([y, X.pack(x3)]),
+        ["u", "p", "c2", "dq1", "dq"],
+        ["y", "x_next"],
+        {"cse": True},
     )
     check = input_check(U, *input_bounds(U, q_min, q_max, v_max, robot.limits.effort))
     return ControllerFunctions(
         spec, robot, U, X, P, Y, C1, C2, check, sense, task, nullspace, command, q_min, q_max, v_max
     )
+
+
+def _dense_vectors(outputs):
+    """Column vectors dense (the generated C passes them as plain arrays); matrices keep their
+    sparsity (their nonzeros are what OSQP takes)."""
+    return [ca.densify(o) if o.size2() == 1 else o for o in outputs]
 
 
 def _with_sparsity(M, sp):

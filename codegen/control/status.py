@@ -16,6 +16,7 @@ CONTROLLER_STATUS = [
     ("LEVEL1_FAILED", "level-1 QP (15) failed: holding the last command"),
     ("INPUT_OUT_OF_RANGE", "a sensor value is outside its plausible range: holding the last command"),
     ("INPUT_NOT_FINITE", "a sensor value is NaN or infinite: holding the last command"),
+    ("NOT_INITIALIZED", "the state was not initialised by ctl_init (or was released): holding"),
 ]
 STATUS = {name: k for k, (name, _) in enumerate(CONTROLLER_STATUS)}
 

@@ -1,0 +1,1 @@
+"""Spec -> generated/<robot>/: CasADi C of the stage Functions, OSQP workspaces, config, manifest."""

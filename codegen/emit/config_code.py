@@ -1,0 +1,142 @@
+"""The generated config: dimensions, layout offsets, limits, default parameters, status tables.
+
+<robot>_config.h has macros and extern declarations; <robot>_config.c holds the tables (so a
+translation unit that includes the header but uses no table compiles warning-free). The
+runtime reaches the robot-specific names only through the CTL_ macros defined here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from codegen.control.layout import Layout
+from codegen.control.signals import param_values
+from codegen.control.stages import QP_NAMES, ControllerFunctions
+from codegen.control.status import CONTROLLER_STATUS, QP_STATUS
+from codegen.emit.casadi_code import work_sizes
+from codegen.emit.osqp_code import PREFIXES, SETTINGS
+
+
+def _c_double(x: float) -> str:
+    x = float(x)
+    if np.isinf(x):
+        return "(1.0/0.0)" if x > 0 else "(-1.0/0.0)"
+    text = repr(x)
+    return text if ("." in text or "e" in text) else text + ".0"
+
+
+def _array(values) -> str:
+    vals = [_c_double(v) for v in np.asarray(values, float).ravel()]
+    lines = [", ".join(vals[k : k + 6]) for k in range(0, len(vals), 6)]
+    return "{\n  " + ",\n  ".join(lines) + "\n}"
+
+
+def _c_string(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _layout_macros(tag: str, layout: Layout) -> list[str]:
+    out = [f"#define CTL_N{tag} {layout.size}"]
+    for b in layout.blocks:
+        key = b.name.upper()
+        out.append(f"#define CTL_{tag}_{key} {layout.offset(b.name)}  /* {b.shape[0]}x{b.shape[1]} [{b.unit}] */")
+    return out
+
+
+def qp_shapes(cf: ControllerFunctions) -> dict:
+    shapes = {}
+    for name, (stage, k) in cf.qp_functions().items():
+        P, A = stage.sparsity_out(k), stage.sparsity_out(k + 2)
+        shapes[name] = {"n": P.size1(), "m": A.size1(), "P": P, "A": A}
+    return shapes
+
+
+def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
+    spec, name = cf.spec, cf.spec.name
+    up = name.upper()
+    sizes = work_sizes(cf)
+    shapes = qp_shapes(cf)
+    h = [
+        f"#ifndef {up}_CONFIG_H",
+        f"#define {up}_CONFIG_H",
+        "",
+        f"#define CTL_ROBOT_NAME {_c_string(name)}",
+        f'#define CTL_FUNCTIONS_HEADER "{name}_functions.h"',
+        f"#define CTL_SPEC_HASH {_c_string(spec.hash())}",
+        f"#define CTL_N {cf.robot.n}  /* joints */",
+        f"#define CTL_DT {_c_double(spec.dt)}  /* [s] */",
+        "",
+        "/* Flat vectors of the controller (codegen/control/signals.py); matrices column-major. */",
+    ]
+    for tag, layout in (("U", cf.u), ("X", cf.x), ("P", cf.p), ("Y", cf.y)):
+        h += _layout_macros(tag, layout) + [""]
+    h += [f"#define CTL_NC1 {cf.c1.size}", f"#define CTL_NC2 {cf.c2.size}", ""]
+    h += ["/* Work area that fits every generated function (casadi's *_work). */"]
+    h += [f"#define CTL_SZ_{k.upper()} {v}" for k, v in sizes.items()] + [""]
+    h += ["/* The generated functions, by stage. */"]
+    for stage in ("check", "sense", "task", "nullspace", "command"):
+        h.append(f"#define CTL_FN_{stage.upper()} {name}_{stage}")
+    h.append("")
+    h.append("/* The three OSQP workspaces (embedded mode 2) and their sizes. */")
+    for qp in QP_NAMES:
+        s = shapes[qp]
+        key = qp.upper()
+        h += [
+            f"#define CTL_QP_{key}_SOLVER {PREFIXES[qp]}solver",
+            f"#define CTL_QP_{key}_N {s['n']}",
+            f"#define CTL_QP_{key}_M {s['m']}",
+            f"#define CTL_QP_{key}_P_NNZ {s['P'].nnz()}",
+            f"#define CTL_QP_{key}_A_NNZ {s['A'].nnz()}",
+        ]
+    h += [f"#define CTL_QP_ITER_LIMIT {SETTINGS['max_iter']}", ""]
+    h += ["/* Controller status: worse conditions have larger values; a tick reports the worst. */", "typedef enum {"]
+    h += [f"  CTL_{n} = {k}," for k, (n, _) in enumerate(CONTROLLER_STATUS)]
+    h += ["  CTL_STATUS_COUNT", "} CtlStatus;", "", "typedef enum {"]
+    h += [f"  CTL_QP_STATUS_{n} = {k}," for k, (n, _) in enumerate(QP_STATUS)]
+    h += ["  CTL_QP_STATUS_COUNT", "} CtlQpStatus;", ""]
+    h += [
+        "typedef struct {",
+        "  const char* name;",
+        "  int offset;",
+        "  int size;",
+        "  const char* unit;",
+        "  const char* doc;",
+        "} CtlParamInfo;",
+        "",
+        f"#define CTL_N_PARAM_BLOCKS {len(cf.p.blocks)}",
+        "extern const double ctl_q_min[CTL_N], ctl_q_max[CTL_N], ctl_v_max[CTL_N];  /* [rad], [rad/s] */",
+        "extern const double ctl_default_param_values[CTL_NP];",
+        "extern const CtlParamInfo ctl_param_info[CTL_N_PARAM_BLOCKS];",
+        "extern const char* const ctl_status_messages[CTL_STATUS_COUNT];",
+        "extern const char* const ctl_qp_status_messages[CTL_QP_STATUS_COUNT];",
+        "",
+        f"#endif /* {up}_CONFIG_H */",
+    ]
+    params = cf.p.pack_numeric(param_values(spec))
+    c = [
+        f'#include "{name}_config.h"',
+        "",
+        f"const double ctl_q_min[CTL_N] = {_array(cf.q_min)};",
+        f"const double ctl_q_max[CTL_N] = {_array(cf.q_max)};",
+        f"const double ctl_v_max[CTL_N] = {_array(cf.v_max)};",
+        f"const double ctl_default_param_values[CTL_NP] = {_array(params)};",
+        "const CtlParamInfo ctl_param_info[CTL_N_PARAM_BLOCKS] = {",
+    ]
+    for b in cf.p.blocks:
+        c.append(
+            f"  {{{_c_string(b.name)}, {cf.p.offset(b.name)}, {b.size}, {_c_string(b.unit)}, {_c_string(b.doc)}}},"
+        )
+    c += ["};", "const char* const ctl_status_messages[CTL_STATUS_COUNT] = {"]
+    c += [f"  {_c_string(m)}," for _, m in CONTROLLER_STATUS] + ["};"]
+    c += ["const char* const ctl_qp_status_messages[CTL_QP_STATUS_COUNT] = {"]
+    c += [f"  {_c_string(m)}," for _, m in QP_STATUS] + ["};"]
+    folder.mkdir(parents=True, exist_ok=True)
+    hp, cp = folder / f"{name}_config.h", folder / f"{name}_config.c"
+    hp.write_text("\n".join(h) + "\n")
+    cp.write_text("\n".join(c) + "\n")
+    # The runtime includes this fixed name; the include path picks the robot.
+    gp = folder / "ctl_generated.h"
+    gp.write_text(f'#include "{name}_config.h"\n')
+    return [hp, cp, gp]

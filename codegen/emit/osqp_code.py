@@ -1,0 +1,69 @@
+"""OSQP's own code generation of the three QPs (embedded mode 2: matrices updated each tick).
+
+Each workspace is set up once on a problem with the exact sparsity the stage Functions output
+(casadi CSC order = OSQP CSC order, so the runtime passes the Function's nonzeros straight to
+osqp_update_data_mat) and placeholder values that keep every structural entry non-zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+# Chosen from measurements on the golden sequence (see bench/ and the issue notes).
+SETTINGS = {
+    "eps_abs": 1e-7,
+    "eps_rel": 1e-7,
+    "max_iter": 400,
+    "warm_starting": True,
+    "polishing": False,
+    "check_termination": 5,
+    "adaptive_rho": True,
+    "adaptive_rho_interval": 25,
+    "verbose": False,
+}
+PREFIXES = {"friction": "friction_", "level1": "level1_", "level2": "level2_"}
+
+
+@dataclass(frozen=True)
+class QPShape:
+    name: str
+    n: int
+    m: int
+    P: ca.Sparsity
+    A: ca.Sparsity
+
+
+def _csc(spy: ca.Sparsity, values: np.ndarray) -> sp.csc_matrix:
+    colind, row = np.array(spy.colind()), np.array(spy.row())
+    return sp.csc_matrix((values, row, colind), shape=(spy.size1(), spy.size2()))
+
+
+def placeholder_problem(shape: QPShape):
+    """A problem with every structural entry non-zero: P = its pattern with a dominant diagonal
+    (positive definite), A = its pattern with ones."""
+    P = _csc(shape.P, np.full(shape.P.nnz(), 0.01))
+    P = (P + sp.diags(np.ones(shape.n) * shape.n, format="csc")).tocsc()
+    P.sort_indices()
+    # Keep exactly the casadi pattern (the diagonal is structurally present in every P here).
+    assert P.nnz == shape.P.nnz(), f"{shape.name}: P pattern must contain its diagonal"
+    A = _csc(shape.A, np.ones(shape.A.nnz()))
+    return P, np.zeros(shape.n), A, -np.ones(shape.m), np.ones(shape.m)
+
+
+def generate_workspace(shape: QPShape, folder: Path, settings: dict = SETTINGS) -> list[Path]:
+    P, q, A, l, u = placeholder_problem(shape)
+    solver = osqp.OSQP()
+    solver.setup(P, q, A, l, u, **settings)
+    prefix = PREFIXES[shape.name]
+    solver.codegen(
+        str(folder), parameters="matrices", prefix=prefix, include_codegen_src=False, extension_name=None,
+        force_rewrite=True, printing_enable=False, profiling_enable=False, interrupt_enable=False,
+    )  # fmt: skip
+    (folder / "emosqp.c").unlink(missing_ok=True)  # OSQP's demo main: not part of the controller
+    return [folder / f"{prefix}workspace.c", folder / f"{prefix}workspace.h", folder / "osqp_configure.h"]

@@ -1,0 +1,46 @@
+# Builds the controller from generated/ + runtime_c/ + OSQP's embedded sources alone: no Python.
+#   make -C runtime_c GEN=../generated/walkerx OSQP=../build/osqp OUT=../build/runtime
+# Products: $(OUT)/libctl.a, $(OUT)/libctl.so (the shared library sim/ and the tests load).
+CC      ?= cc
+GEN     ?= ../generated/walkerx
+OSQP    ?= ../build/osqp
+OUT     ?= ../build/runtime
+OPT     ?= -O2
+WARN    := -Wall -Wextra -Werror
+CFLAGS  += -std=c99 $(OPT) -fPIC $(WARN)
+INC     := -I. -I$(GEN) -I$(OSQP)/inc/public -I$(OSQP)/inc/private
+
+CTL_SRC  := ctl.c
+GEN_SRC  := $(wildcard $(GEN)/*.c)
+OSQP_SRC := $(wildcard $(OSQP)/src/*.c)
+OBJ := $(patsubst %.c,$(OUT)/ctl/%.o,$(notdir $(CTL_SRC))) \
+       $(patsubst %.c,$(OUT)/gen/%.o,$(notdir $(GEN_SRC))) \
+       $(patsubst %.c,$(OUT)/osqp/%.o,$(notdir $(OSQP_SRC)))
+HDR := $(wildcard *.h) $(wildcard $(GEN)/*.h)
+
+.PHONY: all clean
+all: $(OUT)/libctl.a $(OUT)/libctl.so
+
+$(OUT)/ctl/%.o: %.c $(HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(INC) -c $< -o $@
+# Code we do not write keeps -Wall -Wextra -Werror less the warnings its generators trigger by
+# design: OSQP leaves struct fields to their zero default, mixes && with || unbracketed and
+# keeps helpers and parameters its embedded mode does not use;
+# CasADi's functions take work arrays they may not use. Our own code (ctl.c) gets no exception.
+OSQP_FLAGS   := -Wno-missing-field-initializers -Wno-parentheses -Wno-unused-function -Wno-unused-parameter -Wno-empty-body
+CASADI_FLAGS := -Wno-unused-parameter
+$(OUT)/gen/%.o: $(GEN)/%.c $(HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(if $(findstring workspace,$<),$(OSQP_FLAGS)) $(if $(findstring _functions,$<),$(CASADI_FLAGS)) $(INC) -c $< -o $@
+$(OUT)/osqp/%.o: $(OSQP)/src/%.c $(HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(OSQP_FLAGS) $(INC) -c $< -o $@
+
+$(OUT)/libctl.a: $(OBJ)
+	rm -f $@ && ar rcs $@ $(OBJ)
+$(OUT)/libctl.so: $(OBJ)
+	$(CC) -shared -o $@ $(OBJ) -lm
+
+clean:
+	rm -rf $(OUT)

@@ -1,0 +1,209 @@
+/*
+ * ctl.c: one controller tick, sequencing the generated functions and the three OSQP solves.
+ * All math is in the generated functions; this file only orders calls, checks statuses and
+ * applies the fallbacks (they match codegen/control/reference.py tick for tick).
+ */
+#include "ctl.h"
+
+#include <string.h>
+
+#include CTL_FUNCTIONS_HEADER
+#include "friction_workspace.h"
+#include "level1_workspace.h"
+#include "level2_workspace.h"
+#include "osqp.h"
+
+enum { QP_FRICTION = 0, QP_LEVEL1 = 1, QP_LEVEL2 = 2 };
+
+/* Which CtlState holds the OSQP workspaces (they are globals of OSQP's generated code). */
+static const CtlState* ctl_workspace_owner = 0;
+
+static double clampd(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+static int is_finite(double v) { return v == v && v <= 1e300 && v >= -1e300; }
+
+unsigned long ctl_state_size(void) { return (unsigned long)sizeof(CtlState); }
+
+void ctl_default_params(CtlParams* params) {
+  memcpy(params->values, ctl_default_param_values, sizeof(params->values));
+}
+
+const char* ctl_status_message(int status) {
+  if (status < 0 || status >= CTL_STATUS_COUNT) return "unknown status";
+  return ctl_status_messages[status];
+}
+
+const char* ctl_qp_status_message(int qp_status) {
+  if (qp_status < 0 || qp_status >= CTL_QP_STATUS_COUNT) return "unknown QP status";
+  return ctl_qp_status_messages[qp_status];
+}
+
+void ctl_reset(CtlState* s) {
+  memset(s->x, 0, sizeof(s->x));
+  s->ticks = 0;
+  if (s->owner) {
+    osqp_cold_start(&CTL_QP_FRICTION_SOLVER);
+    osqp_cold_start(&CTL_QP_LEVEL1_SOLVER);
+    osqp_cold_start(&CTL_QP_LEVEL2_SOLVER);
+  }
+}
+
+int ctl_init(CtlState* s, const CtlParams* params) {
+  int k;
+  if (ctl_workspace_owner != 0 && ctl_workspace_owner != s) return CTL_INIT_BUSY;
+  for (k = 0; k < CTL_NP; ++k)
+    if (!is_finite(params->values[k])) return CTL_INIT_BAD_PARAMS;
+  memset(s, 0, sizeof(*s));
+  s->owner = 1;
+  ctl_workspace_owner = s;
+  ctl_reset(s);
+  return CTL_INIT_OK;
+}
+
+void ctl_release(CtlState* s) {
+  if (ctl_workspace_owner == s) ctl_workspace_owner = 0;
+  s->owner = 0;
+}
+
+/* Calls a generated function with up to 6 inputs and 6 outputs on the state's work area. */
+static void call(int (*f)(const double**, double**, long long int*, double*, int), CtlState* s,
+                 const double* a0, const double* a1, const double* a2, const double* a3, const double* a4,
+                 double* r0, double* r1, double* r2, double* r3, double* r4, double* r5) {
+  s->arg[0] = a0;
+  if (CTL_SZ_ARG > 1) s->arg[1] = a1;
+  if (CTL_SZ_ARG > 2) s->arg[2] = a2;
+  if (CTL_SZ_ARG > 3) s->arg[3] = a3;
+  if (CTL_SZ_ARG > 4) s->arg[4] = a4;
+  s->res[0] = r0;
+  if (CTL_SZ_RES > 1) s->res[1] = r1;
+  if (CTL_SZ_RES > 2) s->res[2] = r2;
+  if (CTL_SZ_RES > 3) s->res[3] = r3;
+  if (CTL_SZ_RES > 4) s->res[4] = r4;
+  if (CTL_SZ_RES > 5) s->res[5] = r5;
+  f(s->arg, s->res, s->iw, s->w, 0);
+}
+
+static void clamp_bounds(double* l, double* u, int m) {
+  int k;
+  for (k = 0; k < m; ++k) {
+    if (l[k] < -OSQP_INFTY) l[k] = -OSQP_INFTY;
+    if (u[k] > OSQP_INFTY) u[k] = OSQP_INFTY;
+  }
+}
+
+/* Updates one workspace with this tick's data, solves (warm-started from the last tick) and
+   maps OSQP's status onto CtlQpStatus. */
+static int solve(OSQPSolver* solver, double* P, int p_nnz, double* q, double* A, int a_nnz, double* l,
+                 double* u, int m, double* x_out, int n, int* iter) {
+  int k, status;
+  clamp_bounds(l, u, m);
+  if (osqp_update_data_mat(solver, P, OSQP_NULL, p_nnz, A, OSQP_NULL, a_nnz) != 0) return CTL_QP_STATUS_FAILED;
+  if (osqp_update_data_vec(solver, q, l, u) != 0) return CTL_QP_STATUS_FAILED;
+  osqp_solve(solver);
+  *iter = (int)solver->info->iter;
+  switch (solver->info->status_val) {
+    case OSQP_SOLVED: status = CTL_QP_STATUS_SOLVED; break;
+    case OSQP_MAX_ITER_REACHED: status = CTL_QP_STATUS_MAX_ITER; break;
+    case OSQP_PRIMAL_INFEASIBLE:
+    case OSQP_PRIMAL_INFEASIBLE_INACCURATE: status = CTL_QP_STATUS_INFEASIBLE; break;
+    default: status = CTL_QP_STATUS_FAILED; break;
+  }
+  for (k = 0; k < n; ++k) x_out[k] = solver->solution->x[k];
+  if (status != CTL_QP_STATUS_SOLVED) osqp_cold_start(solver);  /* a failed iterate is no warm start */
+  return status;
+}
+
+static int worse(int a, int b) { return a > b ? a : b; }
+
+static void fill_output(CtlOutput* out) {
+  memcpy(out->q_cmd, out->y + CTL_Y_Q_CMD, sizeof(out->q_cmd));
+  memcpy(out->dq_cmd, out->y + CTL_Y_DQ_CMD, sizeof(out->dq_cmd));
+  memcpy(out->tau_l_hat, out->y + CTL_Y_TAU_L_HAT, sizeof(out->tau_l_hat));
+  memcpy(out->tau_ext_hat, out->y + CTL_Y_TAU_EXT_HAT, sizeof(out->tau_ext_hat));
+  out->internal_force_target = out->y[CTL_Y_INTERNAL_FORCE_TARGET];
+  out->internal_force = out->y[CTL_Y_INTERNAL_FORCE];
+  out->priority_violation = out->y[CTL_Y_PRIORITY_VIOLATION];
+}
+
+/* A tick that holds: the last command (or, before the first good tick, the measured q where it
+   is finite), clamped into the limits; zero velocity; the state does not move. */
+static void hold(const CtlState* s, CtlOutput* out) {
+  int k;
+  const int initialized = s->x[CTL_X_INITIALIZED] > 0.5;
+  memset(out->y, 0, sizeof(out->y));
+  for (k = 0; k < CTL_N; ++k) {
+    double q = initialized ? s->x[CTL_X_Q_REF + k] : s->u[CTL_U_Q + k];
+    if (!is_finite(q)) q = 0.5 * (ctl_q_min[k] + ctl_q_max[k]);
+    out->y[CTL_Y_Q_CMD + k] = clampd(q, ctl_q_min[k], ctl_q_max[k]);
+  }
+  fill_output(out);
+}
+
+int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput* out) {
+  const double* p = params->values;
+  double ok = 0.0;
+  int status = CTL_OK, k;
+  int j;
+
+  for (k = 0; k < 3; ++k) {
+    out->qp_status[k] = CTL_QP_STATUS_SKIPPED;
+    out->qp_iter[k] = 0;
+  }
+  out->bad_input_index = -1;
+  memcpy(s->u + CTL_U_Q, in->q, sizeof(in->q));
+  memcpy(s->u + CTL_U_DQ, in->dq, sizeof(in->dq));
+  memcpy(s->u + CTL_U_TAU, in->tau, sizeof(in->tau));
+  for (j = 0; j < 2; ++j)
+    for (k = 0; k < 6; ++k) s->u[CTL_U_WRENCH + 6 * j + k] = in->wrench[j][k];
+
+  if (!s->owner) {
+    hold(s, out);
+    out->status = CTL_NOT_INITIALIZED;
+    return out->status;
+  }
+
+  call(CTL_FN_CHECK, s, s->u, 0, 0, 0, 0, &s->check_out[0], &s->check_out[1], 0, 0, 0, 0);
+  if (s->check_out[0] != 0.0) {
+    hold(s, out);
+    out->status = s->check_out[0] == 1.0 ? CTL_INPUT_NOT_FINITE : CTL_INPUT_OUT_OF_RANGE;
+    out->bad_input_index = (int)s->check_out[1];
+    return out->status;
+  }
+
+  call(CTL_FN_SENSE, s, s->u, s->x, p, 0, 0, s->c1, s->fP, s->fq, s->fA, s->fl, s->fu);
+  if (p[CTL_P_CONSTANT_MODE] > 0.5) {
+    memset(s->w_opt, 0, sizeof(s->w_opt));
+  } else {
+    int st = solve(&CTL_QP_FRICTION_SOLVER, s->fP, CTL_QP_FRICTION_P_NNZ, s->fq, s->fA, CTL_QP_FRICTION_A_NNZ,
+                   s->fl, s->fu, CTL_QP_FRICTION_M, s->w_opt, CTL_QP_FRICTION_N, &out->qp_iter[QP_FRICTION]);
+    out->qp_status[QP_FRICTION] = st;
+    ok = st == CTL_QP_STATUS_SOLVED ? 1.0 : 0.0;
+    if (st == CTL_QP_STATUS_INFEASIBLE) status = worse(status, CTL_FRICTION_QP_INFEASIBLE);
+    else if (st != CTL_QP_STATUS_SOLVED) status = worse(status, CTL_FRICTION_QP_FAILED);
+  }
+
+  call(CTL_FN_TASK, s, s->u, p, s->c1, s->w_opt, &ok, s->c2, s->aP, s->aq, s->aA, s->al, s->au);
+  out->qp_status[QP_LEVEL1] = solve(&CTL_QP_LEVEL1_SOLVER, s->aP, CTL_QP_LEVEL1_P_NNZ, s->aq, s->aA,
+                                    CTL_QP_LEVEL1_A_NNZ, s->al, s->au, CTL_QP_LEVEL1_M, s->dq1, CTL_N,
+                                    &out->qp_iter[QP_LEVEL1]);
+  if (out->qp_status[QP_LEVEL1] != CTL_QP_STATUS_SOLVED) {
+    status = worse(status, CTL_LEVEL1_FAILED);
+    memset(s->dq1, 0, sizeof(s->dq1));
+    memset(s->dq, 0, sizeof(s->dq));
+  } else {
+    call(CTL_FN_NULLSPACE, s, s->c2, s->dq1, 0, 0, 0, s->bP, s->bq, s->bA, s->bl, s->bu, 0);
+    out->qp_status[QP_LEVEL2] = solve(&CTL_QP_LEVEL2_SOLVER, s->bP, CTL_QP_LEVEL2_P_NNZ, s->bq, s->bA,
+                                      CTL_QP_LEVEL2_A_NNZ, s->bl, s->bu, CTL_QP_LEVEL2_M, s->dq, CTL_N,
+                                      &out->qp_iter[QP_LEVEL2]);
+    if (out->qp_status[QP_LEVEL2] != CTL_QP_STATUS_SOLVED) {
+      status = worse(status, CTL_LEVEL2_FAILED);
+      memcpy(s->dq, s->dq1, sizeof(s->dq));
+    }
+  }
+
+  call(CTL_FN_COMMAND, s, s->u, p, s->c2, s->dq1, s->dq, out->y, s->x, 0, 0, 0, 0);
+  s->ticks++;
+  fill_output(out);
+  out->status = status;
+  return status;
+}

@@ -1,0 +1,97 @@
+/*
+ * ctl.h: the clamping controller's step, the only public header of the controller.
+ *
+ * One tick (1 kHz) sequences the generated functions and OSQP's three embedded solvers:
+ * input check -> sense -> friction QP (9) -> task -> level-1 QP (15) -> nullspace -> level-2
+ * QP (16) -> command. Nothing allocates, nothing prints, and there is no global state beyond
+ * the three prefixed OSQP workspaces, which is why only one controller may be initialised per
+ * process at a time (ctl_init refuses a second one).
+ *
+ * Units: SI ([rad], [rad/s], [N m], [N]). Joint order: left j1..j7, right j1..j7. Wrenches are
+ * [fx, fy, fz, mx, my, mz] in each F/T sensor's frame: the wrench the environment applies to
+ * the end effector, with the sensor and plate weight compensated.
+ */
+#ifndef CTL_H
+#define CTL_H
+
+#include "ctl_generated.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct {
+  double t;               /* [s] */
+  double q[CTL_N];        /* measured joint positions [rad] */
+  double dq[CTL_N];       /* measured joint velocities [rad/s] */
+  double tau[CTL_N];      /* measured joint torques [N m] */
+  double wrench[2][6];    /* left, right F/T wrenches [N], [N m] */
+} CtlInput;
+
+typedef struct {
+  double values[CTL_NP];  /* tunable parameters; offsets CTL_P_*, names in ctl_param_info */
+} CtlParams;
+
+typedef struct {
+  double q_cmd[CTL_N];              /* position command [rad], always within the limits */
+  double dq_cmd[CTL_N];             /* velocity command [rad/s] */
+  double internal_force_target;     /* W*_r,dx [N] */
+  double internal_force;            /* measured W_r,x [N] */
+  double tau_l_hat[CTL_N];          /* estimated arm disturbance torques [N m] */
+  double tau_ext_hat[CTL_N];        /* momentum observer estimate [N m] */
+  double priority_violation;        /* |J_c (dq_cmd - dq_1)|_inf */
+  int status;                       /* CtlStatus: the worst of this tick */
+  int bad_input_index;              /* offset in the input vector of the first bad value, or -1 */
+  int qp_status[3];                 /* CtlQpStatus of friction, level 1, level 2 */
+  int qp_iter[3];                   /* OSQP iterations (0 if not solved by OSQP) */
+  double y[CTL_NY];                 /* every output (offsets CTL_Y_*) */
+} CtlOutput;
+
+typedef struct {
+  double x[CTL_NX];                 /* controller state (offsets CTL_X_*) */
+  double u[CTL_NU];
+  double c1[CTL_NC1], c2[CTL_NC2];
+  double fP[CTL_QP_FRICTION_P_NNZ], fq[CTL_QP_FRICTION_N], fA[CTL_QP_FRICTION_A_NNZ];
+  double fl[CTL_QP_FRICTION_M], fu[CTL_QP_FRICTION_M];
+  double aP[CTL_QP_LEVEL1_P_NNZ], aq[CTL_QP_LEVEL1_N], aA[CTL_QP_LEVEL1_A_NNZ];
+  double al[CTL_QP_LEVEL1_M], au[CTL_QP_LEVEL1_M];
+  double bP[CTL_QP_LEVEL2_P_NNZ], bq[CTL_QP_LEVEL2_N], bA[CTL_QP_LEVEL2_A_NNZ];
+  double bl[CTL_QP_LEVEL2_M], bu[CTL_QP_LEVEL2_M];
+  double w_opt[CTL_QP_FRICTION_N], dq1[CTL_N], dq[CTL_N];
+  double check_out[2];
+  /* casadi work area, sized by the generated functions' *_work */
+  const double* arg[CTL_SZ_ARG];
+  double* res[CTL_SZ_RES];
+  long long int iw[CTL_SZ_IW + 1];
+  double w[CTL_SZ_W];
+  unsigned long long ticks;
+  int owner;                        /* 1 while this state holds the OSQP workspaces */
+} CtlState;
+
+typedef enum {
+  CTL_INIT_OK = 0,
+  CTL_INIT_BUSY = -1,       /* another CtlState holds the OSQP workspaces: ctl_release it first */
+  CTL_INIT_BAD_PARAMS = -2  /* a parameter is not finite */
+} CtlInitResult;
+
+/* Default parameters of the spec the code was generated from. */
+void ctl_default_params(CtlParams* params);
+/* Takes the OSQP workspaces and resets the controller; see CtlInitResult. */
+int ctl_init(CtlState* state, const CtlParams* params);
+/* Back to the state before the first tick (the next tick re-reads its set-points). */
+void ctl_reset(CtlState* state);
+/* Gives the OSQP workspaces back. */
+void ctl_release(CtlState* state);
+/* One tick; returns out->status. On a bad input or a level-1 failure it holds the last
+   command; it never writes a q_cmd outside the joint limits. */
+int ctl_step(CtlState* state, const CtlParams* params, const CtlInput* in, CtlOutput* out);
+const char* ctl_status_message(int status);
+/* sizeof(CtlState), for bindings that allocate it (CtlState is large: keep it off small stacks). */
+unsigned long ctl_state_size(void);
+const char* ctl_qp_status_message(int qp_status);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* CTL_H */

@@ -1,0 +1,128 @@
+"""The generated C controller (runtime_c/ + generated/) loaded as a shared library via ctypes.
+
+    lib = CtlLibrary()                     # build/runtime/libctl.so, generated/walkerx/manifest.json
+    ctl = lib.controller()                 # ctl_init with the spec's default parameters
+    out = ctl.step(q, dq, tau, wrench)     # one ctl_step; a dict of numpy arrays and statuses
+
+Only one controller per process may hold the OSQP workspaces (ctl_init refuses a second).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_LIBRARY = ROOT / "build" / "runtime" / "libctl.so"
+DEFAULT_GENERATED = ROOT / "generated" / "walkerx"
+
+
+class CtlError(RuntimeError):
+    pass
+
+
+class CtlLibrary:
+    def __init__(self, library: Path = DEFAULT_LIBRARY, generated: Path = DEFAULT_GENERATED):
+        if not Path(library).exists():
+            raise CtlError(f"{library} not found: run `make lib` first")
+        self.manifest = json.loads((Path(generated) / "manifest.json").read_text())
+        dims = self.manifest["dimensions"]
+        n, self.n, self.np_, self.ny = dims["n"], dims["n"], dims["np"], dims["ny"]
+        self.layouts = self.manifest["layouts"]
+        D = ctypes.c_double
+
+        class Input(ctypes.Structure):
+            _fields_ = [("t", D), ("q", D * n), ("dq", D * n), ("tau", D * n), ("wrench", (D * 6) * 2)]
+
+        class Params(ctypes.Structure):
+            _fields_ = [("values", D * dims["np"])]
+
+        class Output(ctypes.Structure):
+            _fields_ = [
+                ("q_cmd", D * n), ("dq_cmd", D * n), ("internal_force_target", D), ("internal_force", D),
+                ("tau_l_hat", D * n), ("tau_ext_hat", D * n), ("priority_violation", D), ("status", ctypes.c_int),
+                ("bad_input_index", ctypes.c_int), ("qp_status", ctypes.c_int * 3), ("qp_iter", ctypes.c_int * 3),
+                ("y", D * dims["ny"]),
+            ]  # fmt: skip
+
+        self.Input, self.Params, self.Output = Input, Params, Output
+        lib = ctypes.CDLL(str(library))
+        lib.ctl_state_size.restype = ctypes.c_ulong
+        lib.ctl_init.restype = ctypes.c_int
+        lib.ctl_step.restype = ctypes.c_int
+        lib.ctl_status_message.restype = ctypes.c_char_p
+        lib.ctl_status_message.argtypes = [ctypes.c_int]
+        lib.ctl_qp_status_message.restype = ctypes.c_char_p
+        lib.ctl_qp_status_message.argtypes = [ctypes.c_int]
+        self.lib = lib
+        self.state_size = lib.ctl_state_size()
+
+    def default_params(self) -> np.ndarray:
+        p = self.Params()
+        self.lib.ctl_default_params(ctypes.byref(p))
+        return np.array(p.values)
+
+    def status_message(self, code: int) -> str:
+        return self.lib.ctl_status_message(code).decode()
+
+    def controller(self, params: np.ndarray | None = None) -> CController:
+        return CController(self, self.default_params() if params is None else params)
+
+
+class CController:
+    """One CtlState: init on creation, release with close() (or when garbage-collected)."""
+
+    def __init__(self, lib: CtlLibrary, params: np.ndarray):
+        self.lib = lib
+        self.state = ctypes.create_string_buffer(lib.state_size)
+        self.params = lib.Params()
+        self.params.values[:] = np.asarray(params, float)
+        self.inp, self.out = lib.Input(), lib.Output()
+        rc = lib.lib.ctl_init(self.state, ctypes.byref(self.params))
+        if rc == -1:
+            raise CtlError("ctl_init: another controller in this process holds the OSQP workspaces")
+        if rc != 0:
+            raise CtlError(f"ctl_init failed ({rc}): a parameter is not finite")
+        self.open = True
+
+    def set_params(self, params: np.ndarray) -> None:
+        self.params.values[:] = np.asarray(params, float)
+
+    def reset(self) -> None:
+        self.lib.lib.ctl_reset(self.state)
+
+    def close(self) -> None:
+        if self.open:
+            self.lib.lib.ctl_release(self.state)
+            self.open = False
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    def step(self, q, dq, tau, wrench, t: float = 0.0) -> dict:
+        inp, out = self.inp, self.out
+        inp.t = t
+        inp.q[:], inp.dq[:], inp.tau[:] = (np.asarray(v, float) for v in (q, dq, tau))
+        w = np.asarray(wrench, float).reshape(2, 6)
+        inp.wrench[0][:], inp.wrench[1][:] = w[0], w[1]
+        self.lib.lib.ctl_step(self.state, ctypes.byref(self.params), ctypes.byref(inp), ctypes.byref(out))
+        return {
+            "y": np.array(out.y),
+            "q_cmd": np.array(out.q_cmd),
+            "dq_cmd": np.array(out.dq_cmd),
+            "internal_force_target": out.internal_force_target,
+            "internal_force": out.internal_force,
+            "tau_l_hat": np.array(out.tau_l_hat),
+            "tau_ext_hat": np.array(out.tau_ext_hat),
+            "priority_violation": out.priority_violation,
+            "status": out.status,
+            "bad_input_index": out.bad_input_index,
+            "qp_status": list(out.qp_status),
+            "qp_iter": list(out.qp_iter),
+        }
