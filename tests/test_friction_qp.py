@@ -23,8 +23,8 @@ def problem(walkerx, grasp_q, controller_functions):
     G, E, _, _ = grasp_matrices(ca.SX(p1), ca.SX(R1), ca.SX(p2), ca.SX(R2), ca.SX((p1 + p2) / 2))
     W_a = ca.SX.sym("W_a", 6)
     data = friction_qp.friction_qp_data(
-        G, E, W_a, spec.mu, spec.lam, spec.delta_y, spec.delta_z, spec.normal_force_max, spec.regularisation,
-        spec.cone_faces,
+        G, E, W_a, spec.mu, spec.lam, spec.delta_y, spec.delta_z, spec.normal_force_max, 0.0,
+        spec.regularisation, spec.cone_faces,
     )  # fmt: skip
     f = ca.Function("fqp", [W_a], list(data) + [E[0, :].T])
     solver = ExactQP("fqp", f.sparsity_out(0), f.sparsity_out(2))
@@ -47,7 +47,7 @@ def test_pure_vertical_load_needs_mg_over_2mu(problem):
     for mass in (0.4, 1.2, 1.4):
         w, status, squeeze, _ = solve(problem, _vertical(mass))
         assert status == QP["SOLVED"]
-        assert squeeze == pytest.approx(mass * G0 / (2 * spec.mu), rel=1e-6)
+        assert squeeze == pytest.approx(mass * G0 / (2 * spec.mu), rel=1e-5)  # eps |W|^2 shifts it ~1e-6
     assert solve(problem, _vertical(1.4))[2] == pytest.approx(45.78, abs=0.01)  # walker-reference.md
 
 

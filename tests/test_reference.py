@@ -29,21 +29,34 @@ def _u(f, q, dq=None, tau=None, wrench=None):
     )
 
 
-def _squeeze_wrench(F, mass):
-    """F/T readings (sensor frames = base axes at the grasp) of plates squeezing with F and
-    holding `mass` by friction: the box pushes each plate outwards and drags it down."""
-    w = np.zeros((6, 2))
-    w[0:3, 0] = [0, +F, -mass * 9.81 / 2]
-    w[0:3, 1] = [0, -F, -mass * 9.81 / 2]
-    return w
+@pytest.fixture(scope="module")
+def squeeze_wrench(walkerx, grasp_q):
+    """F/T readings at the grasp of plates squeezing with F [N] and holding `mass` [kg] by
+    friction: the box pushes each plate outwards (base +-y) and drags it down, through the
+    contact point; expressed at the sensor origin in sensor axes."""
+    placements = [
+        [np.array(v) for v in walkerx.frame[f](grasp_q)]
+        for f in ("left_ft", "left_contact", "right_ft", "right_contact")
+    ]
+
+    def wrench(F, mass):
+        w = np.zeros((6, 2))
+        for k, sign in enumerate((1.0, -1.0)):
+            (p_s, R_s), (p_c, _) = placements[2 * k], placements[2 * k + 1]
+            f = np.array([0.0, sign * F, -mass * 9.81 / 2])
+            m = np.cross(p_c.ravel() - p_s.ravel(), f)
+            w[:, k] = np.r_[R_s.T @ f, R_s.T @ m]
+        return w
+
+    return wrench
 
 
-def test_ticks_are_within_limits_and_keep_priority(ref, controller_functions, grasp_q):
+def test_ticks_are_within_limits_and_keep_priority(ref, controller_functions, grasp_q, squeeze_wrench):
     f = controller_functions
     x = ref.initial_state()
     q = grasp_q.copy()
     for k in range(20):
-        y, x_new, info = ref.step(_u(f, q, wrench=_squeeze_wrench(5.0 + k, 0.4)), x)
+        y, x_new, info = ref.step(_u(f, q, wrench=squeeze_wrench(5.0 + k, 0.4)), x)
         ys, xs = f.y.unpack(y), f.x.unpack(x_new)
         assert info["status"] == STATUS["OK"] and all(s == QP["SOLVED"] for s in info["qp_status"].values())
         assert np.all(ys["q_cmd"] >= f.q_min) and np.all(ys["q_cmd"] <= f.q_max)
@@ -54,7 +67,7 @@ def test_ticks_are_within_limits_and_keep_priority(ref, controller_functions, gr
         x = x_new
     # The squeeze target is the friction QP's answer: 0.4 kg at mu = 0.15.
     assert ys["internal_force_target"][0] == pytest.approx(0.4 * 9.81 / (2 * 0.15), rel=1e-3)
-    assert ys["internal_force"][0] == pytest.approx(24.0, rel=1e-6)  # sensor axes ~ base axes (q rounded)
+    assert ys["internal_force"][0] == pytest.approx(24.0, rel=1e-4)  # contact normal ~ base y (q rounded)
 
 
 @pytest.mark.parametrize(
@@ -79,21 +92,21 @@ def test_bad_sensor_value_holds_and_says_which(ref, controller_functions, grasp_
     assert np.array_equal(x2, x)  # nothing integrates on a bad tick
 
 
-def test_infeasible_load_keeps_the_last_target(ref, controller_functions, grasp_q):
+def test_infeasible_load_keeps_the_last_target(ref, controller_functions, grasp_q, squeeze_wrench):
     f = controller_functions
     x = ref.initial_state()
-    y, x, info = ref.step(_u(f, grasp_q, wrench=_squeeze_wrench(20.0, 1.0)), x)
+    y, x, info = ref.step(_u(f, grasp_q, wrench=squeeze_wrench(20.0, 1.0)), x)
     last = f.y.unpack(y)["internal_force_target"][0]
-    y, x, info = ref.step(_u(f, grasp_q, wrench=_squeeze_wrench(20.0, 5.0)), x)  # 5 kg: beyond 2 mu f_max
+    y, x, info = ref.step(_u(f, grasp_q, wrench=squeeze_wrench(20.0, 5.0)), x)  # 5 kg: beyond 2 mu f_max
     assert info["qp_status"]["friction"] == QP["INFEASIBLE"]
     assert info["status"] == STATUS["FRICTION_QP_INFEASIBLE"]
     assert f.y.unpack(y)["internal_force_target"][0] == last
 
 
-def test_constant_mode_targets_12_newton(walkerx, grasp_q):
+def test_constant_mode_targets_12_newton(walkerx, grasp_q, squeeze_wrench):
     f = build(constant_12n_spec(), walkerx)
     ref = ReferenceController(f)
-    y, _, info = ref.step(_u(f, grasp_q, wrench=_squeeze_wrench(5.0, 1.2)), ref.initial_state())
+    y, _, info = ref.step(_u(f, grasp_q, wrench=squeeze_wrench(5.0, 1.2)), ref.initial_state())
     assert f.y.unpack(y)["internal_force_target"][0] == 12.0
     assert info["qp_status"]["friction"] == QP["SKIPPED"]
     assert param_values(f.spec)["constant_mode"] == 1.0

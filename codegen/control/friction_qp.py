@@ -5,6 +5,8 @@ the object, so a push on the object has f_x <= 0). In OSQP form
     min 1/2 w^T P w + q^T w   s.t.  l <= A w <= u
     P = 2 (e e^T + eps I), e^T = row x of E-bar: the squared squeeze (E-bar W_c)_x^2 + eps |W_c|^2
     rows 0..5   G w = W_a (the measured total object wrench, so the load stays carried)
+    row 6       e^T w >= f_min: the least squeeze ever targeted (keeps contact with no load; it
+                also keeps the optimum off the degenerate vertex w = 0, where ADMM stalls)
     per contact, in contact axes (15 rows each):
       -f_max <= f_x <= 0                                  (9c), with the most a plate may push
       n_k . (f_y, f_z) + mu cos(pi/K) f_x <= 0, k < K      (9d) the K-face pyramid inscribed in the
@@ -26,7 +28,7 @@ ROWS_PER_CONTACT_EXTRA = 7  # normal (1) + torsion (2) + centre of pressure (4)
 
 
 def n_rows(cone_faces: int) -> int:
-    return 6 + 2 * (cone_faces + ROWS_PER_CONTACT_EXTRA)
+    return 7 + 2 * (cone_faces + ROWS_PER_CONTACT_EXTRA)
 
 
 def contact_rows(mu, lam, delta_y, delta_z, f_max, cone_faces: int):
@@ -60,13 +62,13 @@ def contact_rows(mu, lam, delta_y, delta_z, f_max, cone_faces: int):
     return ca.vertcat(*rows), ca.vertcat(*lo), ca.vertcat(*hi)
 
 
-def friction_qp_data(G, E, W_a, mu, lam, delta_y, delta_z, f_max, eps, cone_faces: int):
+def friction_qp_data(G, E, W_a, mu, lam, delta_y, delta_z, f_max, f_min, eps, cone_faces: int):
     """(P upper triangle 12x12, q 12, A, l, u) with a sparsity that does not depend on values."""
     e = E[0, :].T
     P = ca.sparsify(ca.triu(2 * (e @ e.T + eps * ca.SX.eye(12))))
     C, lo, hi = contact_rows(mu, lam, delta_y, delta_z, f_max, cone_faces)
     Z = ca.SX(C.shape[0], 6)  # structural zeros: each contact's rows touch its own wrench only
-    A = ca.sparsify(ca.vertcat(G, ca.horzcat(C, Z), ca.horzcat(Z, C)))
-    l = ca.vertcat(W_a, lo, lo)
-    u = ca.vertcat(W_a, hi, hi)
+    A = ca.sparsify(ca.vertcat(G, e.T, ca.horzcat(C, Z), ca.horzcat(Z, C)))
+    l = ca.vertcat(W_a, f_min, lo, lo)
+    u = ca.vertcat(W_a, ca.inf, hi, hi)
     return P, ca.SX.zeros(12, 1), A, l, u

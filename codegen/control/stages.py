@@ -171,7 +171,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     b_m, b_M = hqp.velocity_bounds(q, q_ref, q_min, q_max, v_max, ip["max_command_lead"], dt)
     fqp = friction_qp.friction_qp_data(
         G, E, W_a, ip["mu"], ip["lam"], ip["delta_y"], ip["delta_z"], ip["normal_force_max"],
-        ip["regularisation"], spec.cone_faces,
+        ip["internal_force_min"], ip["regularisation"], spec.cone_faces,
     )  # fmt: skip
     c1 = C1.pack(
         {

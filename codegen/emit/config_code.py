@@ -90,7 +90,7 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
             f"#define CTL_QP_{key}_P_NNZ {s['P'].nnz()}",
             f"#define CTL_QP_{key}_A_NNZ {s['A'].nnz()}",
         ]
-    h += [f"#define CTL_QP_ITER_LIMIT {SETTINGS['max_iter']}", ""]
+    h += [f"#define CTL_QP_{qp.upper()}_ITER_LIMIT {SETTINGS[qp]['max_iter']}" for qp in QP_NAMES] + [""]
     h += ["/* Controller status: worse conditions have larger values; a tick reports the worst. */", "typedef enum {"]
     h += [f"  CTL_{n} = {k}," for k, (n, _) in enumerate(CONTROLLER_STATUS)]
     h += ["  CTL_STATUS_COUNT", "} CtlStatus;", "", "typedef enum {"]

@@ -15,17 +15,24 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-# Chosen from measurements on the golden sequence (see bench/ and the issue notes).
-SETTINGS = {
-    "eps_abs": 1e-7,
-    "eps_rel": 1e-7,
-    "max_iter": 400,
+# Chosen from measurements on the closed-loop sequences (see the codegen issue's note):
+# the friction QP (Newtons, a vertex optimum) is what ADMM finds hard: at 1e-5 it solved every
+# tick of the optimized run, median 20 / p99 330 / max 1660 iterations, squeeze within 5e-4 N
+# at p99; the HQP levels converge in 15-45 iterations at 1e-7 (error 1e-7 rad/s, priority
+# violation below 1e-7).
+_COMMON = {
     "warm_starting": True,
     "polishing": False,
     "check_termination": 5,
     "adaptive_rho": True,
     "adaptive_rho_interval": 25,
+    "rho": 0.1,
     "verbose": False,
+}
+SETTINGS = {
+    "friction": {**_COMMON, "eps_abs": 1e-5, "eps_rel": 1e-5, "max_iter": 4000},
+    "level1": {**_COMMON, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 400},
+    "level2": {**_COMMON, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 400},
 }
 PREFIXES = {"friction": "friction_", "level1": "level1_", "level2": "level2_"}
 
@@ -56,10 +63,10 @@ def placeholder_problem(shape: QPShape):
     return P, np.zeros(shape.n), A, -np.ones(shape.m), np.ones(shape.m)
 
 
-def generate_workspace(shape: QPShape, folder: Path, settings: dict = SETTINGS) -> list[Path]:
+def generate_workspace(shape: QPShape, folder: Path) -> list[Path]:
     P, q, A, l, u = placeholder_problem(shape)
     solver = osqp.OSQP()
-    solver.setup(P, q, A, l, u, **settings)
+    solver.setup(P, q, A, l, u, **SETTINGS[shape.name])
     prefix = PREFIXES[shape.name]
     solver.codegen(
         str(folder), parameters="matrices", prefix=prefix, include_codegen_src=False, extension_name=None,

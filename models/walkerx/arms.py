@@ -17,8 +17,11 @@ SHOULDER_HALF_WIDTH = 0.20  # [m]
 UPPER_ARM = 0.22  # shoulder to elbow [m]
 FOREARM = 0.20  # elbow to wrist point [m]
 J5_FROM_ELBOW = 0.06  # forearm-yaw joint along the forearm [m]
-FT_FROM_WRIST = 0.03  # F/T sensor frame below the wrist point [m]
-PLATE_FROM_WRIST = 0.08  # plate centre below the wrist point [m]
+# The plate hangs beside the wrist on a bracket, its contact face WRIST_TO_FACE from the wrist
+# point towards the box: the squeeze then runs through the wrist point (where j5-j7 meet) and
+# along the elbow axis, so it loads only the shoulder; the F/T sensor sits on the bracket.
+FT_FROM_WRIST = 0.03  # F/T sensor frame from the wrist point towards the box [m]
+WRIST_TO_FACE = 0.08  # contact face from the wrist point towards the box [m]
 PLATE_SIZE = (0.08, 0.012, 0.10)  # plate x (contact y), thickness (contact x), z (contact z) [m]
 
 # Walker (2019/2020) right-arm ranges [rad]; j6 from the paper's Fig. 7 (upper limit 0.8).
@@ -106,7 +109,8 @@ def _arm(side: str) -> tuple[list[Link], list[Joint]]:
         (Geom("cylinder", (FT_RADIUS, FT_LENGTH), (0.0, 0.0, 0.0), (0.2, 0.2, 0.2, 1.0)),),
         (f"{side}_ft",),
     )
-    joints.append(Joint(f"{side}_ft_joint", "fixed", parent, ft.name, (0.0, 0.0, -FT_FROM_WRIST)))
+    inward = -sign  # towards the box in the zero configuration (the arm's own -y mirror)
+    joints.append(Joint(f"{side}_ft_joint", "fixed", parent, ft.name, (0.0, inward * FT_FROM_WRIST, 0.0)))
     plate = Link(
         f"{side}_plate",
         PLATE_MASS,
@@ -115,7 +119,13 @@ def _arm(side: str) -> tuple[list[Link], list[Joint]]:
         (Geom("box", PLATE_SIZE, (0.0, 0.0, 0.0), PLATE_COLOR),),
     )
     joints.append(
-        Joint(f"{side}_plate_joint", "fixed", ft.name, plate.name, (0.0, 0.0, FT_FROM_WRIST - PLATE_FROM_WRIST))
+        Joint(
+            f"{side}_plate_joint",
+            "fixed",
+            ft.name,
+            plate.name,
+            (0.0, inward * (WRIST_TO_FACE - FT_FROM_WRIST - PLATE_SIZE[1] / 2), 0.0),
+        )
     )
     # The contact frame: centre of the face towards the box, x normal to it pointing out of
     # the box into the plate, so the plate pushes the box along -x (the paper's (9c)).

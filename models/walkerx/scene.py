@@ -21,13 +21,27 @@ TIMESTEP = 0.0005  # physics step [s]; the controller runs at 1 ms
 TRUE_MU = 0.2  # sliding friction plate-box
 TRUE_LAMBDA = 0.0133  # torsional friction [m]
 ROLLING = min(arms.PLATE_SIZE[0], arms.PLATE_SIZE[2]) / 2  # [m], the smaller CoP half-side
-PAD_RADIUS = 1.0  # [m]; large, so the contact point stays near the face centre
+# [m] small: the contact point is the projection of the sphere's centre onto the box face, so
+# it walks PAD_RADIUS * tilt when the plate tilts; 1 cm keeps it within 1 mm of the centre.
+PAD_RADIUS = 0.01
 CONTACT_SOLREF = (0.005, 1.0)
 CONTACT_SOLIMP = (0.95, 0.99, 0.001)
 # Position servos [N m/rad], [N m s/rad]: stiff and well damped on the reflected inertias.
 SERVO_KP = [600.0, 600.0, 300.0, 300.0, 40.0, 40.0, 40.0]
 SERVO_KV = [20.0, 20.0, 10.0, 10.0, 1.2, 1.2, 1.2]
 FLOOR_Z = -1.0  # [m] below the torso origin
+# Loads stacked on the box by the load scenarios (real bodies with free joints). They start
+# parked on the floor out of the robot's reach; sim/disturbances.py sets each one down on the
+# top of the box (the 200 g one on the 800 g one) at its scheduled time.
+LOADS = (  # name, mass [kg], full size x, y, z [m], parked position [m]
+    ("load_800g", 0.8, (0.12, 0.20, 0.05), (0.9, 0.5, FLOOR_Z + 0.025)),
+    ("load_200g", 0.2, (0.10, 0.16, 0.03), (0.9, -0.5, FLOOR_Z + 0.015)),
+)
+LOAD_FRICTION = 1.0  # load-box and load-load (the box geom keeps MuJoCo's default 1)
+LOAD_SOLREF = (0.005, 1.0)
+# The hand-over: a weld of the box to the world, active in the keyframe, that holds the box in
+# place while the plates build up their squeeze; the simulator releases it (a person letting go).
+SUPPORT = "object_support"
 
 
 def _attach(link: str) -> list[str]:
@@ -71,7 +85,22 @@ def scene_xml(
         f'      <geom name="object_geom" type="box" size="{nums(half)}" mass="0" rgba="0.8 0.6 0.3 1"/>',
         '      <site name="object" pos="0 0 0" size="0.01"/>',
         "    </body>",
+    ]
+    for name, mass, size, parked in LOADS:
+        Il = box_inertia(mass, *size)
+        out += [
+            f'    <body name="{name}" pos="{nums(parked)}">',
+            f'      <freejoint name="{name}_free"/>',
+            f'      <inertial pos="0 0 0" mass="{num(mass)}" diaginertia="{nums((Il[0][0], Il[1][1], Il[2][2]))}"/>',
+            f'      <geom name="{name}_geom" type="box" size="{nums(np.asarray(size) / 2)}" mass="0"'
+            f' friction="{num(LOAD_FRICTION)} 0.005 0.0001" solref="{nums(LOAD_SOLREF)}" rgba="0.3 0.5 0.8 1"/>',
+            "    </body>",
+        ]
+    out += [
         "  </worldbody>",
+        "  <equality>",
+        f'    <weld name="{SUPPORT}" body1="object" active="true" solref="0.002 1"/>',
+        "  </equality>",
         "  <contact>",
     ]
     for side in ("left", "right"):
@@ -97,12 +126,15 @@ def scene_xml(
         out.append(f'    <jointvel name="{name}_dq" joint="{name}"/>')
     for name in joint_names:
         out.append(f'    <jointactuatorfrc name="{name}_tau" joint="{name}"/>')
+    qpos = list(q_grasp) + list(box_pos) + list(box_quat)
+    for _, _, _, pos in LOADS:
+        qpos += list(pos) + [1.0, 0.0, 0.0, 0.0]  # parked, upright
     out += [
         '    <framepos name="object_pos" objtype="site" objname="object"/>',
         '    <framequat name="object_quat" objtype="site" objname="object"/>',
         "  </sensor>",
         "  <keyframe>",
-        f'    <key name="grasp" qpos="{nums(list(q_grasp) + list(box_pos) + list(box_quat))}" ctrl="{nums(q_grasp)}"/>',
+        f'    <key name="grasp" qpos="{nums(qpos)}" ctrl="{nums(q_grasp)}"/>',
         "  </keyframe>",
         "</mujoco>",
     ]

@@ -273,12 +273,12 @@
   <joint name="left_ft_joint" type="fixed">
     <parent link="left_link7"/>
     <child link="left_ft"/>
-    <origin xyz="0 0 -0.03" rpy="0 0 0"/>
+    <origin xyz="0 -0.03 0" rpy="0 0 0"/>
   </joint>
   <joint name="left_plate_joint" type="fixed">
     <parent link="left_ft"/>
     <child link="left_plate"/>
-    <origin xyz="0 0 -0.05" rpy="0 0 0"/>
+    <origin xyz="0 -0.044000000000000004 0" rpy="0 0 0"/>
   </joint>
   <joint name="left_contact_joint" type="fixed">
     <parent link="left_plate"/>
@@ -344,12 +344,12 @@
   <joint name="right_ft_joint" type="fixed">
     <parent link="right_link7"/>
     <child link="right_ft"/>
-    <origin xyz="0 0 -0.03" rpy="0 0 0"/>
+    <origin xyz="0 0.03 0" rpy="0 0 0"/>
   </joint>
   <joint name="right_plate_joint" type="fixed">
     <parent link="right_ft"/>
     <child link="right_plate"/>
-    <origin xyz="0 0 -0.05" rpy="0 0 0"/>
+    <origin xyz="0 0.044000000000000004 0" rpy="0 0 0"/>
   </joint>
   <joint name="right_contact_joint" type="fixed">
     <parent link="right_plate"/>

@@ -37,14 +37,14 @@
                     <joint name="left_j7" type="hinge" axis="0 1.0 0" range="-0.87 0.87" damping="0.05" frictionloss="0.03" armature="0.01" actuatorgravcomp="true"/>
                     <inertial pos="0 0 -0.01" mass="0.056" fullinertia="7.4666666666666675e-06 7.4666666666666675e-06 1.1200000000000001e-05 0 0 0"/>
                     <geom name="left_link7_geom0" type="cylinder" size="0.02 0.01" pos="0 0 -0.01" rgba="0.75 0.75 0.78 1.0" contype="0" conaffinity="0" mass="0" group="1"/>
-                    <body name="left_ft" pos="0 0 -0.03" gravcomp="1">
+                    <body name="left_ft" pos="0 -0.03 0" gravcomp="1">
                       <inertial pos="0 0 0" mass="0.245" fullinertia="8.319791666666668e-05 8.319791666666668e-05 0.00015006250000000002 0 0 0"/>
                       <geom name="left_ft_geom0" type="cylinder" size="0.035 0.01" pos="0 0 0" rgba="0.2 0.2 0.2 1.0" contype="0" conaffinity="0" mass="0" group="1"/>
                       <site name="left_ft" pos="0 0 0" size="0.005"/>
-                      <body name="left_plate" pos="0 0 -0.05" gravcomp="1">
+                      <body name="left_plate" pos="0 -0.044000000000000004 0" gravcomp="1">
                         <inertial pos="0 0 0" mass="0.28" fullinertia="0.0002366933333333334 0.00038266666666666673 0.00015269333333333337 0 0 0"/>
                         <geom name="left_plate_geom0" type="box" size="0.04 0.006 0.05" pos="0 0 0" rgba="0.25 0.3 0.35 1.0" contype="0" conaffinity="0" mass="0" group="1"/>
-                        <geom name="left_pad" type="sphere" size="1.0" pos="0 0.994 0" contype="0" conaffinity="0" mass="0" group="3" rgba="0 0 0 0"/>
+                        <geom name="left_pad" type="sphere" size="0.01" pos="0 0.004 0" contype="0" conaffinity="0" mass="0" group="3" rgba="0 0 0 0"/>
                         <site name="left_contact" pos="0 -0.006 0" quat="0.7071067811865476 0 0 0.7071067811865475" size="0.005"/>
                       </body>
                     </body>
@@ -83,14 +83,14 @@
                     <joint name="right_j7" type="hinge" axis="0 1.0 0" range="-0.87 0.87" damping="0.05" frictionloss="0.03" armature="0.01" actuatorgravcomp="true"/>
                     <inertial pos="0 0 -0.01" mass="0.056" fullinertia="7.4666666666666675e-06 7.4666666666666675e-06 1.1200000000000001e-05 0 0 0"/>
                     <geom name="right_link7_geom0" type="cylinder" size="0.02 0.01" pos="0 0 -0.01" rgba="0.75 0.75 0.78 1.0" contype="0" conaffinity="0" mass="0" group="1"/>
-                    <body name="right_ft" pos="0 0 -0.03" gravcomp="1">
+                    <body name="right_ft" pos="0 0.03 0" gravcomp="1">
                       <inertial pos="0 0 0" mass="0.245" fullinertia="8.319791666666668e-05 8.319791666666668e-05 0.00015006250000000002 0 0 0"/>
                       <geom name="right_ft_geom0" type="cylinder" size="0.035 0.01" pos="0 0 0" rgba="0.2 0.2 0.2 1.0" contype="0" conaffinity="0" mass="0" group="1"/>
                       <site name="right_ft" pos="0 0 0" size="0.005"/>
-                      <body name="right_plate" pos="0 0 -0.05" gravcomp="1">
+                      <body name="right_plate" pos="0 0.044000000000000004 0" gravcomp="1">
                         <inertial pos="0 0 0" mass="0.28" fullinertia="0.0002366933333333334 0.00038266666666666673 0.00015269333333333337 0 0 0"/>
                         <geom name="right_plate_geom0" type="box" size="0.04 0.006 0.05" pos="0 0 0" rgba="0.25 0.3 0.35 1.0" contype="0" conaffinity="0" mass="0" group="1"/>
-                        <geom name="right_pad" type="sphere" size="1.0" pos="0 -0.994 0" contype="0" conaffinity="0" mass="0" group="3" rgba="0 0 0 0"/>
+                        <geom name="right_pad" type="sphere" size="0.01" pos="0 -0.004 0" contype="0" conaffinity="0" mass="0" group="3" rgba="0 0 0 0"/>
                         <site name="right_contact" pos="0 0.006 0" quat="0.7071067811865476 0 0 -0.7071067811865475" size="0.005"/>
                       </body>
                     </body>
@@ -108,7 +108,20 @@
       <geom name="object_geom" type="box" size="0.075 0.14 0.075" mass="0" rgba="0.8 0.6 0.3 1"/>
       <site name="object" pos="0 0 0" size="0.01"/>
     </body>
+    <body name="load_800g" pos="0.9 0.5 -0.975">
+      <freejoint name="load_800g_free"/>
+      <inertial pos="0 0 0" mass="0.8" diaginertia="0.002833333333333334 0.0011266666666666667 0.003626666666666667"/>
+      <geom name="load_800g_geom" type="box" size="0.06 0.1 0.025" mass="0" friction="1.0 0.005 0.0001" solref="0.005 1.0" rgba="0.3 0.5 0.8 1"/>
+    </body>
+    <body name="load_200g" pos="0.9 -0.5 -0.985">
+      <freejoint name="load_200g_free"/>
+      <inertial pos="0 0 0" mass="0.2" diaginertia="0.00044166666666666676 0.0001816666666666667 0.0005933333333333334"/>
+      <geom name="load_200g_geom" type="box" size="0.05 0.08 0.015" mass="0" friction="1.0 0.005 0.0001" solref="0.005 1.0" rgba="0.3 0.5 0.8 1"/>
+    </body>
   </worldbody>
+  <equality>
+    <weld name="object_support" body1="object" active="true" solref="0.002 1"/>
+  </equality>
   <contact>
     <pair name="left_grip" geom1="left_pad" geom2="object_geom" condim="6" friction="0.2 0.2 0.0133 0.04 0.04" solref="0.005 1.0" solimp="0.95 0.99 0.001"/>
     <pair name="right_grip" geom1="right_pad" geom2="object_geom" condim="6" friction="0.2 0.2 0.0133 0.04 0.04" solref="0.005 1.0" solimp="0.95 0.99 0.001"/>
@@ -180,6 +193,6 @@
     <framequat name="object_quat" objtype="site" objname="object"/>
   </sensor>
   <keyframe>
-    <key name="grasp" qpos="-0.128419 -0.001853 -0.271367 -1.537654 0.007297 0.271277 0.094533 -0.128419 0.00185 0.27137 -1.537654 -0.007301 -0.27128 0.094533 0.3 0 -0.2 1.0 0 0 0" ctrl="-0.128419 -0.001853 -0.271367 -1.537654 0.007297 0.271277 0.094533 -0.128419 0.00185 0.27137 -1.537654 -0.007301 -0.27128 0.094533"/>
+    <key name="grasp" qpos="-0.477798 0.13117 -0.122318 -1.073248 0.173708 0.043888 -0.031616 -0.477798 -0.13117 0.122318 -1.073248 -0.173708 -0.043888 -0.031616 0.3 0 -0.2 1.0 0 0 0 0.9 0.5 -0.975 1.0 0 0 0 0.9 -0.5 -0.985 1.0 0 0 0" ctrl="-0.477798 0.13117 -0.122318 -1.073248 0.173708 0.043888 -0.031616 -0.477798 -0.13117 0.122318 -1.073248 -0.173708 -0.043888 -0.031616"/>
   </keyframe>
 </mujoco>

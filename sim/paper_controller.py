@@ -1,0 +1,107 @@
+"""The paper's controller as sim backends: `reference` (Python, qpOASES) and `c` (the generated C
+through the shared library). Both take the scenario's controller settings as tunable parameters,
+so the one generated C serves every scenario.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from codegen.control.reference import ReferenceController
+from codegen.control.signals import param_values
+from codegen.control.stages import build
+from codegen.control.status import message
+from codegen.robot.functions import load
+from models.walkerx.controller import controller_spec
+from sim.controller import ControllerCommand, SensorReading
+
+
+def spec_for(scenario):
+    s = scenario.controller
+    return controller_spec(
+        internal_force_mode=s.internal_force, constant_internal_force=s.internal_force_n, mu=s.mu, lam=s.lam
+    )
+
+
+class _Backend:
+    """Shared glue: SensorReading -> flat input, flat output -> ControllerCommand."""
+
+    def __init__(self, functions):
+        self.f = functions
+        self.step_times: list[float] = []
+
+    def _u(self, r: SensorReading) -> np.ndarray:
+        return self.f.u.pack_numeric({"q": r.q, "dq": r.dq, "tau": r.tau, "wrench": np.asarray(r.wrench).T})
+
+    def _command(self, y: np.ndarray, status: int, qp_failures: int) -> ControllerCommand:
+        ys = self.f.y.unpack(y)
+        return ControllerCommand(
+            q_cmd=ys["q_cmd"].copy(),
+            dq_cmd=ys["dq_cmd"].copy(),
+            internal_force_target=float(ys["internal_force_target"][0]),
+            internal_force=float(ys["internal_force"][0]),
+            tau_l_hat=ys["tau_l_hat"].copy(),
+            status=int(status),
+            status_message=message(int(status)),
+            qp_failures=int(qp_failures),
+        )
+
+
+class ReferenceBackend(_Backend):
+    name = "reference"
+
+    def __init__(self, spec):
+        super().__init__(build(spec, load(spec.robot)))
+        self.ctl = ReferenceController(self.f)
+        self.x = self.ctl.initial_state()
+        self.last_info: dict = {}
+
+    def reset(self, reading: SensorReading) -> None:
+        self.x = self.ctl.initial_state()
+
+    def step(self, reading: SensorReading) -> ControllerCommand:
+        t0 = time.perf_counter()
+        y, self.x, info = self.ctl.step(self._u(reading), self.x)
+        self.step_times.append(time.perf_counter() - t0)
+        self.last_info = info
+        failures = sum(1 for s in info["qp_status"].values() if s not in (0, 4))
+        return self._command(y, info["status"], failures)
+
+
+class CBackend(_Backend):
+    name = "c"
+
+    def __init__(self, spec):
+        from sim.ctl_library import CtlLibrary
+
+        super().__init__(build(spec, load(spec.robot)))
+        self.lib = CtlLibrary()
+        if self.lib.manifest["dimensions"]["np"] != self.f.p.size:
+            raise RuntimeError("generated/ does not match the spec's parameter layout: run make generate lib")
+        self.ctl = self.lib.controller(self.f.p.pack_numeric(param_values(spec)))
+        self.last: dict = {}
+
+    def reset(self, reading: SensorReading) -> None:
+        self.ctl.reset()
+
+    def step(self, reading: SensorReading) -> ControllerCommand:
+        w = np.asarray(reading.wrench)
+        t0 = time.perf_counter()
+        out = self.ctl.step(reading.q, reading.dq, reading.tau, w, reading.t)
+        self.step_times.append(time.perf_counter() - t0)
+        self.last = out
+        failures = sum(1 for s in out["qp_status"] if s not in (0, 4))
+        return self._command(out["y"], out["status"], failures)
+
+    def close(self) -> None:
+        self.ctl.close()
+
+
+def make_reference(scenario) -> ReferenceBackend:
+    return ReferenceBackend(spec_for(scenario))
+
+
+def make_c(scenario) -> CBackend:
+    return CBackend(spec_for(scenario))

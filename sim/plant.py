@@ -1,0 +1,89 @@
+"""The MuJoCo plant: the WalkerX scene stepped at its 0.5 ms physics step under a 1 ms controller.
+
+One `Plant.tick(q_cmd)` is one controller period: ctrl = q_cmd (MuJoCo clamps it to the
+joint ranges, as the servo does), then as many physics steps as fit in the period; before
+each physics step a hook (the disturbance schedule) may set external forces for that instant.
+
+Timing of the readings: MuJoCo evaluates sensors and contacts at the start of a physics step,
+so after a tick `data.sensordata`, `data.contact` and the site poses describe the state one
+physics step (0.5 ms) before the tick's end. The simulator reads them as they are: the robot's
+sensors have 0.5 ms of latency, and every logged quantity comes from that same evaluation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from sim.controller import JOINTS
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENE = ROOT / "models" / "walkerx" / "walkerx_scene.xml"
+URDF = ROOT / "models" / "walkerx" / "walkerx.urdf"
+KEYFRAME = "grasp"
+SUPPORT = "object_support"  # the hand-over weld that holds the box until it is released
+CONTROL_DT = 0.001  # [s]
+
+
+class PlantError(RuntimeError):
+    """The scene does not fit the simulator (missing names, incompatible time steps)."""
+
+
+class Plant:
+    """MuJoCo model + data of the scene, stepped one controller period at a time.
+
+    model, data: MuJoCo's. control_dt [s]; n_sub: physics steps per controller period.
+    qadr, dofadr: (14,) qpos/qvel addresses of the arm joints (controller order).
+    """
+
+    def __init__(self, scene: Path = SCENE, control_dt: float = CONTROL_DT):
+        self.model = mujoco.MjModel.from_xml_path(str(scene))
+        self.data = mujoco.MjData(self.model)
+        h = self.model.opt.timestep
+        n_sub = round(control_dt / h)
+        if n_sub < 1 or abs(n_sub * h - control_dt) > 1e-12:
+            raise PlantError(f"physics step {h} s must divide the controller period {control_dt} s")
+        self.control_dt, self.n_sub = control_dt, n_sub
+        try:
+            joints = [self.model.joint(n) for n in JOINTS]
+            self.actuators = np.array([self.model.actuator(n).id for n in JOINTS])
+            self.key = self.model.key(KEYFRAME).id
+            self.support = self.model.eq(SUPPORT).id
+            self.box = self.model.body("object").id
+        except KeyError as exc:
+            raise PlantError(f"{scene.name}: {exc}") from exc
+        self.qadr = np.array([self.model.jnt_qposadr[j.id] for j in joints])
+        self.dofadr = np.array([self.model.jnt_dofadr[j.id] for j in joints])
+        self.ticks = 0
+
+    @property
+    def t(self) -> float:
+        """Time of the controller tick [s] (exact multiple of control_dt)."""
+        return self.ticks * self.control_dt
+
+    def reset(self) -> None:
+        """Keyframe `grasp`: plates on the box faces, servos at the grasp, box on its support weld."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.key)
+        self.data.xfrc_applied[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        self.ticks = 0
+
+    def tick(self, q_cmd: np.ndarray, before_step: Callable[[mujoco.MjData, float], None] | None = None) -> None:
+        """One controller period with servo command q_cmd (14,) [rad]; before_step(data, t) runs
+        before each physics step at its time t [s]."""
+        q_cmd = np.asarray(q_cmd, dtype=float)
+        if q_cmd.shape != (len(JOINTS),) or not np.all(np.isfinite(q_cmd)):
+            raise ValueError(f"q_cmd must be 14 finite joint positions, got {q_cmd!r}")
+        self.data.ctrl[self.actuators] = q_cmd
+        t0 = self.t
+        for k in range(self.n_sub):
+            if before_step is not None:
+                before_step(self.data, t0 + k * self.model.opt.timestep)
+            mujoco.mj_step(self.model, self.data)
+        self.ticks += 1
+
+    def box_supported(self) -> bool:
+        return bool(self.data.eq_active[self.support])

@@ -1,0 +1,242 @@
+"""The six acceptance scenarios of DESIGN.md, with their schedules and durations.
+
+Every scenario starts the same way (the initial grasp): the plates start on the box faces
+with no squeeze and the box on its hand-over weld; the controller builds up its squeeze over
+`SQUEEZE` s; the box is released and its weight fades in over `HANDOVER_RAMP` s; the grip then
+settles until `FIRST_EVENT`, before any load or disturbance comes.
+
+| name | what happens |
+| --- | --- |
+| constant-12n | W*_r,dx fixed at 12 N; 800 g stacked at 3 s, 200 g at 6 s (expected: slips after 800 g) |
+| optimized | same loads, W*_r,dx from the friction QP (expected: holds through 1.4 kg) |
+| push-box | 5 N push and pull on the box along z, x, y in turn (box follows, tau_l_hat small) |
+| push-arm | 20 N pulls up and down on the forearms and upper arms (box still, tau_l_hat large) |
+| push-both | box pushes and arm pulls at the same time |
+| joint-limit | 80 N outward pull on the left elbow, along the arm's self-motion that raises left_j6 |
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from sim.disturbances import Handover, LoadPlacement, Pulse, Push, Schedule
+
+SQUEEZE = 1.0  # [s] squeeze build-up, box on its weld
+HANDOVER_RAMP = 0.5  # [s] the box's weight fades in after the release
+FIRST_EVENT = 2.0  # [s] no load or disturbance before this
+HANDOVER = Handover(release=SQUEEZE, ramp=HANDOVER_RAMP)
+HOLD_FROM = HANDOVER.end  # the box hangs on the grip alone from here
+
+
+class UnknownScenarioError(ValueError):
+    """No scenario of that name; the message lists the known ones."""
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """What a scenario asks of the controller (every backend reads these).
+
+    internal_force: 'optimized' (W*_r,dx from the friction QP (9)) or 'constant'.
+    internal_force_n: the constant W*_r,dx [N] when internal_force == 'constant'.
+    mu, lam: the friction coefficients the controller assumes (safe values; the true ones in the
+    scene are 0.2 and 0.0133 m). squeeze_s: time over which the squeeze is to build up [s].
+    """
+
+    internal_force: str = "optimized"
+    internal_force_n: float = 12.0
+    mu: float = 0.15
+    lam: float = 0.01
+    squeeze_s: float = SQUEEZE
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A named interval of the run [start, end) [s]; the metrics report per phase."""
+
+    name: str
+    start: float
+    end: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    duration: float  # [s]
+    schedule: Schedule
+    phases: tuple[Phase, ...]
+    figure: str  # 'fig3', 'fig5' or 'fig7': the plot style of this scenario
+    controller: ControllerSettings = field(default_factory=ControllerSettings)
+
+
+def _start_phases(first_event: float = FIRST_EVENT) -> tuple[Phase, ...]:
+    return (
+        Phase("squeeze", 0.0, SQUEEZE),
+        Phase("handover", SQUEEZE, HOLD_FROM),
+        Phase("settle", HOLD_FROM, first_event),
+    )
+
+
+# Load stacking: 800 g at 3 s, then 200 g on top of it at 6 s.
+LOAD_800_AT, LOAD_200_AT, LOAD_END = 3.0, 6.0, 9.0
+
+
+def _loads(name: str, description: str, settings: ControllerSettings) -> Scenario:
+    schedule = Schedule(
+        HANDOVER,
+        loads=(
+            LoadPlacement("load_800g", "object", LOAD_800_AT),
+            LoadPlacement("load_200g", "load_800g", LOAD_200_AT),
+        ),
+    )
+    phases = (
+        Phase("squeeze", 0.0, SQUEEZE),
+        Phase("handover", SQUEEZE, HOLD_FROM),
+        Phase("box_0.4kg", HOLD_FROM, LOAD_800_AT),
+        Phase("box_1.2kg", LOAD_800_AT, LOAD_200_AT),
+        Phase("box_1.4kg", LOAD_200_AT, LOAD_END),
+    )
+    return Scenario(name, description, LOAD_END, schedule, phases, "fig3", settings)
+
+
+def _pulses(start: float, n: int, ramp: float, hold: float, gap: float) -> list[Pulse]:
+    out, t = [], start
+    for _ in range(n):
+        p = Pulse(t, ramp, hold)
+        out.append(p)
+        t = p.end + gap
+    return out
+
+
+BOX_PUSH_N = 5.0  # [N]
+ARM_PUSH_N = 20.0  # [N]
+
+
+def _box_pushes(pulses: list[Pulse], axes: str) -> list[Push]:
+    """One pulse per entry of `axes` ('z', 'x', 'y', '-z', ...), on the box centre."""
+    out = []
+    for pulse, ax in zip(pulses, axes.split()):
+        sign = -1.0 if ax.startswith("-") else 1.0
+        w = [0.0] * 6
+        w["xyz".index(ax[-1])] = sign * BOX_PUSH_N
+        out.append(Push("object", tuple(w), pulse, "box", label=f"box {ax}"))
+    return out
+
+
+# Arm pulls (Fig. 4b: "pull the robot arms up and down"): forearm (link 5) and upper arm (link 3).
+_ARM_CASES = (
+    ("left_link5", 1.0, "left forearm up"),
+    ("left_link5", -1.0, "left forearm down"),
+    ("right_link5", 1.0, "right forearm up"),
+    ("right_link5", -1.0, "right forearm down"),
+    ("left_link3", 1.0, "left upper arm up"),
+    ("right_link3", -1.0, "right upper arm down"),
+)
+
+
+def _arm_pushes(pulses: list[Pulse], cases=_ARM_CASES) -> list[Push]:
+    return [
+        Push(body, (0.0, 0.0, sign * ARM_PUSH_N, 0.0, 0.0, 0.0), pulse, "arm", label=label)
+        for pulse, (body, sign, label) in zip(pulses, cases)
+    ]
+
+
+def _push_box() -> Scenario:
+    pulses = _pulses(FIRST_EVENT, 6, 0.2, 0.5, 0.3)
+    pushes = _box_pushes(pulses, "z -z x -x y -y")
+    end = pulses[-1].end + 1.0
+    phases = _start_phases() + tuple(
+        Phase(f"push_{ax}", pulses[2 * i].start, pulses[2 * i + 1].end) for i, ax in enumerate("zxy")
+    )
+    return Scenario(
+        "push-box",
+        "5 N push and pull on the box along z, x, y (box follows, tau_l_hat small)",
+        end,
+        Schedule(HANDOVER, pushes=tuple(pushes)),
+        phases,
+        "fig5",
+    )
+
+
+def _push_arm() -> Scenario:
+    pulses = _pulses(FIRST_EVENT, 6, 0.3, 0.6, 0.3)
+    pushes = _arm_pushes(pulses)
+    end = pulses[-1].end + 1.0
+    phases = _start_phases() + (Phase("arm_pushes", pulses[0].start, pulses[-1].end),)
+    return Scenario(
+        "push-arm",
+        "20 N pulls up and down on forearms and upper arms (box still, tau_l_hat large)",
+        end,
+        Schedule(HANDOVER, pushes=tuple(pushes)),
+        phases,
+        "fig5",
+    )
+
+
+def _push_both() -> Scenario:
+    pulses = _pulses(FIRST_EVENT, 3, 0.3, 0.9, 0.5)
+    arm = _arm_pushes(pulses, (_ARM_CASES[0], _ARM_CASES[3], _ARM_CASES[4]))
+    # The box pushes start 0.25 s after the arm pulls and end 0.25 s before them.
+    box = _box_pushes([Pulse(p.start + 0.25, p.ramp, p.hold - 0.5) for p in pulses], "z x y")
+    end = pulses[-1].end + 1.0
+    phases = _start_phases() + (Phase("both_pushes", pulses[0].start, pulses[-1].end),)
+    return Scenario(
+        "push-both",
+        "box pushes (z, x, y) and arm pulls at the same time (each responds separately)",
+        end,
+        Schedule(HANDOVER, pushes=tuple(arm + box)),
+        phases,
+        "fig5",
+    )
+
+
+JOINT_LIMIT_PUSH_N = 80.0  # [N]
+
+
+def _joint_limit() -> Scenario:
+    # An outward pull (+y) on the left forearm at the elbow (link 4). The left arm is redundant:
+    # its self-motion at the grasp that raises left_j6 swings the elbow outwards (0.063 m of
+    # elbow travel along +y per rad of self-motion, of which 0.37 rad in left_j6), so the pull
+    # projects 5 N m onto it and joint compliance in the null space of the clamp would carry
+    # left_j6 from 0.04 rad at the grasp past its 0.8 rad limit unless the limit is enforced
+    # (tests/test_sim_scenarios.py checks the direction on the current model).
+    pulse = Pulse(FIRST_EVENT, 2.0, 5.0)
+    push = Push("left_link4", (0.0, JOINT_LIMIT_PUSH_N, 0.0, 0.0, 0.0, 0.0), pulse, "arm", label="left elbow outwards")
+    phases = _start_phases() + (Phase("arm_push", pulse.start, pulse.end),)
+    return Scenario(
+        "joint-limit",
+        "80 N outward pull on the left elbow that would drive left_j6 past its 0.8 rad limit",
+        pulse.end + 1.0,
+        Schedule(HANDOVER, pushes=(push,)),
+        phases,
+        "fig7",
+    )
+
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        _loads(
+            "constant-12n",
+            "400 g box, W*_r,dx fixed at 12 N; +800 g at 3 s, +200 g at 6 s (slips after 800 g)",
+            ControllerSettings(internal_force="constant", internal_force_n=12.0),
+        ),
+        _loads(
+            "optimized",
+            "same loads, W*_r,dx from the friction QP, mu 0.15, lambda 0.01 (holds through 1.4 kg)",
+            ControllerSettings(internal_force="optimized"),
+        ),
+        _push_box(),
+        _push_arm(),
+        _push_both(),
+        _joint_limit(),
+    )
+}
+
+
+def get(name: str) -> Scenario:
+    """The scenario called `name`; UnknownScenarioError names the known ones."""
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise UnknownScenarioError(f"unknown scenario {name!r}; choose from: {', '.join(SCENARIOS)}") from None

@@ -1,0 +1,77 @@
+"""sim/cli.py: python -m sim list / run, errors that name the allowed values, JSON output."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sim import cli, metrics, scenarios
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_list(capsys):
+    assert cli.main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in scenarios.SCENARIOS:
+        assert name in out
+    assert "hold" in out
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["run", "nope"], ["nope", "constant-12n", "optimized", "push-box", "push-arm", "push-both", "joint-limit"]),
+        (["run", "optimized", "--controller", "matlab"], ["matlab", "hold"]),
+        (["run", "optimized", "--speed", "3"], ["unrecognized arguments", "--speed"]),
+        (["run", "optimized", "--duration", "-1"], ["--duration", "> 0"]),
+        (["run", "optimized", "--plot", "x.pdf"], ["--plot", ".png"]),
+        (["fly"], ["fly", "list", "run"]),
+    ],
+)
+def test_errors_name_the_allowed_values(capsys, argv, words):
+    with pytest.raises(SystemExit) as e:
+        cli.main(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    for w in words:
+        assert w in err, (w, err)
+
+
+def test_run_writes_json_and_plot(tmp_path):
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sim",
+            "run",
+            "push-arm",
+            "--controller",
+            "hold",
+            "--duration",
+            "2.2",
+            "--json",
+            str(tmp_path / "m.json"),
+            "--plot",
+            str(tmp_path / "p.png"),
+            "--seed",
+            "4",
+            "--noise",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "box slip" in out.stdout and "100%" in out.stderr  # summary on stdout, progress bar on stderr
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert set(m) == set(metrics.KEYS)
+    assert m["scenario"] == "push-arm" and m["controller"] == "hold" and m["seed"] == 4 and m["noise"] is True
+    assert m["duration_s"] == pytest.approx(2.2)
+    assert m["box_disp_arm_push_mm"] is not None and m["tau_l_applied_peak_nm"] > 1.0
+    assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"

@@ -1,0 +1,140 @@
+"""sim/metrics.py: slip, drop, per-phase forces and push displacements from a Log."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim import metrics, scenarios
+from sim.runner import Log
+
+README = Path(__file__).resolve().parent.parent / "sim" / "README.md"
+
+
+def _log(scenario, n=9000, dt=0.001) -> Log:
+    t = np.arange(n) * dt
+    z = lambda *shape: np.zeros((n, *shape))  # noqa: E731
+    A = {
+        "t": t,
+        "q": z(14),
+        "q_meas": z(14),
+        "dq_meas": z(14),
+        "tau_meas": z(14),
+        "wrench": z(2, 6),
+        "q_cmd": z(14),
+        "internal_force_target": np.full(n, 20.0),
+        "internal_force": np.full(n, 19.0),
+        "tau_l_hat": z(14),
+        "tau_l_true": z(14),
+        "status": np.zeros(n, dtype=int),
+        "qp_failures": np.zeros(n, dtype=int),
+        "step_time": np.full(n, 10e-6),
+        "box_pos": z(3),
+        "box_rel": z(3),
+        "grip_force": np.full((n, 2), 21.0),
+        "grip_contacts": np.ones((n, 2), dtype=int),
+        "load_pos": z(2, 3),
+        "box_push": np.zeros(n, dtype=bool),
+        "arm_push": np.zeros(n, dtype=bool),
+        "saturated": np.zeros(n, dtype=bool),
+    }
+    limits = np.tile([-1.0, 1.0], (14, 1))
+    limits[5] = [-0.8, 0.8]
+    return Log(scenario.name, "synthetic", 0, False, limits, A)
+
+
+def test_slip_is_relative_motion_after_the_handover():
+    s = scenarios.get("optimized")
+    log = _log(s)
+    log.box_rel[:1500, 2] = -0.003  # before the box hangs on the grip alone: not slip
+    log.box_rel[1500:, 2] = -0.003
+    log.box_rel[5000:, 2] = -0.003 - np.linspace(0, 0.004, 4000)  # then 4 mm down
+    log.box_pos[:] = 1.0  # world motion that the plates share is not slip
+    m = metrics.compute(log, s)
+    assert m["box_slip_mm"] == pytest.approx(4.0, rel=1e-3)
+    assert m["box_slip_final_mm"] == pytest.approx(4.0, rel=1e-3)
+    assert m["box_dropped"] is False and m["box_dropped_at_s"] is None
+
+
+def test_drop_by_contact_loss_or_distance():
+    s = scenarios.get("constant-12n")
+    log = _log(s)
+    log.grip_contacts[4000:4010, 0] = 0  # 10 ms without contact: still held
+    assert metrics.compute(log, s)["box_dropped"] is False
+    log.grip_contacts[5000:5100, 1] = 0  # 100 ms: gone
+    m = metrics.compute(log, s)
+    assert m["box_dropped"] is True and m["box_dropped_at_s"] == pytest.approx(5.019)
+    log = _log(s)
+    log.box_rel[3000:, 2] = -0.2
+    assert metrics.compute(log, s)["box_dropped_at_s"] == pytest.approx(3.0)
+
+
+def test_phases_pushes_torques_and_limits():
+    s = scenarios.get("push-both")
+    log = _log(s, n=8500)
+    log.grip_force[:, :] = [30.0, 32.0]
+    log.arm_push[2000:3000] = True
+    log.box_push[2500:2800] = True
+    log.box_pos[2000:3000, 0] = np.linspace(0, 0.010, 1000)  # 10 mm over the arm push
+    log.tau_l_true[2000:3000, 2] = 3.0
+    log.tau_l_hat[2000:3000, 2] = 2.5
+    log.box_push[5000:5300] = True  # a box push alone
+    log.box_pos[5000:5300, 2] = np.linspace(0, -0.003, 300)
+    log.box_pos[5300:, 2] = -0.003
+    log.tau_l_hat[5100, 9] = -0.4
+    log.q[:, 5] = 0.5
+    log.q[4000, 5] = 0.81
+    log.q[4000, 0] = -1.05
+    log.qp_failures[10] = 2
+    log.step_time[:] = np.linspace(1e-6, 100e-6, log.t.size)
+    m = metrics.compute(log, s)
+    assert m["internal_force_n"]["settle"] == {"measured": 31.0, "controller": 19.0, "target": 20.0}
+    assert m["box_disp_arm_push_mm"] == pytest.approx(10.0, abs=0.1)  # up to the end of the arm-only part
+    assert m["box_disp_box_push_mm"] == pytest.approx(3.0, abs=0.02)  # the first box push is never alone
+    assert m["tau_l_hat_peak_nm"] == 2.5 and m["tau_l_applied_peak_nm"] == 3.0
+    assert m["tau_l_hat_peak_box_push_nm"] == 0.4 and m["tau_l_hat_error_peak_nm"] == 0.5
+    assert m["q6_max_rad"] == 0.81 and m["q6_limit_rad"] == 0.8
+    assert m["q_limit_violation_rad"] == pytest.approx(0.05)
+    assert m["qp_failures"] == 2
+    assert m["step_time_us"]["max"] == pytest.approx(100.0) and m["step_time_us"]["median"] == pytest.approx(50.5)
+
+
+def test_no_target_is_null_and_json_is_strict():
+    s = scenarios.get("optimized")
+    log = _log(s)
+    log.internal_force_target[:] = math.nan
+    m = metrics.compute(log, s)
+    assert m["internal_force_n"]["box_1.4kg"]["target"] is None
+    assert m["box_disp_arm_push_mm"] is None and m["tau_l_hat_peak_box_push_nm"] is None
+    json.dumps(m, allow_nan=False)
+    assert "box slip" in metrics.summary(m)
+
+
+def test_keys_are_the_documented_ones():
+    m = metrics.compute(_log(scenarios.get("push-arm"), n=3000), scenarios.get("push-arm"))
+    assert tuple(m) == metrics.KEYS
+    table = README.read_text().split("## Metrics")[1].split("\n## ")[0]
+    documented = set()
+    for row in table.splitlines():
+        if row.startswith("| `"):
+            documented |= set(re.findall(r"`([a-z0-9_]+)`", row.split("|")[1]))
+    assert documented == set(metrics.KEYS)
+    for key in (
+        "box_slip_mm",
+        "box_dropped",
+        "internal_force_n",
+        "box_disp_arm_push_mm",
+        "tau_l_hat_peak_nm",
+        "tau_l_applied_peak_nm",
+        "q6_max_rad",
+        "q6_limit_rad",
+        "qp_failures",
+        "step_time_us",
+    ):
+        assert key in m
+    assert set(m["step_time_us"]) == {"median", "p99", "max"}

@@ -1,0 +1,78 @@
+"""sim/scenarios.py: the six named scenarios and their schedules."""
+
+from __future__ import annotations
+
+import pytest
+
+from sim import scenarios
+from sim.scenarios import FIRST_EVENT, SQUEEZE, UnknownScenarioError
+
+NAMES = ["constant-12n", "optimized", "push-box", "push-arm", "push-both", "joint-limit"]
+
+
+def test_names_are_fixed():
+    assert list(scenarios.SCENARIOS) == NAMES
+
+
+def test_unknown_scenario_names_the_known_ones():
+    with pytest.raises(UnknownScenarioError) as e:
+        scenarios.get("push-everything")
+    assert "push-everything" in str(e.value)
+    for name in NAMES:
+        assert name in str(e.value)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_squeeze_first_then_events_inside_the_run(name):
+    s = scenarios.get(name)
+    h = s.schedule.handover
+    assert h.release == SQUEEZE and h.end <= FIRST_EVENT
+    for p in s.schedule.pushes:
+        assert FIRST_EVENT <= p.pulse.start and p.pulse.end <= s.duration, p.label
+    for lp in s.schedule.loads:
+        assert FIRST_EVENT <= lp.at and lp.at + lp.ramp < s.duration
+    starts = [ph.start for ph in s.phases]
+    assert starts == sorted(starts) and s.phases[0].start == 0.0 and s.phases[-1].end <= s.duration
+    assert s.figure in ("fig3", "fig5", "fig7")
+
+
+def test_what_each_scenario_does():
+    c, o = scenarios.get("constant-12n"), scenarios.get("optimized")
+    assert c.controller.internal_force == "constant" and c.controller.internal_force_n == 12.0
+    assert o.controller.internal_force == "optimized" and o.controller.mu == 0.15 and o.controller.lam == 0.01
+    for s in (c, o):
+        assert [(lp.load, lp.onto) for lp in s.schedule.loads] == [("load_800g", "object"), ("load_200g", "load_800g")]
+        assert s.schedule.loads[0].at < s.schedule.loads[1].at
+    kinds = {n: {p.kind for p in scenarios.get(n).schedule.pushes} for n in NAMES[2:]}
+    assert kinds == {"push-box": {"box"}, "push-arm": {"arm"}, "push-both": {"box", "arm"}, "joint-limit": {"arm"}}
+    box_axes = {p.label for p in scenarios.get("push-box").schedule.pushes}
+    assert {"box x", "box y", "box z"} <= box_axes
+    arm_bodies = {p.body for p in scenarios.get("push-arm").schedule.pushes}
+    assert {"left_link3", "left_link5", "right_link3", "right_link5"} <= arm_bodies  # upper arms, forearms
+    (jl,) = scenarios.get("joint-limit").schedule.pushes
+    assert jl.body.startswith("left_") and max(abs(v) for v in jl.wrench) >= 50.0
+
+
+def test_joint_limit_push_drives_the_self_motion_that_raises_left_j6():
+    """The push's joint torque projects positively on the left arm's null-space motion with
+    dq6 > 0 (the motion joint compliance under the clamp task would follow)."""
+    import mujoco
+    import numpy as np
+
+    from sim.disturbances import Disturbances
+    from sim.plant import Plant
+
+    s = scenarios.get("joint-limit")
+    plant = Plant()
+    plant.reset()
+    m, d = plant.model, plant.data
+    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jacp, jacr, m.site("left_contact").id)
+    J = np.vstack([jacp, jacr])[:, plant.dofadr[:7]]
+    n = np.linalg.svd(J)[2][-1]
+    n *= np.sign(n[5])
+    assert np.abs(J @ n).max() < 1e-9 and n[5] > 0.25
+    (push,) = s.schedule.pushes
+    tau = Disturbances(m, s.schedule).arm_torque(d, push.pulse.start + push.pulse.ramp + 1.0)
+    assert n @ tau[:7] > 4.0  # [N m] along the self-motion
+    assert np.all(tau[7:] == 0.0)
