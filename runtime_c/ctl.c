@@ -189,19 +189,20 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   if (out->qp_status[QP_LEVEL1] != CTL_QP_STATUS_SOLVED) {
     status = worse(status, CTL_LEVEL1_FAILED);
     memset(s->dq1, 0, sizeof(s->dq1));
-    memset(s->dq, 0, sizeof(s->dq));
+    memset(s->z, 0, sizeof(s->z));
   } else {
+    /* level 2 moves along the null space of J_c: dq = dq1 + N z (the command stage forms it) */
     call(CTL_FN_NULLSPACE, s, s->c2, s->dq1, 0, 0, 0, s->bP, s->bq, s->bA, s->bl, s->bu, 0);
     out->qp_status[QP_LEVEL2] = solve(&CTL_QP_LEVEL2_SOLVER, s->bP, CTL_QP_LEVEL2_P_NNZ, s->bq, s->bA,
-                                      CTL_QP_LEVEL2_A_NNZ, s->bl, s->bu, CTL_QP_LEVEL2_M, s->dq, CTL_N,
-                                      &out->qp_iter[QP_LEVEL2]);
+                                      CTL_QP_LEVEL2_A_NNZ, s->bl, s->bu, CTL_QP_LEVEL2_M, s->z,
+                                      CTL_QP_LEVEL2_N, &out->qp_iter[QP_LEVEL2]);
     if (out->qp_status[QP_LEVEL2] != CTL_QP_STATUS_SOLVED) {
       status = worse(status, CTL_LEVEL2_FAILED);
-      memcpy(s->dq, s->dq1, sizeof(s->dq));
+      memset(s->z, 0, sizeof(s->z));
     }
   }
 
-  call(CTL_FN_COMMAND, s, s->u, p, s->c2, s->dq1, s->dq, out->y, s->x, 0, 0, 0, 0);
+  call(CTL_FN_COMMAND, s, s->u, p, s->c2, s->dq1, s->z, out->y, s->x, 0, 0, 0, 0);
   s->ticks++;
   fill_output(out);
   out->status = status;

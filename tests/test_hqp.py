@@ -22,7 +22,8 @@ def levels(walkerx):
     J = ca.sparsify(walkerx.J_c(q))
     b_m, b_M = hqp.velocity_bounds(q, q_ref, lim.lower, lim.upper, lim.velocity, 0.15, DT)
     l1 = ca.Function("l1", [q, q_ref, xdot], list(hqp.level1_data(J, xdot, b_m, b_M, 1e-4)) + [b_m, b_M])
-    l2 = ca.Function("l2", [q, q_ref, dq1, dq_c], list(hqp.level2_data(J, dq1, dq_c, b_m, b_M)))
+    N = hqp.null_basis(J, 7)
+    l2 = ca.Function("l2", [q, q_ref, dq1, dq_c], list(hqp.level2_data(N, dq1, dq_c, b_m, b_M)) + [N])
     s1 = ExactQP("l1", l1.sparsity_out(0), l1.sparsity_out(2))
     s2 = ExactQP("l2", l2.sparsity_out(0), l2.sparsity_out(2))
     return l1, l2, s1, s2
@@ -32,9 +33,10 @@ def _solve(levels, q, q_ref, xdot, dq_c):
     l1, l2, s1, s2 = levels
     *d1, b_m, b_M = l1(q, q_ref, xdot)
     dq1, st1, _ = s1.solve(*d1)
-    dq, st2, _ = s2.solve(*l2(q, q_ref, dq1, dq_c))
+    *d2, N = l2(q, q_ref, dq1, dq_c)
+    z, st2, _ = s2.solve(*d2)
     assert st1 == QP["SOLVED"] and st2 == QP["SOLVED"]
-    return dq1, dq, np.array(b_m).ravel(), np.array(b_M).ravel()
+    return dq1, dq1 + np.array(N) @ z, np.array(b_m).ravel(), np.array(b_M).ravel()
 
 
 def test_level2_keeps_the_task_and_follows_the_target_in_the_null_space(levels, walkerx, grasp_q):
@@ -67,6 +69,18 @@ def test_bounds_hold_including_the_position_limits(levels, walkerx, grasp_q):
             assert np.all(q_next <= lim.upper + 1e-9) and np.all(q_next >= lim.lower - 1e-9)
         hits += dq[k] > (lim.upper[k] - q_ref[k]) / DT - 1e-9
     assert hits > 0  # the limit did bind in some cases
+
+
+def test_null_basis_spans_each_arms_null_space(walkerx, grasp_q):
+    q = ca.SX.sym("q", walkerx.n)
+    basis = ca.Function("N", [q], [hqp.null_basis(ca.sparsify(walkerx.J_c(q)), 7)])
+    rng = np.random.default_rng(32)
+    for _ in range(30):
+        qn = grasp_q + 0.2 * rng.normal(size=walkerx.n)
+        N, J = np.array(basis(qn)), np.array(walkerx.J_c(qn))
+        assert np.abs(J @ N).max() < 1e-12
+        assert np.allclose(N.T @ N, np.eye(2), atol=1e-12)
+        assert np.all(N[7:, 0] == 0) and np.all(N[:7, 1] == 0)
 
 
 def test_bounds_keep_the_command_close_to_the_measurement(walkerx):

@@ -8,8 +8,11 @@ q_cmd leads the measured q by at most max_command_lead, never past the limits' b
 
 Level 1 (15): min |J_c qdot - xdot_cmd|^2 + rho |qdot|^2, b_m <= qdot <= b_M
     P = J_c^T J_c + rho I, q = -J_c^T xdot_cmd, A = I
-Level 2 (16): min |qdot - qdot_c|^2, J_c qdot = J_c qdot_1*, b_m <= qdot <= b_M
-    P = I, q = -qdot_c, A = [J_c; I]
+Level 2 (16): min |qdot - qdot_c|^2, J_c qdot = J_c qdot_1*, b_m <= qdot <= b_M, solved on
+    the null space of J_c: qdot = qdot_1* + N z, N = [n_left, n_right] (n x 2), the unit null
+    vector of each arm's 6x7 contact Jacobian (generalized cross product of its rows). The
+    equality then holds exactly whatever the solver's tolerance, and the QP has 2 variables:
+    P = N^T N, q = N^T (qdot_1* - qdot_c), A = N, l = min(b_m - qdot_1*, 0), u = max(b_M - qdot_1*, 0).
 J_c and xdot_cmd in base axes (J_c is LOCAL_WORLD_ALIGNED).
 """
 
@@ -33,7 +36,29 @@ def level1_data(J_c, xdot_cmd, b_m, b_M, rho):
     return P, -J_c.T @ xdot_cmd, ca.SX.eye(n), b_m, b_M
 
 
-def level2_data(J_c, dq1, dq_c, b_m, b_M):
+def arm_null_vector(J_arm):
+    """Unit vector spanning the null space of a 6x7 Jacobian (zero at a singularity): the
+    generalized cross product of its rows, n_k = (-1)^k det(J without column k)."""
+    rows, cols = J_arm.shape
+    if (rows, cols) != (6, 7):
+        raise ValueError(
+            f"level 2 needs each arm's contact Jacobian to be 6x7 (one redundant joint), got {rows}x{cols}"
+        )
+    n = ca.vertcat(*[(-1) ** k * ca.det(ca.horzcat(J_arm[:, :k], J_arm[:, k + 1 :])) for k in range(cols)])
+    norm = ca.norm_2(n)
+    return ca.if_else(norm > 1e-12, n / ca.fmax(norm, 1e-12), ca.SX.zeros(cols))
+
+
+def null_basis(J_c, n_left: int):
+    """N (n x 2): the left arm's null vector in the left joints, the right arm's in the right."""
     n = J_c.shape[1]
-    task = J_c @ dq1
-    return ca.SX.eye(n), -dq_c, ca.vertcat(J_c, ca.SX.eye(n)), ca.vertcat(task, b_m), ca.vertcat(task, b_M)
+    nl = arm_null_vector(J_c[0:6, 0:n_left])
+    nr = arm_null_vector(J_c[6:12, n_left:n])
+    return ca.vertcat(ca.horzcat(nl, ca.SX(n_left, 1)), ca.horzcat(ca.SX(n - n_left, 1), nr))
+
+
+def level2_data(N, dq1, dq_c, b_m, b_M):
+    P = ca.triu(N.T @ N + 1e-12 * ca.SX.eye(N.shape[1]))  # N^T N = I unless an arm is singular
+    # z = 0 (stay at level 1's answer) is always feasible, also where level 1's solver left
+    # dq1 a tolerance outside a bound: the bounds are widened to include it.
+    return P, N.T @ (dq1 - dq_c), N, ca.fmin(b_m - dq1, 0), ca.fmax(b_M - dq1, 0)

@@ -133,19 +133,19 @@ class ReferenceController:
         dq1, qs, text = self.qp["level1"].solve(*l1)
         info["qp"]["level1"] = {"data": l1, "x": dq1, "text": text}
         info["qp_status"]["level1"] = qs
+        z = np.zeros(2)  # level 2 moves along the null space of J_c: dq = dq1 + N z
         if qs != QP["SOLVED"]:
             status = max(status, STATUS["LEVEL1_FAILED"])
             dq1 = np.zeros(f.robot.n)
-            dq = dq1
         else:
             l2 = f.nullspace(c2, dq1)
-            dq, qs, text = self.qp["level2"].solve(*l2)
-            info["qp"]["level2"] = {"data": l2, "x": dq, "text": text}
+            z, qs, text = self.qp["level2"].solve(*l2)
+            info["qp"]["level2"] = {"data": l2, "x": z, "text": text}
             info["qp_status"]["level2"] = qs
             if qs != QP["SOLVED"]:
                 status = max(status, STATUS["LEVEL2_FAILED"])
-                dq = dq1
-        y, x_next = (np.array(v).ravel() for v in f.command(u, p, c2, dq1, dq))
+                z = np.zeros(2)
+        y, x_next = (np.array(v).ravel() for v in f.command(u, p, c2, dq1, z))
         info["status"] = status
         ys = f.y.unpack(y)
         info["priority_violation"] = float(ys["priority_violation"][0])

@@ -7,9 +7,9 @@
     task(u, p, c1, w, ok)   -> c2, level-1 data (15)          W*_r,dx, PID (10), admittances (8),
                                                               (11), (14)
     [solve QP (15)]         -> dq1
-    nullspace(c2, dq1)      -> level-2 data (16)
-    [solve QP (16)]         -> dq
-    command(u, p, c2, dq1, dq) -> y, x_next                   q_cmd, priority violation
+    nullspace(c2, dq1)      -> level-2 data (16), on the null space of J_c
+    [solve QP (16)]         -> z (2)
+    command(u, p, c2, dq1, z) -> y, x_next                    dq = dq1 + N z, q_cmd, priority violation
 
 All math is here; whoever runs the tick (the Python reference, the generated C) only calls the
 Functions and the solvers in this order. c1 and c2 are flat context vectors (signals.py style
@@ -113,6 +113,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             Block("b_m", (n, 1)),
             Block("b_M", (n, 1)),
             Block("dq_c", (n, 1)),
+            Block("N", (n, 2)),
             Block("target", (1, 1)),
             Block("W_r", (6, 1)),
             Block("W_r_d_star", (6, 1)),
@@ -224,6 +225,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "b_m": k1["b_m"],
             "b_M": k1["b_M"],
             "dq_c": v_j,
+            "N": hqp.null_basis(Js, len(rs.left_joints)),
             "target": target,
             "W_r": k1["W_r"],
             "W_r_d_star": W_rd_star,
@@ -244,17 +246,18 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     # ---- null --------------------------------------------------------------------------
     c2s, dq1 = C2.sym(), ca.SX.sym("dq1", n)
     k2 = C2.unpack(c2s)
-    J2 = _with_sparsity(k2["J_c"], J.sparsity())
-    l2 = hqp.level2_data(J2, dq1, k2["dq_c"], k2["b_m"], k2["b_M"])
+    N = _with_sparsity(k2["N"], _null_sparsity(n, len(rs.left_joints)))
+    l2 = hqp.level2_data(N, dq1, k2["dq_c"], k2["b_m"], k2["b_M"])
     nullspace = ca.Function(
         "nullspace", [c2s, dq1], _dense_vectors(list(l2)), ["c2", "dq1"], list(QP_OUT), {"cse": True}
     )
 
     # ---- command -----------------------------------------------------------------------
     u, p, c2s = U.sym(), P.sym(), C2.sym()
-    dq1, dqs = ca.SX.sym("dq1", n), ca.SX.sym("dq", n)
+    dq1, z = ca.SX.sym("dq1", n), ca.SX.sym("z", 2)
     k2 = C2.unpack(c2s)
     xs = X.unpack(k2["x"])
+    dqs = dq1 + _with_sparsity(k2["N"], _null_sparsity(n, len(rs.left_joints))) @ z
     q_cmd = ca.fmin(ca.fmax(xs["q_ref"] + dt * dqs, q_min), q_max)
     x3 = dict(xs)
     x3["q_ref"] = q_cmd
@@ -278,9 +281,9 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     )
     command = ca.Function(
         "command",
-        [u, p, c2s, dq1, dqs],
+        [u, p, c2s, dq1, z],
         _dense_vectors([y, X.pack(x3)]),
-        ["u", "p", "c2", "dq1", "dq"],
+        ["u", "p", "c2", "dq1", "z"],
         ["y", "x_next"],
         {"cse": True},
     )
@@ -294,6 +297,14 @@ def _dense_vectors(outputs):
     """Column vectors dense (the generated C passes them as plain arrays); matrices keep their
     sparsity (their nonzeros are what OSQP takes)."""
     return [ca.densify(o) if o.size2() == 1 else o for o in outputs]
+
+
+def _null_sparsity(n: int, n_left: int) -> ca.Sparsity:
+    """Pattern of N: column 0 on the left joints, column 1 on the right ones."""
+    ones = ca.DM(n, 2)
+    ones[0:n_left, 0] = 1
+    ones[n_left:n, 1] = 1
+    return ca.sparsify(ones).sparsity()
 
 
 def _with_sparsity(M, sp):

@@ -15,11 +15,14 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-# Chosen from measurements on the closed-loop sequences (see the codegen issue's note):
-# the friction QP (Newtons, a vertex optimum) is what ADMM finds hard: at 1e-5 it solved every
-# tick of the optimized run, median 20 / p99 330 / max 1660 iterations, squeeze within 5e-4 N
-# at p99; the HQP levels converge in 15-45 iterations at 1e-7 (error 1e-7 rad/s, priority
-# violation below 1e-7).
+# Chosen from measurements on the golden sequence (tests/golden, 5300 ticks, replayed against
+# the exact qpOASES reference):
+# - friction QP (Newtons, a vertex optimum: the hard one for ADMM): eps 5e-6 keeps W*_r,dx
+#   within 5.0e-4 N of the exact answer with every status equal (1e-5 reached 1.0e-3 N; 3e-6
+#   hit the 4000-iteration cap once, where the box starts to slip). Iterations: see bench/.
+# - level 1: eps 1e-7, 15-45 iterations, error 1e-7 rad/s.
+# - level 2 works on the null space of J_c (2 variables), so the priority holds exactly;
+#   eps 1e-6 is enough for dq_cmd within 1.5e-5 rad/s of the reference.
 _COMMON = {
     "warm_starting": True,
     "polishing": False,
@@ -30,9 +33,9 @@ _COMMON = {
     "verbose": False,
 }
 SETTINGS = {
-    "friction": {**_COMMON, "eps_abs": 1e-5, "eps_rel": 1e-5, "max_iter": 4000},
+    "friction": {**_COMMON, "eps_abs": 5e-6, "eps_rel": 5e-6, "max_iter": 4000},
     "level1": {**_COMMON, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 400},
-    "level2": {**_COMMON, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 400},
+    "level2": {**_COMMON, "eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 2000},
 }
 PREFIXES = {"friction": "friction_", "level1": "level1_", "level2": "level2_"}
 

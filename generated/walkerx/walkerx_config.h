@@ -71,7 +71,7 @@
 #define CTL_Y_PRIORITY_VIOLATION 96  /* 1x1 [m/s | rad/s] */
 
 #define CTL_NC1 537
-#define CTL_NC2 360
+#define CTL_NC2 388
 
 /* Work area that fits every generated function (casadi's *_work). */
 #define CTL_SZ_ARG 5
@@ -98,13 +98,13 @@
 #define CTL_QP_LEVEL1_P_NNZ 56
 #define CTL_QP_LEVEL1_A_NNZ 14
 #define CTL_QP_LEVEL2_SOLVER level2_solver
-#define CTL_QP_LEVEL2_N 14
-#define CTL_QP_LEVEL2_M 26
-#define CTL_QP_LEVEL2_P_NNZ 14
-#define CTL_QP_LEVEL2_A_NNZ 90
+#define CTL_QP_LEVEL2_N 2
+#define CTL_QP_LEVEL2_M 14
+#define CTL_QP_LEVEL2_P_NNZ 2
+#define CTL_QP_LEVEL2_A_NNZ 14
 #define CTL_QP_FRICTION_ITER_LIMIT 4000
 #define CTL_QP_LEVEL1_ITER_LIMIT 400
-#define CTL_QP_LEVEL2_ITER_LIMIT 400
+#define CTL_QP_LEVEL2_ITER_LIMIT 2000
 
 /* Controller status: worse conditions have larger values; a tick reports the worst. */
 typedef enum {

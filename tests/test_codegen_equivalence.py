@@ -1,0 +1,76 @@
+"""Generated C (build/runtime/libctl.so) equals the Python reference on the golden sequence.
+
+Both controllers take the recorded inputs of tests/golden/closed_loop_inputs.npz (5300 ticks:
+squeeze, box pushes, arm pulls, a load, a servo-saturating pull on an arm) and integrate their
+own state. Tolerances (the codegen issue): dq_cmd 1e-4 rad/s, W*_r,dx 1e-3 N, tau_l_hat 1e-6 N m,
+statuses equal, priority violation of the C below 1e-6.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codegen.control.reference import ReferenceController
+from codegen.control.stages import QP_NAMES
+
+GOLDEN = Path(__file__).resolve().parent / "golden" / "closed_loop_inputs.npz"
+TOLERANCE = {"dq_cmd": 1e-4, "internal_force_target": 1e-3, "tau_l_hat": 1e-6}
+
+
+@pytest.fixture(scope="module")
+def runs(controller_functions):
+    from sim.ctl_library import CtlLibrary
+
+    f = controller_functions
+    g = dict(np.load(GOLDEN))  # NpzFile decompresses on every access
+    ref = ReferenceController(f)
+    c = CtlLibrary().controller(ref.params)
+    x = ref.initial_state()
+    rows = []
+    try:
+        for k in range(len(g["t"])):
+            u = f.u.pack_numeric({"q": g["q"][k], "dq": g["dq"][k], "tau": g["tau"][k], "wrench": g["wrench"][k].T})
+            y, x, info = ref.step(u, x)
+            out = c.step(g["q"][k], g["dq"][k], g["tau"][k], g["wrench"][k], g["t"][k])
+            rows.append((f.y.unpack(y), info, out))
+    finally:
+        c.close()
+    return rows
+
+
+def _first_failure(values, tol):
+    bad = np.nonzero(values > tol)[0]
+    return int(bad[0]) if len(bad) else None
+
+
+@pytest.mark.parametrize("field", sorted(TOLERANCE))
+def test_field_matches_the_reference(runs, field):
+    err = np.array([np.max(np.abs(np.atleast_1d(ref[field]) - np.atleast_1d(out[field]))) for ref, _, out in runs])
+    tick = _first_failure(err, TOLERANCE[field])
+    assert tick is None, f"{field}: |C - reference| = {err[tick]:.3e} > {TOLERANCE[field]:g} first at tick {tick}"
+    print(f"{field}: max |C - reference| {err.max():.3e} (tolerance {TOLERANCE[field]:g})")
+
+
+def test_statuses_match(runs):
+    for k, (_, info, out) in enumerate(runs):
+        ref_qp = [info["qp_status"][name] for name in QP_NAMES]
+        assert out["qp_status"] == ref_qp, f"QP statuses at tick {k}: C {out['qp_status']}, reference {ref_qp}"
+        assert out["status"] == info["status"], f"status at tick {k}: C {out['status']}, reference {info['status']}"
+
+
+def test_priority_is_kept_in_c(runs):
+    viol = np.array([out["priority_violation"] for _, _, out in runs])
+    tick = _first_failure(viol, 1e-6)
+    assert tick is None, f"priority violation {viol[tick]:.3e} > 1e-6 first at tick {tick}"
+
+
+def test_the_sequence_exercises_what_it_should(runs):
+    g = dict(np.load(GOLDEN))
+    assert len(g["t"]) >= 5000
+    targets = np.array([ref["internal_force_target"][0] for ref, _, _ in runs])
+    assert targets.max() > 2.5 * targets[2000]  # the load change raised the squeeze
+    tau_l = np.array([np.abs(ref["tau_l_hat"]).max() for ref, _, _ in runs])
+    assert tau_l[3200:3700].max() > 3 * tau_l[1800:2000].max()  # the arm pulls show in tau_l_hat
