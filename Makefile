@@ -11,14 +11,17 @@ GEN    := generated/walkerx
 OSQP   := build/osqp
 LIB    := build/runtime/libctl.so
 
-.PHONY: help setup demo test models check-models generate check-generated lib exporter lint format clean
+.PHONY: help setup demo test bench models check-models generate check-generated lib exporter lint format clean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
 
-## setup            create .venv with the pinned dependencies (does nothing when up to date)
+## setup            create .venv with the pinned dependencies, and clang for the C build tests (idempotent)
 setup: $(STAMP)
 $(STAMP): pyproject.toml
+	@command -v clang >/dev/null || { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] && \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq clang >/dev/null); } || \
+	  echo "setup: clang not found and not installable here; the clang build test will fail (install clang)"
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
 	$(VENV)/bin/pip install -q -e ".[dev]"
@@ -31,6 +34,10 @@ demo: setup models
 ## test             run the test suite (builds the C library first)
 test: setup lib
 	$(PY) -m pytest -q
+
+## bench            time ctl_step (100k ticks, per block) against qpOASES on the same QPs -> bench/results.json
+bench: setup lib
+	$(PY) bench/run.py
 
 ## models           rewrite models/walkerx/walkerx.urdf and walkerx_scene.xml from their source
 models: setup

@@ -15,6 +15,21 @@
 
 enum { QP_FRICTION = 0, QP_LEVEL1 = 1, QP_LEVEL2 = 2 };
 
+#ifdef CTL_PROFILE
+#include <time.h>
+static long long profile_now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (long long)t.tv_sec * 1000000000LL + t.tv_nsec;
+}
+#define PROFILE_START \
+  long long profile_t = (memset(out->profile_ns, 0, sizeof(out->profile_ns)), profile_now()), profile_t1
+#define PROFILE_MARK(k) (profile_t1 = profile_now(), out->profile_ns[k] = profile_t1 - profile_t, profile_t = profile_t1)
+#else
+#define PROFILE_START
+#define PROFILE_MARK(k) ((void)0)
+#endif
+
 /* Which CtlState holds the OSQP workspaces (they are globals of OSQP's generated code). */
 static const CtlState* ctl_workspace_owner = 0;
 
@@ -144,6 +159,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   double ok = 0.0;
   int status = CTL_OK, k;
   int j;
+  PROFILE_START;
 
   for (k = 0; k < 3; ++k) {
     out->qp_status[k] = CTL_QP_STATUS_SKIPPED;
@@ -163,6 +179,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   }
 
   call(CTL_FN_CHECK, s, s->u, 0, 0, 0, 0, &s->check_out[0], &s->check_out[1], 0, 0, 0, 0);
+  PROFILE_MARK(0);
   if (s->check_out[0] != 0.0) {
     hold(s, out);
     out->status = s->check_out[0] == 1.0 ? CTL_INPUT_NOT_FINITE : CTL_INPUT_OUT_OF_RANGE;
@@ -171,6 +188,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   }
 
   call(CTL_FN_SENSE, s, s->u, s->x, p, 0, 0, s->c1, s->fP, s->fq, s->fA, s->fl, s->fu);
+  PROFILE_MARK(1);
   if (p[CTL_P_CONSTANT_MODE] > 0.5) {
     memset(s->w_opt, 0, sizeof(s->w_opt));
   } else {
@@ -182,10 +200,13 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     else if (st != CTL_QP_STATUS_SOLVED) status = worse(status, CTL_FRICTION_QP_FAILED);
   }
 
+  PROFILE_MARK(2);
   call(CTL_FN_TASK, s, s->u, p, s->c1, s->w_opt, &ok, s->c2, s->aP, s->aq, s->aA, s->al, s->au);
+  PROFILE_MARK(3);
   out->qp_status[QP_LEVEL1] = solve(&CTL_QP_LEVEL1_SOLVER, s->aP, CTL_QP_LEVEL1_P_NNZ, s->aq, s->aA,
                                     CTL_QP_LEVEL1_A_NNZ, s->al, s->au, CTL_QP_LEVEL1_M, s->dq1, CTL_N,
                                     &out->qp_iter[QP_LEVEL1]);
+  PROFILE_MARK(4);
   if (out->qp_status[QP_LEVEL1] != CTL_QP_STATUS_SOLVED) {
     status = worse(status, CTL_LEVEL1_FAILED);
     memset(s->dq1, 0, sizeof(s->dq1));
@@ -193,6 +214,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   } else {
     /* level 2 moves along the null space of J_c: dq = dq1 + N z (the command stage forms it) */
     call(CTL_FN_NULLSPACE, s, s->c2, s->dq1, 0, 0, 0, s->bP, s->bq, s->bA, s->bl, s->bu, 0);
+    PROFILE_MARK(5);
     out->qp_status[QP_LEVEL2] = solve(&CTL_QP_LEVEL2_SOLVER, s->bP, CTL_QP_LEVEL2_P_NNZ, s->bq, s->bA,
                                       CTL_QP_LEVEL2_A_NNZ, s->bl, s->bu, CTL_QP_LEVEL2_M, s->z,
                                       CTL_QP_LEVEL2_N, &out->qp_iter[QP_LEVEL2]);
@@ -202,7 +224,9 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     }
   }
 
+  PROFILE_MARK(6);
   call(CTL_FN_COMMAND, s, s->u, p, s->c2, s->dq1, s->z, out->y, s->x, 0, 0, 0, 0);
+  PROFILE_MARK(7);
   s->ticks++;
   fill_output(out);
   out->status = status;

@@ -45,6 +45,11 @@ typedef struct {
   int qp_status[3];                 /* CtlQpStatus of friction, level 1, level 2 */
   int qp_iter[3];                   /* OSQP iterations (0 if not solved by OSQP) */
   double y[CTL_NY];                 /* every output (offsets CTL_Y_*) */
+#ifdef CTL_PROFILE
+  /* bench builds only: nanoseconds of check, sense, friction solve, task, level-1 solve,
+     nullspace, level-2 solve, command */
+  long long profile_ns[8];
+#endif
 } CtlOutput;
 
 typedef struct {

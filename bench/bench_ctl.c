@@ -1,0 +1,76 @@
+/* bench_ctl: times ctl_step over TICKS ticks of a recorded input sequence (cycled, ctl_reset at
+   each wrap), built with -DCTL_PROFILE for the per-block breakdown.
+   usage: bench_ctl INPUTS.bin NTICKS_IN_FILE TICKS OUT_TIMES.bin OUT_QPDATA.bin
+   INPUTS.bin: rows of q, dq, tau (CTL_N each), wrench (12) as little-endian doubles.
+   OUT_TIMES.bin: per tick, 9 int64 (total ns, then the 8 blocks) and 3 int32 iterations.
+   OUT_QPDATA.bin: for the first pass, each QP's data (P, q, A, l, u nonzeros) and solution,
+   for the qpOASES comparison. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "ctl.h"
+
+static CtlState state;
+
+static long long now_ns(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (long long)t.tv_sec * 1000000000LL + t.tv_nsec;
+}
+
+static void put(FILE* f, const double* v, int n) { fwrite(v, sizeof(double), (size_t)n, f); }
+
+int main(int argc, char** argv) {
+  CtlParams params;
+  CtlInput in;
+  CtlOutput out;
+  const int row = 3 * CTL_N + 12;
+  int n_in, ticks, k;
+  double* inputs;
+  FILE *f, *times, *qp;
+  if (argc != 6) {
+    fprintf(stderr, "usage: bench_ctl INPUTS.bin NTICKS_IN_FILE TICKS OUT_TIMES.bin OUT_QPDATA.bin\n");
+    return 2;
+  }
+  n_in = atoi(argv[2]);
+  ticks = atoi(argv[3]);
+  inputs = malloc(sizeof(double) * (size_t)row * (size_t)n_in);
+  f = fopen(argv[1], "rb");
+  if (!f || fread(inputs, sizeof(double), (size_t)row * n_in, f) != (size_t)row * n_in) return 3;
+  fclose(f);
+  times = fopen(argv[4], "wb");
+  qp = fopen(argv[5], "wb");
+  ctl_default_params(&params);
+  if (ctl_init(&state, &params) != CTL_INIT_OK) return 4;
+  memset(&in, 0, sizeof(in));
+  for (k = 0; k < ticks; ++k) {
+    long long t0, rec[9];
+    int j;
+    if (k % n_in == 0) ctl_reset(&state);
+    memcpy(in.q, inputs + (size_t)row * (k % n_in), sizeof(double) * row);
+    t0 = now_ns();
+    ctl_step(&state, &params, &in, &out);
+    rec[0] = now_ns() - t0;
+    for (j = 0; j < 8; ++j) rec[j + 1] = out.profile_ns[j];
+    fwrite(rec, sizeof(long long), 9, times);
+    fwrite(out.qp_iter, sizeof(int), 3, times);
+    if (k < n_in) {
+      put(qp, state.fP, CTL_QP_FRICTION_P_NNZ); put(qp, state.fq, CTL_QP_FRICTION_N);
+      put(qp, state.fA, CTL_QP_FRICTION_A_NNZ); put(qp, state.fl, CTL_QP_FRICTION_M);
+      put(qp, state.fu, CTL_QP_FRICTION_M); put(qp, state.w_opt, CTL_QP_FRICTION_N);
+      put(qp, state.aP, CTL_QP_LEVEL1_P_NNZ); put(qp, state.aq, CTL_QP_LEVEL1_N);
+      put(qp, state.aA, CTL_QP_LEVEL1_A_NNZ); put(qp, state.al, CTL_QP_LEVEL1_M);
+      put(qp, state.au, CTL_QP_LEVEL1_M); put(qp, state.dq1, CTL_QP_LEVEL1_N);
+      put(qp, state.bP, CTL_QP_LEVEL2_P_NNZ); put(qp, state.bq, CTL_QP_LEVEL2_N);
+      put(qp, state.bA, CTL_QP_LEVEL2_A_NNZ); put(qp, state.bl, CTL_QP_LEVEL2_M);
+      put(qp, state.bu, CTL_QP_LEVEL2_M); put(qp, state.z, CTL_QP_LEVEL2_N);
+    }
+  }
+  fclose(times);
+  fclose(qp);
+  free(inputs);
+  printf("ran %d ticks\n", ticks);
+  return 0;
+}

@@ -1,0 +1,220 @@
+"""make bench: times the generated controller and the same three QPs solved by qpOASES.
+
+    python bench/run.py [--ticks N]
+
+Writes bench/results.json (keys documented in bench/README.md) and prints a table. Timing is
+measured, never asserted: machines here are shared and noisy, compare ratios of one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sysconfig
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+BUILD = ROOT / "build" / "bench"
+GEN = ROOT / "generated" / "walkerx"
+OSQP = ROOT / "build" / "osqp"
+GOLDEN = ROOT / "tests" / "golden" / "closed_loop_inputs.npz"
+BLOCKS = ("check", "sense", "friction_qp", "task", "level1_qp", "nullspace", "level2_qp", "command")
+QPS = ("friction", "level1", "level2")
+
+
+def stats(x_ns: np.ndarray) -> dict:
+    x = np.asarray(x_ns, float) / 1e3
+    return {
+        "median": float(np.median(x)),
+        "p99": float(np.percentile(x, 99)),
+        "p99.9": float(np.percentile(x, 99.9)),
+        "max": float(x.max()),
+    }
+
+
+def build_bench() -> Path:
+    BUILD.mkdir(parents=True, exist_ok=True)
+    subprocess.run(
+        ["make", "-s", "-C", str(ROOT / "runtime_c"), "-j2", f"GEN={GEN}", f"OSQP={OSQP}", f"OUT={BUILD}",
+         "OPT=-O2 -DCTL_PROFILE -D_POSIX_C_SOURCE=200809L", f"{BUILD}/libctl.a"],
+        check=True,
+    )  # fmt: skip
+    exe = BUILD / "bench_ctl"
+    subprocess.run(
+        ["cc", "-std=c99", "-O2", "-DCTL_PROFILE", "-D_POSIX_C_SOURCE=200809L", "-Wall", "-Wextra", "-Werror",
+         f"-I{ROOT / 'runtime_c'}", f"-I{GEN}", str(ROOT / "bench" / "bench_ctl.c"), str(BUILD / "libctl.a"), "-lm",
+         "-o", str(exe)],
+        check=True,
+    )  # fmt: skip
+    return exe
+
+
+def build_qpoases() -> Path:
+    prefix = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix"
+    exe = BUILD / "qpoases_bench"
+    subprocess.run(
+        ["c++", "-std=c++17", "-O2", f"-I{prefix / 'include'}", str(ROOT / "bench" / "qpoases_bench.cpp"),
+         f"-L{prefix / 'lib'}", "-lqpOASES", f"-Wl,-rpath,{prefix / 'lib'}", "-o", str(exe)],
+        check=True,
+    )  # fmt: skip
+    return exe
+
+
+def qp_patterns():
+    from codegen.control.stages import build
+    from codegen.robot.functions import load
+    from models.walkerx.controller import controller_spec
+
+    spec = controller_spec()
+    cf = build(spec, load(spec.robot))
+    return cf, {
+        name: (stage.sparsity_out(k), stage.sparsity_out(k + 2)) for name, (stage, k) in cf.qp_functions().items()
+    }
+
+
+def dense_qp_file(qpdata: Path, patterns: dict, n_ticks: int, out: Path) -> dict:
+    """Nonzeros written by bench_ctl -> dense H (full), g, A, lbA, ubA per tick for qpOASES."""
+    raw = np.fromfile(qpdata, dtype="<f8")
+    k = 0
+    dims = {}
+    with open(out, "wb") as f:
+        for _ in range(n_ticks):
+            for name in QPS:
+                Psp, Asp = patterns[name]
+                n, m = Psp.size1(), Asp.size1()
+                dims[name] = (n, m)
+                P = _dense(Psp, raw[k : k + Psp.nnz()])
+                k += Psp.nnz()
+                q = raw[k : k + n]
+                k += n
+                A = _dense(Asp, raw[k : k + Asp.nnz()])
+                k += Asp.nnz()
+                lo, hi = np.maximum(raw[k : k + m], -1e20), np.minimum(raw[k + m : k + 2 * m], 1e20)
+                k += 2 * m + n  # bounds, then the OSQP solution (not needed here)
+                H = P + np.triu(P, 1).T
+                for part in (H, q, A, lo, hi):
+                    np.ascontiguousarray(part, dtype="<f8").tofile(f)
+    assert k == raw.size, "QP data file does not match the patterns"
+    return dims
+
+
+def _dense(spy, values):
+    M = np.zeros((spy.size1(), spy.size2()))
+    colind, row = spy.colind(), spy.row()
+    for c in range(spy.size2()):
+        for idx in range(colind[c], colind[c + 1]):
+            M[row[idx], c] = values[idx]
+    return M
+
+
+def reference_step_us(cf, g, n=1000) -> dict:
+    from codegen.control.reference import ReferenceController
+
+    ref = ReferenceController(cf)
+    x = ref.initial_state()
+    times = []
+    for k in range(n):
+        u = cf.u.pack_numeric({"q": g["q"][k], "dq": g["dq"][k], "tau": g["tau"][k], "wrench": g["wrench"][k].T})
+        t0 = time.perf_counter_ns()
+        _, x, _ = ref.step(u, x)
+        times.append(time.perf_counter_ns() - t0)
+    return stats(np.array(times))
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ticks", type=int, default=100_000)
+    args = parser.parse_args()
+    g = dict(np.load(GOLDEN))
+    n_in = len(g["t"])
+    rows = np.hstack([g["q"], g["dq"], g["tau"], g["wrench"].reshape(n_in, 12)])
+    inputs = BUILD / "inputs.bin"
+    BUILD.mkdir(parents=True, exist_ok=True)
+    rows.astype("<f8").tofile(inputs)
+
+    exe = build_bench()
+    times_path, qp_path = BUILD / "times.bin", BUILD / "qpdata.bin"
+    subprocess.run([str(exe), str(inputs), str(n_in), str(args.ticks), str(times_path), str(qp_path)], check=True)
+    rec = np.fromfile(times_path, dtype=np.dtype([("ns", "<i8", 9), ("iter", "<i4", 3)]))
+    total = rec["ns"][:, 0]
+
+    cf, patterns = qp_patterns()
+    dense = BUILD / "qp_dense.bin"
+    dims = dense_qp_file(qp_path, patterns, n_in, dense)
+    qexe = build_qpoases()
+    q_out = BUILD / "qpoases.bin"
+    subprocess.run(
+        [str(qexe), str(dense), str(n_in), *[str(v) for name in QPS for v in dims[name]], str(q_out)], check=True
+    )
+    qrec = np.fromfile(q_out, dtype=np.dtype([("ns", "<i8", 3), ("wsr", "<i4", 3)]))
+    q_total = qrec["ns"].sum(axis=1)
+    ctl_first = total[:n_in]  # the same ticks qpOASES solved
+
+    results = {
+        "ctl_step_us": {**stats(total), "ticks": int(len(total))},
+        "blocks_us": {name: stats(rec["ns"][:, 1 + k]) for k, name in enumerate(BLOCKS)},
+        "osqp_iterations": {
+            name: {
+                "median": float(np.median(rec["iter"][:, k])),
+                "p99": float(np.percentile(rec["iter"][:, k], 99)),
+                "max": int(rec["iter"][:, k].max()),
+            }
+            for k, name in enumerate(QPS)
+        },
+        "qpoases_hotstart_us": {
+            **{name: stats(qrec["ns"][:, k]) for k, name in enumerate(QPS)},
+            "three_qps": stats(q_total),
+            "ticks": int(len(q_total)),
+        },
+        "ratio_ctl_step_to_qpoases": {
+            "median": float(np.median(ctl_first) / np.median(q_total)),
+            "p99": float(np.percentile(ctl_first, 99) / np.percentile(q_total, 99)),
+        },
+        "reference_step_us": reference_step_us(cf, g),
+        "qp_sizes": {
+            name: {
+                "n": dims[name][0],
+                "m": dims[name][1],
+                "P_nnz": patterns[name][0].nnz(),
+                "A_nnz": patterns[name][1].nnz(),
+            }
+            for name in QPS
+        },  # fmt: skip
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor(),
+            "python": platform.python_version(),
+        },
+    }
+    out = ROOT / "bench" / "results.json"
+    out.write_text(json.dumps(results, indent=2, sort_keys=False) + "\n")
+    c = results["ctl_step_us"]
+    print(
+        f"ctl_step over {c['ticks']} ticks [us]: median {c['median']:.1f}, p99 {c['p99']:.1f}, p99.9 {c['p99.9']:.1f}, max {c['max']:.1f}"
+    )
+    print(f"{'block':<14}{'median':>9}{'p99':>9}{'max':>9}  [us]")
+    for name in BLOCKS:
+        b = results["blocks_us"][name]
+        print(f"{name:<14}{b['median']:>9.2f}{b['p99']:>9.2f}{b['max']:>9.1f}")
+    for name in QPS:
+        it = results["osqp_iterations"][name]
+        qb = results["qpoases_hotstart_us"][name]
+        print(f"OSQP {name:<9} iterations median {it['median']:.0f} p99 {it['p99']:.0f} max {it['max']}; "
+              f"qpOASES hot-start median {qb['median']:.1f} us p99 {qb['p99']:.1f} us")  # fmt: skip
+    r = results["ratio_ctl_step_to_qpoases"]
+    q3 = results["qpoases_hotstart_us"]["three_qps"]
+    print(f"qpOASES, three QPs: median {q3['median']:.1f} us, p99 {q3['p99']:.1f} us; ratio ctl_step / qpOASES: "
+          f"median {r['median']:.2f}, p99 {r['p99']:.2f}")  # fmt: skip
+    rs = results["reference_step_us"]
+    print(f"Python reference step: median {rs['median']:.0f} us, p99 {rs['p99']:.0f} us")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
