@@ -195,7 +195,8 @@ def main() -> int:
     out.write_text(json.dumps(results, indent=2, sort_keys=False) + "\n")
     c = results["ctl_step_us"]
     print(
-        f"ctl_step over {c['ticks']} ticks [us]: median {c['median']:.1f}, p99 {c['p99']:.1f}, p99.9 {c['p99.9']:.1f}, max {c['max']:.1f}"
+        f"ctl_step over {c['ticks']} ticks [us]: median {c['median']:.1f}, p99 {c['p99']:.1f}, "
+        f"p99.9 {c['p99.9']:.1f}, max {c['max']:.1f}"
     )
     print(f"{'block':<14}{'median':>9}{'p99':>9}{'max':>9}  [us]")
     for name in BLOCKS:
