@@ -74,3 +74,30 @@ def test_the_sequence_exercises_what_it_should(runs):
     assert targets.max() > 2.5 * targets[2000]  # the load change raised the squeeze
     tau_l = np.array([np.abs(ref["tau_l_hat"]).max() for ref, _, _ in runs])
     assert tau_l[3200:3700].max() > 3 * tau_l[1800:2000].max()  # the arm pulls show in tau_l_hat
+
+
+def test_bad_inputs_hold_the_same_way(controller_functions):
+    """NaN and out-of-range sensor values: same status, same offending element, same held command."""
+    from sim.ctl_library import CtlLibrary
+
+    f = controller_functions
+    g = dict(np.load(GOLDEN))
+    ref = ReferenceController(f)
+    c = CtlLibrary().controller(ref.params)
+    x = ref.initial_state()
+    bad = {0: ("wrench", 4, np.nan), 120: ("wrench", 4, np.nan), 121: ("q", 3, 5.0), 122: ("tau", 9, -np.inf)}
+    try:
+        for k in range(200):
+            q, dq, tau, w = g["q"][k].copy(), g["dq"][k].copy(), g["tau"][k].copy(), g["wrench"][k].copy()
+            if k in bad:
+                block, i, v = bad[k]
+                {"q": q, "tau": tau}.get(block, w.reshape(-1))[i] = v
+            u = f.u.pack_numeric({"q": q, "dq": dq, "tau": tau, "wrench": w.T})
+            y, x, info = ref.step(u, x)
+            out = c.step(q, dq, tau, w)
+            assert out["status"] == info["status"], k
+            assert out["bad_input_index"] == info["input_check"][1], k
+            assert np.allclose(out["q_cmd"], f.y.unpack(y)["q_cmd"], atol=1e-6), k  # held: last command
+            assert np.all(out["q_cmd"] >= f.q_min) and np.all(out["q_cmd"] <= f.q_max), k
+    finally:
+        c.close()

@@ -91,11 +91,13 @@ class ReferenceController:
         return np.zeros(self.f.x.size)
 
     def hold_output(self, u: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """The output of a tick that holds: q_cmd = the last command (or the measured q, clamped,
-        before the first good tick), zero velocity, everything else zero."""
+        """The output of a tick that holds (as runtime_c/ctl.c does): q_cmd = the last command, or
+        before the first good tick the measured q where it is finite and the middle of the range
+        where it is not, clamped into the limits; zero velocity; everything else zero."""
         xs = self.f.x.unpack(x)
-        q_meas = self.f.u.unpack(np.nan_to_num(u, nan=0.0, posinf=0.0, neginf=0.0))["q"]
-        q_hold = xs["q_ref"] if xs["initialized"][0] > 0.5 else q_meas
+        mid = (self.f.q_min + self.f.q_max) / 2
+        q_meas = self.f.u.unpack(u)["q"]
+        q_hold = xs["q_ref"] if xs["initialized"][0] > 0.5 else np.where(np.isfinite(q_meas), q_meas, mid)
         y = {b.name: np.zeros(b.shape) for b in self.f.y.blocks}
         y["q_cmd"] = np.clip(q_hold, self.f.q_min, self.f.q_max)
         return self.f.y.pack_numeric(y)
