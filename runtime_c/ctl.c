@@ -80,23 +80,17 @@ void ctl_release(CtlState* s) {
   s->owner = 0;
 }
 
-/* Calls a generated function with up to 6 inputs and 6 outputs on the state's work area. */
-static void call(int (*f)(const double**, double**, long long int*, double*, int), CtlState* s,
-                 const double* a0, const double* a1, const double* a2, const double* a3, const double* a4,
-                 double* r0, double* r1, double* r2, double* r3, double* r4, double* r5) {
-  s->arg[0] = a0;
-  if (CTL_SZ_ARG > 1) s->arg[1] = a1;
-  if (CTL_SZ_ARG > 2) s->arg[2] = a2;
-  if (CTL_SZ_ARG > 3) s->arg[3] = a3;
-  if (CTL_SZ_ARG > 4) s->arg[4] = a4;
-  s->res[0] = r0;
-  if (CTL_SZ_RES > 1) s->res[1] = r1;
-  if (CTL_SZ_RES > 2) s->res[2] = r2;
-  if (CTL_SZ_RES > 3) s->res[3] = r3;
-  if (CTL_SZ_RES > 4) s->res[4] = r4;
-  if (CTL_SZ_RES > 5) s->res[5] = r5;
+/* Calls a generated function on the state's work area: `args` and `res` list its inputs and
+   outputs in order (a null entry skips an output). */
+typedef int (*CtlGeneratedFn)(const double**, double**, long long int*, double*, int);
+static void call(CtlGeneratedFn f, CtlState* s, const double* const* args, int n_args, double* const* res, int n_res) {
+  int k;
+  for (k = 0; k < n_args && k < CTL_SZ_ARG; ++k) s->arg[k] = args[k];
+  for (k = 0; k < n_res && k < CTL_SZ_RES; ++k) s->res[k] = res[k];
   f(s->arg, s->res, s->iw, s->w, 0);
 }
+#define ARGS(...) (const double* const[]){__VA_ARGS__}, (int)(sizeof((const double* const[]){__VA_ARGS__}) / sizeof(double*))
+#define RES(...) (double* const[]){__VA_ARGS__}, (int)(sizeof((double* const[]){__VA_ARGS__}) / sizeof(double*))
 
 static void clamp_bounds(double* l, double* u, int m) {
   int k;
@@ -129,6 +123,31 @@ static int solve(OSQPSolver* solver, double* P, int p_nnz, double* q, double* A,
 }
 
 static int worse(int a, int b) { return a > b ? a : b; }
+
+/* A level's optimum without its bounds (computed by the generated stage) is the QP's exact
+   optimum when l <= A x <= u holds: take it, and warm-start the solver from it for the next
+   tick. Level 1 has A = I; level 2 has A = N (n x 2, dense columns of the generated pattern). */
+static int within_bounds_identity(const double* x, const double* l, const double* u, int n) {
+  int k;
+  for (k = 0; k < n; ++k)
+    if (!(x[k] >= l[k] && x[k] <= u[k])) return 0;
+  return 1;
+}
+
+static int within_bounds_null(const double* Nnz, const double* z, const double* l, const double* u) {
+  /* N's nonzeros in CSC order: column 0 holds the first arm's joints, column 1 the second's */
+  int k, col, i = 0;
+  const int per_col = CTL_QP_LEVEL2_A_NNZ / 2;
+  for (col = 0; col < 2; ++col)
+    for (k = 0; k < per_col; ++k, ++i) {
+      const int row = col * per_col + k;
+      const double v = Nnz[i] * z[col];
+      if (!(v >= l[row] && v <= u[row])) return 0;
+    }
+  for (k = 2 * per_col; k < CTL_QP_LEVEL2_M; ++k)
+    if (!(0.0 >= l[k] && 0.0 <= u[k])) return 0;
+  return 1;
+}
 
 static void fill_output(CtlOutput* out) {
   memcpy(out->q_cmd, out->y + CTL_Y_Q_CMD, sizeof(out->q_cmd));
@@ -178,7 +197,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     return out->status;
   }
 
-  call(CTL_FN_CHECK, s, s->u, 0, 0, 0, 0, &s->check_out[0], &s->check_out[1], 0, 0, 0, 0);
+  call(CTL_FN_CHECK, s, ARGS(s->u), RES(&s->check_out[0], &s->check_out[1]));
   PROFILE_MARK(0);
   if (s->check_out[0] != 0.0) {
     hold(s, out);
@@ -187,7 +206,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     return out->status;
   }
 
-  call(CTL_FN_SENSE, s, s->u, s->x, p, 0, 0, s->c1, s->fP, s->fq, s->fA, s->fl, s->fu);
+  call(CTL_FN_SENSE, s, ARGS(s->u, s->x, p), RES(s->c1, s->fP, s->fq, s->fA, s->fl, s->fu));
   PROFILE_MARK(1);
   if (p[CTL_P_CONSTANT_MODE] > 0.5) {
     memset(s->w_opt, 0, sizeof(s->w_opt));
@@ -201,11 +220,17 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   }
 
   PROFILE_MARK(2);
-  call(CTL_FN_TASK, s, s->u, p, s->c1, s->w_opt, &ok, s->c2, s->aP, s->aq, s->aA, s->al, s->au);
+  call(CTL_FN_TASK, s, ARGS(s->u, p, s->c1, s->w_opt, &ok), RES(s->c2, s->aP, s->aq, s->aA, s->al, s->au, s->dq1_free));
   PROFILE_MARK(3);
-  out->qp_status[QP_LEVEL1] = solve(&CTL_QP_LEVEL1_SOLVER, s->aP, CTL_QP_LEVEL1_P_NNZ, s->aq, s->aA,
-                                    CTL_QP_LEVEL1_A_NNZ, s->al, s->au, CTL_QP_LEVEL1_M, s->dq1, CTL_N,
-                                    &out->qp_iter[QP_LEVEL1]);
+  if (within_bounds_identity(s->dq1_free, s->al, s->au, CTL_N)) {
+    memcpy(s->dq1, s->dq1_free, sizeof(s->dq1));
+    osqp_warm_start(&CTL_QP_LEVEL1_SOLVER, s->dq1, OSQP_NULL);
+    out->qp_status[QP_LEVEL1] = CTL_QP_STATUS_SOLVED;
+  } else {
+    out->qp_status[QP_LEVEL1] = solve(&CTL_QP_LEVEL1_SOLVER, s->aP, CTL_QP_LEVEL1_P_NNZ, s->aq, s->aA,
+                                      CTL_QP_LEVEL1_A_NNZ, s->al, s->au, CTL_QP_LEVEL1_M, s->dq1, CTL_N,
+                                      &out->qp_iter[QP_LEVEL1]);
+  }
   PROFILE_MARK(4);
   if (out->qp_status[QP_LEVEL1] != CTL_QP_STATUS_SOLVED) {
     status = worse(status, CTL_LEVEL1_FAILED);
@@ -213,11 +238,17 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     memset(s->z, 0, sizeof(s->z));
   } else {
     /* level 2 moves along the null space of J_c: dq = dq1 + N z (the command stage forms it) */
-    call(CTL_FN_NULLSPACE, s, s->c2, s->dq1, 0, 0, 0, s->bP, s->bq, s->bA, s->bl, s->bu, 0);
+    call(CTL_FN_NULLSPACE, s, ARGS(s->c2, s->dq1), RES(s->bP, s->bq, s->bA, s->bl, s->bu, s->z_free));
     PROFILE_MARK(5);
-    out->qp_status[QP_LEVEL2] = solve(&CTL_QP_LEVEL2_SOLVER, s->bP, CTL_QP_LEVEL2_P_NNZ, s->bq, s->bA,
-                                      CTL_QP_LEVEL2_A_NNZ, s->bl, s->bu, CTL_QP_LEVEL2_M, s->z,
-                                      CTL_QP_LEVEL2_N, &out->qp_iter[QP_LEVEL2]);
+    if (within_bounds_null(s->bA, s->z_free, s->bl, s->bu)) {
+      memcpy(s->z, s->z_free, sizeof(s->z));
+      osqp_warm_start(&CTL_QP_LEVEL2_SOLVER, s->z, OSQP_NULL);
+      out->qp_status[QP_LEVEL2] = CTL_QP_STATUS_SOLVED;
+    } else {
+      out->qp_status[QP_LEVEL2] = solve(&CTL_QP_LEVEL2_SOLVER, s->bP, CTL_QP_LEVEL2_P_NNZ, s->bq, s->bA,
+                                        CTL_QP_LEVEL2_A_NNZ, s->bl, s->bu, CTL_QP_LEVEL2_M, s->z,
+                                        CTL_QP_LEVEL2_N, &out->qp_iter[QP_LEVEL2]);
+    }
     if (out->qp_status[QP_LEVEL2] != CTL_QP_STATUS_SOLVED) {
       status = worse(status, CTL_LEVEL2_FAILED);
       memset(s->z, 0, sizeof(s->z));
@@ -225,7 +256,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   }
 
   PROFILE_MARK(6);
-  call(CTL_FN_COMMAND, s, s->u, p, s->c2, s->dq1, s->z, out->y, s->x, 0, 0, 0, 0);
+  call(CTL_FN_COMMAND, s, ARGS(s->u, p, s->c2, s->dq1, s->z), RES(out->y, s->x));
   PROFILE_MARK(7);
   s->ticks++;
   fill_output(out);

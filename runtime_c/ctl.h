@@ -63,6 +63,7 @@ typedef struct {
   double bP[CTL_QP_LEVEL2_P_NNZ], bq[CTL_QP_LEVEL2_N], bA[CTL_QP_LEVEL2_A_NNZ];
   double bl[CTL_QP_LEVEL2_M], bu[CTL_QP_LEVEL2_M];
   double w_opt[CTL_QP_FRICTION_N], dq1[CTL_N], z[CTL_QP_LEVEL2_N];
+  double dq1_free[CTL_N], z_free[CTL_QP_LEVEL2_N];  /* the levels' optima without bounds */
   double check_out[2];
   /* casadi work area, sized by the generated functions' *_work */
   const double* arg[CTL_SZ_ARG];

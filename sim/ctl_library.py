@@ -88,6 +88,11 @@ class CController:
             raise CtlError(f"ctl_init failed ({rc}): a parameter is not finite")
         self.open = True
 
+    def state_vector(self) -> np.ndarray:
+        """The controller state x (CtlState.x, its first member; offsets CTL_X_*), a copy."""
+        nx = self.lib.manifest["dimensions"]["nx"]
+        return np.frombuffer(self.state, dtype=np.float64, count=nx).copy()
+
     def set_params(self, params: np.ndarray) -> None:
         self.params.values[:] = np.asarray(params, float)
 

@@ -57,6 +57,24 @@ def null_basis(J_c, n_left: int):
     return ca.vertcat(ca.horzcat(nl, ca.SX(n_left, 1)), ca.horzcat(ca.SX(n - n_left, 1), nr))
 
 
+def level1_free(J_c, xdot_cmd, rho, n_left: int):
+    """Level 1's optimum without its bounds, J^T (J J^T + rho I)^-1 xdot per arm (J_c is block
+    diagonal): where it satisfies every bound it is the QP's exact optimum (KKT with no active
+    bound), so the runtime takes it and skips the iterative solve."""
+    n = J_c.shape[1]
+    parts = []
+    for rows, cols in ((slice(0, 6), slice(0, n_left)), (slice(6, 12), slice(n_left, n))):
+        J = J_c[rows, cols]
+        parts.append(J.T @ ca.solve(J @ J.T + rho * ca.SX.eye(6), xdot_cmd[rows]))
+    return ca.vertcat(*parts)
+
+
+def level2_free(N, dq1, dq_c):
+    """Level 2's optimum without its bounds, z = (N^T N)^-1 N^T (dq_c - dq1) (exact when it
+    satisfies them, as for level 1)."""
+    return ca.solve(N.T @ N + 1e-12 * ca.SX.eye(N.shape[1]), N.T @ (dq_c - dq1))
+
+
 def level2_data(N, dq1, dq_c, b_m, b_M):
     P = ca.triu(N.T @ N + 1e-12 * ca.SX.eye(N.shape[1]))  # N^T N = I unless an arm is singular
     # z = 0 (stay at level 1's answer) is always feasible, also where level 1's solver left

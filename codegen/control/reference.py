@@ -129,7 +129,7 @@ class ReferenceController:
             elif qs != QP["SOLVED"]:
                 status = max(status, STATUS["FRICTION_QP_FAILED"])
 
-        c2, *l1 = f.task(u, p, c1, w, ok)
+        c2, *l1, _ = f.task(u, p, c1, w, ok)  # qpOASES needs no bound-free shortcut
         c2 = np.array(c2).ravel()
         info["c2"] = c2
         dq1, qs, text = self.qp["level1"].solve(*l1)
@@ -140,7 +140,7 @@ class ReferenceController:
             status = max(status, STATUS["LEVEL1_FAILED"])
             dq1 = np.zeros(f.robot.n)
         else:
-            l2 = f.nullspace(c2, dq1)
+            *l2, _ = f.nullspace(c2, dq1)
             z, qs, text = self.qp["level2"].solve(*l2)
             info["qp"]["level2"] = {"data": l2, "x": z, "text": text}
             info["qp_status"]["level2"] = qs

@@ -37,7 +37,9 @@ from codegen.control.spec import ControllerSpec
 from codegen.robot.functions import RobotFunctions
 
 QP_NAMES = ("friction", "level1", "level2")
-QP_OUT = ("qp_P", "qp_q", "qp_A", "qp_l", "qp_u")  # OSQP form: min 1/2 x^T P x + q^T x, l <= A x <= u
+QP_OUT = ("qp_P", "qp_q", "qp_A", "qp_l", "qp_u")
+# After a level's QP data: its optimum without bounds, taken by the runtime when it satisfies
+# every bound (then it is the exact optimum), else the QP is solved.  # OSQP form: min 1/2 x^T P x + q^T x, l <= A x <= u
 
 
 @dataclass(frozen=True)
@@ -215,6 +217,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     # Keep J_c's structural zeros (left contact rows do not depend on right joints, and so on).
     Js = _with_sparsity(k1["J_c"], J.sparsity())
     l1 = hqp.level1_data(Js, xdot_cmd, k1["b_m"], k1["b_M"], ip["rho"])
+    l1_free = hqp.level1_free(Js, xdot_cmd, ip["rho"], len(rs.left_joints))
     v_j = joint_admittance(k1["tau_l"], xs["v_j"], iu["q"], xs["q_d"], ip["Lambda_j"], ip["B_j"], ip["K_j"], dt)
     x2 = dict(xs)
     x2.update({"pid_int": pid_int, "v_j": v_j, "target": target})
@@ -237,9 +240,9 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     task = ca.Function(
         "task",
         [u, p, c1s, w, ok],
-        _dense_vectors([c2, *l1]),
+        _dense_vectors([c2, *l1, l1_free]),
         ["u", "p", "c1", "w", "ok"],
-        ["c2", *QP_OUT],
+        ["c2", *QP_OUT, "free"],
         {"cse": True},
     )
 
@@ -248,8 +251,9 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     k2 = C2.unpack(c2s)
     N = _with_sparsity(k2["N"], _null_sparsity(n, len(rs.left_joints)))
     l2 = hqp.level2_data(N, dq1, k2["dq_c"], k2["b_m"], k2["b_M"])
+    l2_free = hqp.level2_free(N, dq1, k2["dq_c"])
     nullspace = ca.Function(
-        "nullspace", [c2s, dq1], _dense_vectors(list(l2)), ["c2", "dq1"], list(QP_OUT), {"cse": True}
+        "nullspace", [c2s, dq1], _dense_vectors([*l2, l2_free]), ["c2", "dq1"], [*QP_OUT, "free"], {"cse": True}
     )
 
     # ---- command -----------------------------------------------------------------------

@@ -34,7 +34,7 @@ _COMMON = {
 }
 SETTINGS = {
     "friction": {**_COMMON, "eps_abs": 5e-6, "eps_rel": 5e-6, "max_iter": 4000},
-    "level1": {**_COMMON, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 400},
+    "level1": {**_COMMON, "eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 400},
     "level2": {**_COMMON, "eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 2000},
 }
 PREFIXES = {"friction": "friction_", "level1": "level1_", "level2": "level2_"}
