@@ -37,9 +37,10 @@ from codegen.control.spec import ControllerSpec
 from codegen.robot.functions import RobotFunctions
 
 QP_NAMES = ("friction", "level1", "level2")
+# OSQP form: min 1/2 x^T P x + q^T x, l <= A x <= u. After the HQP levels' QP data comes their
+# optimum without bounds, which the runtime takes when it satisfies every bound (it is then
+# the exact optimum); else the QP is solved.
 QP_OUT = ("qp_P", "qp_q", "qp_A", "qp_l", "qp_u")
-# After a level's QP data: its optimum without bounds, taken by the runtime when it satisfies
-# every bound (then it is the exact optimum), else the QP is solved.  # OSQP form: min 1/2 x^T P x + q^T x, l <= A x <= u
 
 
 @dataclass(frozen=True)
