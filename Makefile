@@ -27,9 +27,12 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/pip install -q -e ".[dev]"
 	touch $(STAMP)
 
-## demo             build the model and the symbolic robot layer, print the model summary
+## demo             model summary; generate (if stale) and build the C; run optimized and push-both with it
 demo: setup models
 	$(PY) -m codegen.robot.summary $(SPEC)
+	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN) --check >/dev/null 2>&1 || $(MAKE) generate
+	$(MAKE) lib
+	$(PY) -m sim.demo
 
 ## test             run the test suite (builds the C library first)
 test: setup lib

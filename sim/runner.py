@@ -51,14 +51,21 @@ class Log:
             raise AttributeError(name) from None
 
 
-def grip_normal_forces(model: mujoco.MjModel, data: mujoco.MjData, pads: tuple[int, int], box_geom: int):
-    """(2,) normal force [N] of the left and right pad on the box, (2,) number of contacts."""
+def plate_pads(model: mujoco.MjModel) -> tuple[frozenset[int], frozenset[int]]:
+    """Geom ids of the left and of the right plate's pads (the geoms named side_pad*)."""
+    names = [model.geom(i).name for i in range(model.ngeom)]
+    return tuple(frozenset(i for i, n in enumerate(names) if n.startswith(f"{side}_pad")) for side in ("left", "right"))
+
+
+def grip_normal_forces(model: mujoco.MjModel, data: mujoco.MjData, pads, box_geom: int):
+    """(2,) normal force [N] of the left and right plate on the box (summed over each plate's
+    pads), (2,) number of contacts; pads: the two sets of pad geom ids (plate_pads)."""
     f, n = np.zeros(2), np.zeros(2, dtype=int)
     r = np.zeros(6)
     for i in range(data.ncon):
         c = data.contact[i]
-        for k, pad in enumerate(pads):
-            if {c.geom1, c.geom2} == {pad, box_geom}:
+        for k, plate in enumerate(pads):
+            if (c.geom1 in plate and c.geom2 == box_geom) or (c.geom2 in plate and c.geom1 == box_geom):
                 mujoco.mj_contactForce(model, data, i, r)
                 f[k] += r[0]
                 n[k] += 1
@@ -83,7 +90,7 @@ def run(
     sensors = Sensors(m, noise, seed, plant.control_dt)
     dist = Disturbances(m, scenario.schedule)
     n = int(round(duration / plant.control_dt))
-    pads = (m.geom("left_pad").id, m.geom("right_pad").id)
+    pads = plate_pads(m)
     box_geom = m.geom("object_geom").id
     sites = (m.site("left_contact").id, m.site("right_contact").id)
     box_site = m.site("object").id

@@ -108,8 +108,13 @@ def _pulses(start: float, n: int, ramp: float, hold: float, gap: float) -> list[
     return out
 
 
+# Pushes by hand: a few newtons on the box, a firm pull on an arm, each building up over a
+# fraction of a second (raised-cosine ramps). Quicker ramps accelerate the plates, and the wrist
+# sensors then read the plates' inertia as contact force (a limit of (13) with wrist F/T).
 BOX_PUSH_N = 5.0  # [N]
 ARM_PUSH_N = 20.0  # [N]
+BOX_RAMP = 0.3  # [s] ramps of the box pushes (push-box)
+ARM_RAMP = 0.5  # [s] ramps of the arm pulls (and of the box pushes inside them in push-both)
 
 
 def _box_pushes(pulses: list[Pulse], axes: str) -> list[Push]:
@@ -142,7 +147,7 @@ def _arm_pushes(pulses: list[Pulse], cases=_ARM_CASES) -> list[Push]:
 
 
 def _push_box() -> Scenario:
-    pulses = _pulses(FIRST_EVENT, 6, 0.2, 0.5, 0.3)
+    pulses = _pulses(FIRST_EVENT, 6, BOX_RAMP, 0.5, 0.3)
     pushes = _box_pushes(pulses, "z -z x -x y -y")
     end = pulses[-1].end + 1.0
     phases = _start_phases() + tuple(
@@ -159,7 +164,7 @@ def _push_box() -> Scenario:
 
 
 def _push_arm() -> Scenario:
-    pulses = _pulses(FIRST_EVENT, 6, 0.3, 0.6, 0.3)
+    pulses = _pulses(FIRST_EVENT, 6, ARM_RAMP, 0.6, 0.3)
     pushes = _arm_pushes(pulses)
     end = pulses[-1].end + 1.0
     phases = _start_phases() + (Phase("arm_pushes", pulses[0].start, pulses[-1].end),)
@@ -174,7 +179,7 @@ def _push_arm() -> Scenario:
 
 
 def _push_both() -> Scenario:
-    pulses = _pulses(FIRST_EVENT, 3, 0.3, 0.9, 0.5)
+    pulses = _pulses(FIRST_EVENT, 3, ARM_RAMP, 0.9, 0.5)
     arm = _arm_pushes(pulses, (_ARM_CASES[0], _ARM_CASES[3], _ARM_CASES[4]))
     # The box pushes start 0.25 s after the arm pulls and end 0.25 s before them.
     box = _box_pushes([Pulse(p.start + 0.25, p.ramp, p.hold - 0.5) for p in pulses], "z x y")
@@ -197,15 +202,15 @@ def _joint_limit() -> Scenario:
     # An outward pull (+y) on the left forearm at the elbow (link 4). The left arm is redundant:
     # its self-motion at the grasp that raises left_j6 swings the elbow outwards (0.063 m of
     # elbow travel along +y per rad of self-motion, of which 0.37 rad in left_j6), so the pull
-    # projects 5 N m onto it and joint compliance in the null space of the clamp would carry
-    # left_j6 from 0.04 rad at the grasp past its 0.8 rad limit unless the limit is enforced
-    # (tests/test_sim_scenarios.py checks the direction on the current model).
+    # projects 5 N m onto it (tests/test_sim_scenarios.py checks the direction on the model).
+    # Not enough yet: with K_j = 10 N m/rad the closed loop settles at left_j6 = 0.19 rad, as
+    # the projection falls while the elbow swings out (see sim/README.md).
     pulse = Pulse(FIRST_EVENT, 2.0, 5.0)
     push = Push("left_link4", (0.0, JOINT_LIMIT_PUSH_N, 0.0, 0.0, 0.0, 0.0), pulse, "arm", label="left elbow outwards")
     phases = _start_phases() + (Phase("arm_push", pulse.start, pulse.end),)
     return Scenario(
         "joint-limit",
-        "80 N outward pull on the left elbow that would drive left_j6 past its 0.8 rad limit",
+        "80 N outward pull on the left elbow towards left_j6's 0.8 rad limit (reaches 0.19 rad: see README)",
         pulse.end + 1.0,
         Schedule(HANDOVER, pushes=(push,)),
         phases,

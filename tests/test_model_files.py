@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 import pinocchio as pin
 
 from models.walkerx import generate
@@ -46,13 +47,19 @@ def test_scene_sensors_and_contacts():
         assert kinds[f"{name}_tau"] == mujoco.mjtSensor.mjSENS_JOINTACTFRC
     assert mj.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert mj.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
-    assert mj.opt.impratio == 10
-    # The plates touch the box through their pads only, with the true friction of the paper.
-    assert mj.npair == 2
-    for k in range(2):
-        assert mj.pair_dim[k] == 6
+    # impratio 100 (was 10): frictional constraints 10x harder than at 10, which cut the soft
+    # contacts' steady creep of the held box about tenfold (models/walkerx/README.md).
+    assert mj.opt.impratio == 100
+    # The plates touch the box through their four corner pads only, sliding friction = the
+    # paper's true mu* = 0.2, whose spread gives the torsion capacity mu* r close to lambda*.
+    assert mj.npair == 8
+    for k in range(8):
+        assert mj.pair_dim[k] == 3
         assert abs(mj.pair_friction[k][0] - 0.2) < 1e-12
-        assert abs(mj.pair_friction[k][2] - 0.0133) < 1e-12
+    for side in ("left", "right"):
+        corners = np.array([mj.geom(f"{side}_pad{k}").pos for k in range(4)])
+        r = np.linalg.norm(corners[:, [0, 2]], axis=1)
+        assert abs(0.2 * r.mean() - 0.0133) < 0.001  # mu* r = 0.0128 m vs lambda* = 0.0133 m
     assert abs(mj.body("object").mass[0] - 0.4) < 1e-12
 
 

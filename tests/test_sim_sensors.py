@@ -7,21 +7,24 @@ import numpy as np
 import pytest
 
 from models.walkerx import arms
+from models.walkerx.scene import pad_names
 from sim.hold import HoldController
 from sim.plant import Plant
 from sim.sensors import SensorNoise, Sensors, ft_payload
 
 
-def _contact_wrench(model, data, pad: str, site: str) -> np.ndarray:
-    """(6,) wrench the box exerts on `pad`'s body, from mj_contactForce, at `site`, site axes."""
-    pid = model.geom(pad).id
+def _contact_wrench(model, data, side: str, site: str) -> np.ndarray:
+    """(6,) wrench the box exerts on the pads of the `side` plate, from mj_contactForce, at
+    `site`, site axes."""
+    pads = {model.geom(name).id for name in pad_names(side)}
     p_s = data.site_xpos[model.site(site).id]
     R_s = data.site_xmat[model.site(site).id].reshape(3, 3)
     f, m = np.zeros(3), np.zeros(3)
     r = np.zeros(6)
     for i in range(data.ncon):
         c = data.contact[i]
-        if pid not in (c.geom1, c.geom2):
+        pid = c.geom1 if c.geom1 in pads else c.geom2 if c.geom2 in pads else None
+        if pid is None:
             continue
         mujoco.mj_contactForce(model, data, i, r)
         frame = c.frame.reshape(3, 3)  # rows: normal (geom1 -> geom2), two tangents
@@ -82,8 +85,8 @@ def test_wrench_equals_contact_wrench(squeezed):
     plant, sensors = squeezed
     m, d = plant.model, plant.data
     w = sensors.calibration.wrench(d)
-    for k, (pad, site) in enumerate((("left_pad", "left_ft"), ("right_pad", "right_ft"))):
-        ref = _contact_wrench(m, d, pad, site)
+    for k, (side, site) in enumerate((("left", "left_ft"), ("right", "right_ft"))):
+        ref = _contact_wrench(m, d, side, site)
         assert np.linalg.norm(ref[:3]) > 10.0, "the plates should be squeezing the box"
         np.testing.assert_allclose(w[k, :3], ref[:3], atol=0.02 + 0.005 * np.linalg.norm(ref[:3]), err_msg=site)
         np.testing.assert_allclose(w[k, 3:], ref[3:], atol=0.002 + 0.005 * np.linalg.norm(ref[3:]), err_msg=site)

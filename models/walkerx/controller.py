@@ -7,8 +7,16 @@ the simulation tests):
 - Internal force (10), (11): the squeeze direction has no stiffness (K_r,x = 0), so it is a
   force loop: with the servos' stiffness of about 2 kN/m per arm at the plate, B_r,x = 60 N s/m
   gives a 30 ms first-order force response; the PID (k_p 0.5, k_i 5 1/s) removes the residual
-  error in about 0.2 s; k_d = 5 N s/m damps the relative motion. The other internal directions
-  keep the plates' relative pose with a 0.5 s (translation) and 0.2 s (rotation) time constant.
+  error in about 0.2 s; k_d = 5 N s/m damps the relative motion.
+  The internal shear (y, z) is force-controlled too (K_r = 0, B_r = 5 N s/m, a fast loop): with
+  a rigid box the plates' relative position is not free, and a stiffness on it turned any
+  relative drift (servo deflection under an arm pull, a slip) into unequal load sharing: one
+  plate then carried up to 2/3 of the weight at 95 % of its true friction and slipped, in steps,
+  at every arm pull (MuJoCo push-arm: 8 mm with K_r = 400 N/m, B_r = 200 N s/m).
+  The internal moments keep the plates' relative orientation stiffly (K_r = 200 N m/rad,
+  B_r = 40 N m s/rad, 0.2 s): with K_r = 20 N m/rad the moment loop let the pads' centre of
+  pressure run to a plate edge when the squeeze fell after a push, and the box tipped out
+  (MuJoCo push-box, end of the downward push).
 - Observer (13): K = 50 1/s, a 20 ms estimate: fast against pushes, slow against sensor noise.
 - Joint admittance (14): Lambda 0.3 kg m^2, B 4 N m s/rad, K 10 N m/rad: natural frequency
   5.8 rad/s, damping ratio 0.37 on the null space, dt B/Lambda = 0.013 (far from 2).
@@ -35,6 +43,8 @@ def controller_spec(**changes) -> ControllerSpec:
     """The WalkerX controller spec; keyword arguments replace fields (validated)."""
     spec = ControllerSpec(
         name="walkerx",
+        K_r=(0.0, 0.0, 0.0, 200.0, 200.0, 200.0),
+        B_r=(60.0, 5.0, 5.0, 40.0, 40.0, 40.0),
         robot=robot_spec(),
         object_rotation_in_left=_R1a,
         object_rotation_in_right=_R2a,

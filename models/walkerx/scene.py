@@ -1,11 +1,11 @@
 """The MuJoCo scene around the WalkerX-like robot: servos, sensors, the box and its contacts.
 
-Contact model (see README.md): each plate touches the box through one contact point, a pad
-sphere of radius PAD_RADIUS whose surface is the plate's contact face, paired only with the
-box, condim 6, elliptic cone. One point makes MuJoCo's torsional friction (a length) the
-paper's lambda exactly, and condim 6 adds rolling friction, also a length, standing for the
-centre-of-pressure limits (9f), (9g); a box-on-box face contact would instead make several
-points whose spread adds torsion capacity beyond lambda f_n.
+Contact model (see README.md): each plate touches the box through four contact points, pad
+spheres of radius PAD_RADIUS at the corners of the plate's contact face (their surfaces on the
+face), paired only with the box, condim 3 (sliding friction mu* = 0.2), elliptic cones,
+impratio 100. Moments in the face come from how the normal force spreads over the corners
+(centre of pressure bounded by the face, (9f), (9g)); the torsion capacity is the corners'
+sliding friction at their lever arm, mu* r = 0.0128 m, close to the paper's lambda*.
 """
 
 from __future__ import annotations
@@ -20,7 +20,18 @@ from models.xmlfmt import num, nums
 TIMESTEP = 0.0005  # physics step [s]; the controller runs at 1 ms
 TRUE_MU = 0.2  # sliding friction plate-box
 TRUE_LAMBDA = 0.0133  # torsional friction [m]
-ROLLING = min(arms.PLATE_SIZE[0], arms.PLATE_SIZE[2]) / 2  # [m], the smaller CoP half-side
+# Each plate touches the box through four pad spheres at the corners of its contact face
+# (fractions of the half-sides along plate x = contact y and plate z = contact z): moments about
+# the contact's y and z axes come from how the normal force spreads over them, so the centre of
+# pressure is bounded by the face, as in (9f), (9g), without eating into the friction cone; the
+# torsion capacity is the corners' sliding friction at their lever arm, mu* r = 0.2 x 0.064 m =
+# 0.0128 m, the paper's lambda* = 0.0133 m to 4 %. Condim 3: sliding friction only per point.
+PAD_CORNERS = ((1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0))
+PAD_CONDIM = 3
+PAD_TORSION = 0.0  # [m] per point: the torsion comes from the spread of the corners
+PAD_ROLLING = 0.0  # [m] per point
+# Frictional-to-normal impedance ratio of the elliptic cones (see README.md: creep).
+IMPRATIO = 100.0
 # [m] small: the contact point is the projection of the sphere's centre onto the box face, so
 # it walks PAD_RADIUS * tilt when the plate tilts; 1 cm keeps it within 1 mm of the centre.
 PAD_RADIUS = 0.01
@@ -44,15 +55,23 @@ LOAD_SOLREF = (0.005, 1.0)
 SUPPORT = "object_support"
 
 
+def pad_names(side: str) -> list[str]:
+    """The pad geoms of one plate ('left' or 'right'), one per corner of its contact face."""
+    return [f"{side}_pad{k}" for k in range(len(PAD_CORNERS))]
+
+
 def _attach(link: str) -> list[str]:
     for side, sign in (("left", 1.0), ("right", -1.0)):
         if link == f"{side}_plate":
             half = arms.PLATE_SIZE[1] / 2
-            centre = (0.0, sign * (PAD_RADIUS - half), 0.0)
-            return [
-                f'<geom name="{side}_pad" type="sphere" size="{num(PAD_RADIUS)}" pos="{nums(centre)}"'
-                ' contype="0" conaffinity="0" mass="0" group="3" rgba="0 0 0 0"/>'
-            ]
+            out = []
+            for name, (cx, cz) in zip(pad_names(side), PAD_CORNERS):
+                centre = (cx * arms.PLATE_SIZE[0] / 2, sign * (PAD_RADIUS - half), cz * arms.PLATE_SIZE[2] / 2)
+                out.append(
+                    f'<geom name="{name}" type="sphere" size="{num(PAD_RADIUS)}" pos="{nums(centre)}"'
+                    ' contype="0" conaffinity="0" mass="0" group="3" rgba="0 0 0 0"/>'
+                )
+            return out
     return []
 
 
@@ -71,7 +90,7 @@ def scene_xml(
         f"<!-- {header} -->",
         '<mujoco model="walkerx_scene">',
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-        f'  <option timestep="{num(TIMESTEP)}" integrator="implicitfast" cone="elliptic" impratio="10"/>',
+        f'  <option timestep="{num(TIMESTEP)}" integrator="implicitfast" cone="elliptic" impratio="{num(IMPRATIO)}"/>',
         '  <visual><global offwidth="1280" offheight="960"/></visual>',
         "  <worldbody>",
         '    <light name="sun" pos="0.5 0 1.5" dir="-0.3 0 -1" directional="true"/>',
@@ -104,11 +123,12 @@ def scene_xml(
         "  <contact>",
     ]
     for side in ("left", "right"):
-        out.append(
-            f'    <pair name="{side}_grip" geom1="{side}_pad" geom2="object_geom" condim="6"'
-            f' friction="{nums((TRUE_MU, TRUE_MU, TRUE_LAMBDA, ROLLING, ROLLING))}"'
-            f' solref="{nums(CONTACT_SOLREF)}" solimp="{nums(CONTACT_SOLIMP)}"/>'
-        )
+        for k, pad in enumerate(pad_names(side)):
+            out.append(
+                f'    <pair name="{side}_grip{k}" geom1="{pad}" geom2="object_geom" condim="{PAD_CONDIM}"'
+                f' friction="{nums((TRUE_MU, TRUE_MU, PAD_TORSION, PAD_ROLLING, PAD_ROLLING))}"'
+                f' solref="{nums(CONTACT_SOLREF)}" solimp="{nums(CONTACT_SOLIMP)}"/>'
+            )
     out += ["  </contact>", "  <actuator>"]
     for name in joint_names:
         j, k = joints[name], int(name[-1]) - 1
