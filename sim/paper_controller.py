@@ -20,8 +20,13 @@ from sim.controller import ControllerCommand, SensorReading
 
 def spec_for(scenario):
     s = scenario.controller
+    changes = {} if s.K_j is None else {"K_j": (s.K_j,) * len(controller_spec().K_j)}
     return controller_spec(
-        internal_force_mode=s.internal_force, constant_internal_force=s.internal_force_n, mu=s.mu, lam=s.lam
+        internal_force_mode=s.internal_force,
+        constant_internal_force=s.internal_force_n,
+        mu=s.mu,
+        lam=s.lam,
+        **changes,
     )
 
 

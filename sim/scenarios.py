@@ -12,7 +12,7 @@ settles until `FIRST_EVENT`, before any load or disturbance comes.
 | push-box | 5 N push and pull on the box along z, x, y in turn (box follows, tau_l_hat small) |
 | push-arm | 20 N pulls up and down on the forearms and upper arms (box still, tau_l_hat large) |
 | push-both | box pushes and arm pulls at the same time |
-| joint-limit | 80 N outward pull on the left elbow, along the arm's self-motion that raises left_j6 |
+| joint-limit | 80 N outward pull on the left elbow along the self-motion that raises left_j6 (K_j 2 N m/rad) |
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ class ControllerSettings:
     internal_force_n: the constant W*_r,dx [N] when internal_force == 'constant'.
     mu, lam: the friction coefficients the controller assumes (safe values; the true ones in the
     scene are 0.2 and 0.0133 m). squeeze_s: time over which the squeeze is to build up [s].
+    K_j: the joint-admittance stiffness (14) for every joint [N m/rad]; None keeps the spec's.
     """
 
     internal_force: str = "optimized"
@@ -47,6 +48,7 @@ class ControllerSettings:
     mu: float = 0.15
     lam: float = 0.01
     squeeze_s: float = SQUEEZE
+    K_j: float | None = None
 
 
 @dataclass(frozen=True)
@@ -196,25 +198,31 @@ def _push_both() -> Scenario:
 
 
 JOINT_LIMIT_PUSH_N = 80.0  # [N]
+JOINT_LIMIT_DIRECTION = (0.194, 0.782, 0.593)  # world axes: mostly out (+y) and up (see _joint_limit)
+JOINT_LIMIT_K_J = 2.0  # [N m/rad] joint-admittance stiffness of this scenario (default spec: 10)
 
 
 def _joint_limit() -> Scenario:
-    # An outward pull (+y) on the left forearm at the elbow (link 4). The left arm is redundant:
-    # its self-motion at the grasp that raises left_j6 swings the elbow outwards (0.063 m of
-    # elbow travel along +y per rad of self-motion, of which 0.37 rad in left_j6), so the pull
-    # projects 5 N m onto it (tests/test_sim_scenarios.py checks the direction on the model).
-    # Not enough yet: with K_j = 10 N m/rad the closed loop settles at left_j6 = 0.19 rad, as
-    # the projection falls while the elbow swings out (see sim/README.md).
+    # An outward pull on the left forearm at the elbow (link 4's origin = the elbow joint). The
+    # left arm is redundant: its self-motion at the grasp (the elbow swinging out about the
+    # shoulder-wrist line) raises left_j6 to 0.8 rad after 1.52 rad of joint travel, no other
+    # joint within 0.30 rad of a limit on the way (models/walkerx/README.md). The pull acts along
+    # the mean direction of the elbow's path over that travel, so it projects 5.3 to 8.9 N m onto
+    # the self-motion all the way (tests/test_sim_scenarios.py checks the direction on the
+    # model). With the scenario's K_j = 2 N m/rad the joint admittance's equilibrium would lie
+    # past the limit (44 N would just reach 0.8 rad): the HQP's bounds stop j6 on it (Fig. 7).
     pulse = Pulse(FIRST_EVENT, 2.0, 5.0)
-    push = Push("left_link4", (0.0, JOINT_LIMIT_PUSH_N, 0.0, 0.0, 0.0, 0.0), pulse, "arm", label="left elbow outwards")
+    f = tuple(JOINT_LIMIT_PUSH_N * c for c in JOINT_LIMIT_DIRECTION)
+    push = Push("left_link4", (*f, 0.0, 0.0, 0.0), pulse, "arm", point=(0.0, 0.0, 0.0), label="left elbow outwards")
     phases = _start_phases() + (Phase("arm_push", pulse.start, pulse.end),)
     return Scenario(
         "joint-limit",
-        "80 N outward pull on the left elbow towards left_j6's 0.8 rad limit (reaches 0.19 rad: see README)",
+        "80 N outward pull on the left elbow, K_j = 2 N m/rad: left_j6 reaches but never exceeds its 0.8 rad limit",
         pulse.end + 1.0,
         Schedule(HANDOVER, pushes=(push,)),
         phases,
         "fig7",
+        ControllerSettings(K_j=JOINT_LIMIT_K_J),
     )
 
 

@@ -114,15 +114,18 @@ def test_joint_limit_is_never_exceeded():
     assert not m["box_dropped"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the 80 N elbow pull carries left_j6 only to 0.19 rad with K_j = 10 N m/rad (0.45 rad even "
-    "with K_j = 1): the pull's projection on the self-motion falls as the elbow swings, so the "
-    "scenario does not yet drive j6 to its limit (see the issue-5 report)",
-)
 def test_joint_limit_push_drives_j6_onto_its_limit():
+    # Fig. 7: the pull would carry left_j6 past 0.8 rad (its null-space motion alone, with the
+    # scenario's K_j, settles beyond it); j6 reaches the limit and stays there through the hold.
     scenario, log, m = outcome("joint-limit")
+    limit = m["q6_limit_rad"]
+    assert m["q6_max_rad"] > limit - 0.01, m["q6_max_rad"]
     push = scenario.schedule.pushes[0].pulse
     hold = (log.t >= push.start + push.ramp) & (log.t < push.end - push.ramp)
-    at_limit = log.q[hold, metrics.J6] > m["q6_limit_rad"] - 2e-3
-    assert at_limit.mean() > 0.5, f"left_j6 at its limit {at_limit.mean():.0%} of the hold, max {m['q6_max_rad']:.3f}"
+    # The command sits on the limit (the HQP's bound) ...
+    commanded = log.q_cmd[hold, metrics.J6] > limit - 1e-4
+    assert commanded.mean() > 0.9, f"left_j6 commanded at its limit {commanded.mean():.0%} of the hold"
+    assert log.q_cmd[:, metrics.J6].max() <= limit + 1e-9
+    # ... and the measured joint follows it to within the servo's deflection under the pull.
+    near = log.q[hold, metrics.J6] > limit - 0.01
+    assert near.mean() > 0.9, f"left_j6 within 0.01 rad of its limit {near.mean():.0%} of the hold"

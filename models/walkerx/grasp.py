@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import least_squares
 
-BOX_CENTRE = np.array([0.30, 0.0, -0.20])  # in the torso frame [m]
+BOX_CENTRE = np.array([0.225, 0.0, -0.10])  # in the torso frame [m]
 BOX_SIZE = (0.15, 0.28, 0.15)  # x, y (between the plates), z [m]
 BOX_MASS = 0.4  # [kg]
 
