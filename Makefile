@@ -11,7 +11,7 @@ GEN    := generated/walkerx
 OSQP   := build/osqp
 LIB    := build/runtime/libctl.so
 
-.PHONY: help setup demo test bench models check-models generate check-generated lib exporter lint format clean
+.PHONY: help setup demo test bench models check-models generate check-generated lib fmu runtime bundle exporter lint format clean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -35,7 +35,7 @@ demo: setup models
 	$(PY) -m sim.demo
 
 ## test             run the test suite (builds the C library first)
-test: setup lib
+test: setup lib runtime
 	$(PY) -m pytest -q
 
 ## bench            time ctl_step (100k ticks, per block) against qpOASES on the same QPs -> bench/results.json
@@ -64,6 +64,18 @@ $(OSQP)/VERSION: $(STAMP)
 	$(PY) -m codegen.emit.osqp_sources $(OSQP)
 $(LIB): $(OSQP)/VERSION $(wildcard runtime_c/*.c runtime_c/*.h $(GEN)/*.c $(GEN)/*.h)
 	$(MAKE) -C runtime_c -j2 GEN=../$(GEN) OSQP=../$(OSQP) OUT=../build/runtime
+
+## fmu              FMI 2.0 and 3.0 Co-Simulation FMUs of the controller -> build/fmu/WalkerXController{,_fmi3}.fmu
+fmu: $(OSQP)/VERSION
+	$(PY) -m codegen.emit.fmu_build $(CTL) --name WalkerXController --out build/fmu --osqp $(OSQP)
+
+## runtime          build the 1 kHz controller process build/runtime/ctl_runtime (runtime_c/rt/: loop, UDP, safety)
+runtime: $(LIB)
+	$(MAKE) -C runtime_c -j2 GEN=../$(GEN) OSQP=../$(OSQP) OUT=../build/runtime runtime
+
+## bundle           deploy tarball for the robot PC (C sources, OSQP, README, build script) -> build/walkerx-runtime.tar.gz
+bundle: runtime
+	$(PY) -m deploy.bundle --out build/walkerx-runtime.tar.gz
 
 ## exporter         build the C++ robot-layer exporter (cached under build/exporter)
 exporter: setup

@@ -42,5 +42,21 @@ $(OUT)/libctl.a: $(OBJ)
 $(OUT)/libctl.so: $(OBJ)
 	$(CC) -shared -o $@ $(OBJ) -lm
 
+# The 1 kHz runtime process (rt/, see rt/README.md): make -C runtime_c runtime ... ->
+# $(OUT)/ctl_runtime, and $(OUT)/libctl_rt.so (the rt modules as a library, for the tests).
+# RT_ALLOW_NETWORK=1 lets it bind and send beyond the loopback addresses (the robot's network).
+RT_SRC  := $(wildcard rt/*.c)
+RT_OBJ  := $(patsubst rt/%.c,$(OUT)/rt/%.o,$(RT_SRC))
+RT_DEFS := $(if $(filter 1,$(RT_ALLOW_NETWORK)),-DRT_ALLOW_NETWORK)
+.PHONY: runtime
+runtime: $(OUT)/ctl_runtime $(OUT)/libctl_rt.so
+$(OUT)/rt/%.o: rt/%.c $(HDR) $(wildcard rt/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(RT_DEFS) $(INC) -Irt -c $< -o $@
+$(OUT)/ctl_runtime: $(RT_OBJ) $(OUT)/libctl.a
+	$(CC) -o $@ $(RT_OBJ) $(OUT)/libctl.a -lpthread -lm
+$(OUT)/libctl_rt.so: $(filter-out $(OUT)/rt/main.o,$(RT_OBJ)) $(OBJ)
+	$(CC) -shared -o $@ $^ -lpthread -lm
+
 clean:
 	rm -rf $(OUT)

@@ -134,6 +134,32 @@ static int within_bounds_identity(const double* x, const double* l, const double
   return 1;
 }
 
+/* One active-set step for level 1 (A = I): hold at its bound every variable whose bound-free
+   optimum violates it, solve the rest exactly (generated level1_active), and accept when the
+   free variables are within their bounds and the gradient points out of the box at each held
+   one (the KKT conditions): then it is the exact optimum. Returns 1 when accepted. */
+static int level1_active_set(CtlState* s) {
+  int k, any = 0;
+  for (k = 0; k < CTL_N; ++k) {
+    const int low = s->dq1_free[k] < s->al[k], high = s->dq1_free[k] > s->au[k];
+    s->fixed[k] = (low || high) ? 1.0 : 0.0;
+    s->x_fixed[k] = low ? s->al[k] : (high ? s->au[k] : 0.0);
+    any |= low || high;
+  }
+  if (!any) return 0;
+  call(CTL_FN_LEVEL1_ACTIVE, s, ARGS(s->aP, s->aq, s->fixed, s->x_fixed), RES(s->dq1_act, s->grad));
+  for (k = 0; k < CTL_N; ++k) {
+    if (s->fixed[k] == 0.0) {
+      if (!(s->dq1_act[k] >= s->al[k] && s->dq1_act[k] <= s->au[k])) return 0;
+    } else if (s->x_fixed[k] == s->au[k]) {
+      if (!(s->grad[k] <= 0.0)) return 0;
+    } else if (!(s->grad[k] >= 0.0)) {
+      return 0;
+    }
+  }
+  return 1;
+}
+
 static int within_bounds_null(const double* Nnz, const double* z, const double* l, const double* u) {
   /* N's nonzeros in CSC order: column 0 holds the first arm's joints, column 1 the second's */
   int k, col, i = 0;
@@ -224,6 +250,10 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   PROFILE_MARK(3);
   if (within_bounds_identity(s->dq1_free, s->al, s->au, CTL_N)) {
     memcpy(s->dq1, s->dq1_free, sizeof(s->dq1));
+    osqp_warm_start(&CTL_QP_LEVEL1_SOLVER, s->dq1, OSQP_NULL);
+    out->qp_status[QP_LEVEL1] = CTL_QP_STATUS_SOLVED;
+  } else if (level1_active_set(s)) {
+    memcpy(s->dq1, s->dq1_act, sizeof(s->dq1));
     osqp_warm_start(&CTL_QP_LEVEL1_SOLVER, s->dq1, OSQP_NULL);
     out->qp_status[QP_LEVEL1] = CTL_QP_STATUS_SOLVED;
   } else {

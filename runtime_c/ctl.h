@@ -64,6 +64,7 @@ typedef struct {
   double bl[CTL_QP_LEVEL2_M], bu[CTL_QP_LEVEL2_M];
   double w_opt[CTL_QP_FRICTION_N], dq1[CTL_N], z[CTL_QP_LEVEL2_N];
   double dq1_free[CTL_N], z_free[CTL_QP_LEVEL2_N];  /* the levels' optima without bounds */
+  double fixed[CTL_N], x_fixed[CTL_N], dq1_act[CTL_N], grad[CTL_N];  /* level 1's active-set step */
   double check_out[2];
   /* casadi work area, sized by the generated functions' *_work */
   const double* arg[CTL_SZ_ARG];

@@ -15,6 +15,7 @@ from sim.controller import Controller
 _REGISTRY: dict[str, str | Callable] = {
     "reference": "sim.paper_controller:make_reference",  # the paper's controller, Python + qpOASES
     "c": "sim.paper_controller:make_c",  # the same, generated C through build/runtime/libctl.so
+    "fmu": "sim.fmu_controller:make_fmu",  # the same C as `c`, through the FMI 2.0 FMU (build/fmu, make fmu)
     "hold": "sim.hold:make_hold",  # position-hold baseline, not the paper's controller
 }
 PREFERRED_DEFAULT = ("reference", "hold")

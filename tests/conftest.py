@@ -37,3 +37,17 @@ def grasp_q():
     mj = mujoco.MjModel.from_xml_path(str(generate.SCENE))
     key = mj.key("grasp")
     return np.array([key.qpos[mj.jnt_qposadr[mj.joint(n).id]] for n in generate.JOINT_NAMES])
+
+
+@pytest.fixture(scope="session")
+def fmus():
+    """{2: build/fmu/WalkerXController.fmu, 3: ..._fmi3.fmu}, (re)built once per session (what
+    `make fmu` does; objects are reused when up to date)."""
+    from pathlib import Path
+
+    from codegen.emit.fmu_build import build
+    from models.walkerx.controller import controller_spec
+
+    root = Path(__file__).resolve().parents[1]
+    gen, build_dir = root / "generated" / "walkerx", root / "build"
+    return build(controller_spec(), "WalkerXController", build_dir / "fmu", gen, build_dir / "osqp")

@@ -1,7 +1,8 @@
 """Generated C (build/runtime/libctl.so) equals the Python reference on the golden sequence.
 
-Both controllers take the recorded inputs of tests/golden/closed_loop_inputs.npz (5300 ticks:
-squeeze, box pushes, arm pulls, a load, a servo-saturating pull on an arm). Every tick the
+Both controllers take the recorded inputs of tests/golden/closed_loop_inputs.npz (9000 ticks:
+squeeze, box pushes, arm pulls, a load, a pull that drives left_j6 into its limit) with the
+parameters the recording used. Every tick the
 reference starts from the C controller's state (CtlState.x), so each comparison is one step of
 the generated code and its solvers against the exact one, not the drift of two integrations
 (a 1e-7 rad difference in the last command moves a position-limit bound (q_max - q_ref)/dt by
@@ -29,9 +30,8 @@ def runs(controller_functions):
 
     f = controller_functions
     g = dict(np.load(GOLDEN))  # NpzFile decompresses on every access
-    ref = ReferenceController(f)
-    c = CtlLibrary().controller(ref.params)
-    x = ref.initial_state()
+    ref = ReferenceController(f, g["params"])
+    c = CtlLibrary().controller(g["params"])
     rows = []
     try:
         for k in range(len(g["t"])):
@@ -77,7 +77,10 @@ def test_the_sequence_exercises_what_it_should(runs):
     targets = np.array([ref["internal_force_target"][0] for ref, _, _ in runs])
     assert targets.max() > 2.5 * targets[2000]  # the load change raised the squeeze
     tau_l = np.array([np.abs(ref["tau_l_hat"]).max() for ref, _, _ in runs])
-    assert tau_l[3200:3700].max() > 3 * tau_l[1800:2000].max()  # the arm pulls show in tau_l_hat
+    assert tau_l[3400:4200].max() > 3 * tau_l[1800:2000].max()  # the arm pulls show in tau_l_hat
+    q_cmd6 = np.array([ref["q_cmd"][5] for ref, _, _ in runs])
+    assert q_cmd6.max() == pytest.approx(0.8, abs=1e-9)  # left_j6 commanded onto its limit
+    assert g["q"][:, 5].max() > 0.79
 
 
 def test_bad_inputs_hold_the_same_way(controller_functions):

@@ -69,10 +69,38 @@ def level1_free(J_c, xdot_cmd, rho, n_left: int):
     return ca.vertcat(*parts)
 
 
-def level2_free(N, dq1, dq_c):
-    """Level 2's optimum without its bounds, z = (N^T N)^-1 N^T (dq_c - dq1) (exact when it
-    satisfies them, as for level 1)."""
-    return ca.solve(N.T @ N + 1e-12 * ca.SX.eye(N.shape[1]), N.T @ (dq_c - dq1))
+def box_qp_with_fixed(P_upper, q, fixed, x_fixed):
+    """min 1/2 x^T P x + q^T x with the variables where fixed = 1 held at x_fixed, the rest free
+    (P given by its upper triangle). Returns (x, gradient P x + q). Where the fixed variables
+    sit on bounds that the free optimum violated, every other variable is within its bounds
+    and the gradient points out of the box at each fixed one (KKT), x is the box-constrained
+    QP's exact optimum; the runtime checks that and falls back to OSQP otherwise."""
+    P = P_upper + P_upper.T - ca.diag(ca.diag(P_upper))
+    free = 1 - fixed
+    D, F = ca.diag(free), ca.diag(fixed)
+    x = ca.solve(D @ P @ D + F, D @ (-q - P @ (F @ x_fixed)) + F @ x_fixed)
+    return x, P @ x + q
+
+
+def level2_exact(N, dq1, dq_c, l, u):
+    """Level 2's exact optimum. With unit null vectors N^T N = I, so the objective separates
+    per arm and each arm's z is one number: its bound-free optimum n^T (dq_c - dq1) clamped
+    into the interval where l <= n z <= u (which holds z = 0). The runtime checks the bounds
+    and falls back to OSQP if they fail (a singular arm, rounding)."""
+    z_free = N.T @ (dq_c - dq1)
+    out = []
+    for j in range(N.shape[1]):
+        n = N[:, j]
+        lo, hi = -ca.inf, ca.inf
+        for k in range(N.shape[0]):
+            if n[k].is_zero():
+                continue
+            a, b = l[k] / n[k], u[k] / n[k]
+            pos = n[k] > 0
+            lo = ca.fmax(lo, ca.if_else(pos, a, b))
+            hi = ca.fmin(hi, ca.if_else(pos, b, a))
+        out.append(ca.fmin(ca.fmax(z_free[j], lo), hi))
+    return ca.vertcat(*out)
 
 
 def level2_data(N, dq1, dq_c, b_m, b_M):

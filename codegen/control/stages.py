@@ -55,6 +55,7 @@ class ControllerFunctions:
     c2: Layout
     check: ca.Function
     sense: ca.Function
+    level1_active: ca.Function
     task: ca.Function
     nullspace: ca.Function
     command: ca.Function
@@ -63,7 +64,7 @@ class ControllerFunctions:
     v_max: np.ndarray
 
     def stages(self) -> list[ca.Function]:
-        return [self.check, self.sense, self.task, self.nullspace, self.command]
+        return [self.check, self.sense, self.task, self.level1_active, self.nullspace, self.command]
 
     def qp_functions(self) -> dict[str, tuple[ca.Function, int]]:
         """name -> (stage, k): outputs k..k+4 of the stage are that QP's (P, q, A, l, u)."""
@@ -252,10 +253,19 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     k2 = C2.unpack(c2s)
     N = _with_sparsity(k2["N"], _null_sparsity(n, len(rs.left_joints)))
     l2 = hqp.level2_data(N, dq1, k2["dq_c"], k2["b_m"], k2["b_M"])
-    l2_free = hqp.level2_free(N, dq1, k2["dq_c"])
+    l2_free = hqp.level2_exact(N, dq1, k2["dq_c"], l2[3], l2[4])
     nullspace = ca.Function(
         "nullspace", [c2s, dq1], _dense_vectors([*l2, l2_free]), ["c2", "dq1"], [*QP_OUT, "free"], {"cse": True}
     )
+
+    # ---- level 1 with some bounds held (the active-set check of the runtime) ----------
+    P1 = ca.SX.sym("P", task.sparsity_out(1))
+    q1, fixed, x_fixed = ca.SX.sym("q", n), ca.SX.sym("fixed", n), ca.SX.sym("x_fixed", n)
+    x_act, grad = hqp.box_qp_with_fixed(P1, q1, fixed, x_fixed)
+    level1_active = ca.Function(
+        "level1_active", [P1, q1, fixed, x_fixed], _dense_vectors([x_act, grad]),
+        ["P", "q", "fixed", "x_fixed"], ["x", "grad"], {"cse": True},
+    )  # fmt: skip
 
     # ---- command -----------------------------------------------------------------------
     u, p, c2s = U.sym(), P.sym(), C2.sym()
@@ -294,7 +304,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     )
     check = input_check(U, *input_bounds(U, q_min, q_max, v_max, robot.limits.effort))
     return ControllerFunctions(
-        spec, robot, U, X, P, Y, C1, C2, check, sense, task, nullspace, command, q_min, q_max, v_max
+        spec, robot, U, X, P, Y, C1, C2, check, sense, level1_active, task, nullspace, command, q_min, q_max, v_max
     )
 
 

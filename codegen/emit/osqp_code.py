@@ -20,7 +20,8 @@ import scipy.sparse as sp
 # - friction QP (Newtons, a vertex optimum: the hard one for ADMM): eps 5e-6 keeps W*_r,dx
 #   within 5.0e-4 N of the exact answer with every status equal (1e-5 reached 1.0e-3 N; 3e-6
 #   hit the 4000-iteration cap once, where the box starts to slip). Iterations: see bench/.
-# - level 1: eps 1e-7, 15-45 iterations, error 1e-7 rad/s.
+# - level 1: solved exactly where no bound or one active-set step holds (see ctl.c); OSQP,
+#   at eps 1e-7, only when that check fails.
 # - level 2 works on the null space of J_c (2 variables), so the priority holds exactly;
 #   eps 1e-6 is enough for dq_cmd within 1.5e-5 rad/s of the reference.
 _COMMON = {
@@ -33,8 +34,8 @@ _COMMON = {
     "verbose": False,
 }
 SETTINGS = {
-    "friction": {**_COMMON, "eps_abs": 5e-6, "eps_rel": 5e-6, "max_iter": 4000},
-    "level1": {**_COMMON, "eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 400},
+    "friction": {**_COMMON, "eps_abs": 2e-6, "eps_rel": 2e-6, "max_iter": 10000},
+    "level1": {**_COMMON, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 4000},
     "level2": {**_COMMON, "eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 2000},
 }
 PREFIXES = {"friction": "friction_", "level1": "level1_", "level2": "level2_"}

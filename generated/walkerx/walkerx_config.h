@@ -83,6 +83,7 @@
 #define CTL_FN_CHECK walkerx_check
 #define CTL_FN_SENSE walkerx_sense
 #define CTL_FN_TASK walkerx_task
+#define CTL_FN_LEVEL1_ACTIVE walkerx_level1_active
 #define CTL_FN_NULLSPACE walkerx_nullspace
 #define CTL_FN_COMMAND walkerx_command
 
@@ -102,8 +103,8 @@
 #define CTL_QP_LEVEL2_M 14
 #define CTL_QP_LEVEL2_P_NNZ 2
 #define CTL_QP_LEVEL2_A_NNZ 14
-#define CTL_QP_FRICTION_ITER_LIMIT 4000
-#define CTL_QP_LEVEL1_ITER_LIMIT 400
+#define CTL_QP_FRICTION_ITER_LIMIT 10000
+#define CTL_QP_LEVEL1_ITER_LIMIT 4000
 #define CTL_QP_LEVEL2_ITER_LIMIT 2000
 
 /* Controller status: worse conditions have larger values; a tick reports the worst. */

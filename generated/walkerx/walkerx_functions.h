@@ -72,6 +72,24 @@ int walkerx_task_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *
 #define walkerx_task_SZ_RES 7
 #define walkerx_task_SZ_IW 0
 #define walkerx_task_SZ_W 0
+int walkerx_level1_active(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int walkerx_level1_active_checkout(void);
+void walkerx_level1_active_release(int mem);
+void walkerx_level1_active_incref(void);
+void walkerx_level1_active_decref(void);
+casadi_int walkerx_level1_active_n_in(void);
+casadi_int walkerx_level1_active_n_out(void);
+casadi_real walkerx_level1_active_default_in(casadi_int i);
+const char* walkerx_level1_active_name_in(casadi_int i);
+const char* walkerx_level1_active_name_out(casadi_int i);
+const casadi_int* walkerx_level1_active_sparsity_in(casadi_int i);
+const casadi_int* walkerx_level1_active_sparsity_out(casadi_int i);
+int walkerx_level1_active_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int walkerx_level1_active_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define walkerx_level1_active_SZ_ARG 4
+#define walkerx_level1_active_SZ_RES 2
+#define walkerx_level1_active_SZ_IW 0
+#define walkerx_level1_active_SZ_W 0
 int walkerx_nullspace(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int walkerx_nullspace_checkout(void);
 void walkerx_nullspace_release(int mem);

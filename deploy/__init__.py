@@ -1,0 +1,1 @@
+"""The deploy bundle for the robot PC (`make bundle`)."""

@@ -1,0 +1,337 @@
+/*
+ * config.c: settings table, key = value parser, validation (the format is in config.h).
+ */
+#define _POSIX_C_SOURCE 200809L
+#include "config.h"
+
+#include <arpa/inet.h>
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef enum { F_INT, F_REAL, F_TEXT, F_SYNC, F_VEC } FieldKind;
+
+typedef struct {
+  const char* name;
+  FieldKind kind;
+  size_t offset;
+  int size;        /* F_TEXT: buffer size; F_VEC: number of values */
+  double lo, hi;   /* allowed range of F_INT, F_REAL, F_VEC values */
+  const char* unit;
+  const char* doc;
+} Field;
+
+#define OFF(f) offsetof(RtConfig, f)
+#define BIG 1e300
+static const Field fields[] = {
+    {"robot_address", F_TEXT, OFF(robot_address), 64, 0, 0, "", "the robot's IPv4 address (states come from it)"},
+    {"robot_port", F_INT, OFF(robot_port), 1, 1, 65535, "", "the robot's UDP port"},
+    {"local_address", F_TEXT, OFF(local_address), 64, 0, 0, "", "the address the runtime binds"},
+    {"local_port", F_INT, OFF(local_port), 1, 0, 65535, "", "the UDP port the runtime binds (0: any free one)"},
+    {"sync", F_SYNC, OFF(sync), 1, 0, 0, "",
+     "deadline: 1 kHz on absolute deadlines, newest state at each wake-up; lockstep: wait for every state (simulation)"},
+    {"rx_wait_us", F_INT, OFF(rx_wait_us), 1, 0, 900, "us", "deadline mode: how long to wait for a state after waking"},
+    {"lockstep_wait_ms", F_INT, OFF(lockstep_wait_ms), 1, 1, 10000, "ms",
+     "lockstep mode: how long a cycle waits for its state before it counts as without one"},
+    {"duration_s", F_REAL, OFF(duration_s), 1, 0, 1e9, "s", "run this long, then the final hold (lockstep: ctl_step ticks, deadline: wall time in run); 0: until SIGINT/SIGTERM"},
+    {"startup_timeout_s", F_REAL, OFF(startup_timeout_s), 1, 0.01, 3600, "s", "exit if no robot state comes within this"},
+    {"rt_priority", F_INT, OFF(rt_priority), 1, 0, 99, "", "SCHED_FIFO priority (0: normal scheduling)"},
+    {"cpu", F_INT, OFF(cpu), 1, -1, 1023, "", "CPU to pin the loop to (-1: any)"},
+    {"lock_memory", F_INT, OFF(lock_memory), 1, 0, 1, "", "1: mlockall the process"},
+    {"stale_cycles", F_INT, OFF(stale_cycles), 1, 1, 100000, "", "safe hold after this many cycles without a fresh state"},
+    {"frozen_cycles", F_INT, OFF(frozen_cycles), 1, 0, 100000, "",
+     "safe hold when a sensor group repeats its values bit for bit this many cycles (0: off)"},
+    {"qp_fail_cycles", F_INT, OFF(qp_fail_cycles), 1, 1, 100000, "",
+     "safe hold after this many consecutive ticks with a failed friction or level-2 QP (level 1: at once)"},
+    {"link_window", F_INT, OFF(link_window), 1, 1, 10000, "", "cycles over which missing states are counted"},
+    {"link_loss_max", F_INT, OFF(link_loss_max), 1, 0, 10000, "",
+     "safe hold when more states than this are missing within link_window (0: off)"},
+    {"hold_s", F_REAL, OFF(hold_s), 1, 0, 3600, "s", "safe hold: how long to hold the last safe position before stopping"},
+    {"stop_cycles", F_INT, OFF(stop_cycles), 1, 1, 10000, "", "stop commands sent before the runtime exits"},
+    {"q_margin", F_REAL, OFF(q_margin), 1, 0, 1, "rad", "a measured q beyond the limits by more than this is out of range"},
+    {"dq_max", F_REAL, OFF(dq_max), 1, 0, BIG, "rad/s", "largest plausible measured |dq|"},
+    {"tau_max", F_REAL, OFF(tau_max), 1, 0, BIG, "N m", "largest plausible measured |tau|"},
+    {"force_max", F_REAL, OFF(force_max), 1, 0, BIG, "N", "largest plausible F/T force component"},
+    {"moment_max", F_REAL, OFF(moment_max), 1, 0, BIG, "N m", "largest plausible F/T moment component"},
+    {"q_min", F_VEC, OFF(q_min), CTL_N, -BIG, BIG, "rad", "position command lower limits (within the robot's)"},
+    {"q_max", F_VEC, OFF(q_max), CTL_N, -BIG, BIG, "rad", "position command upper limits (within the robot's)"},
+    {"v_max", F_VEC, OFF(v_max), CTL_N, -BIG, BIG, "rad/s", "command velocity and rate limits (within the robot's)"},
+    {"stats_json", F_TEXT, OFF(stats_json), 256, 0, 0, "", "timing and safety statistics written here at exit (empty: none)"},
+    {"log_csv", F_TEXT, OFF(log_csv), 256, 0, 0, "", "inputs and outputs of every log_every-th cycle (empty: none)"},
+    {"log_every", F_INT, OFF(log_every), 1, 1, 1000000, "", "log decimation"},
+};
+#define N_FIELDS ((int)(sizeof(fields) / sizeof(fields[0])))
+
+unsigned long rt_config_size(void) { return (unsigned long)sizeof(RtConfig); }
+
+void rt_config_defaults(RtConfig* c) {
+  memset(c, 0, sizeof(*c));
+  ctl_default_params(&c->params);
+  strcpy(c->robot_address, "127.0.0.1");
+  c->robot_port = 47000;
+  strcpy(c->local_address, "127.0.0.1");
+  c->local_port = 0;
+  c->sync = RT_SYNC_DEADLINE;
+  c->rx_wait_us = 300;
+  c->lockstep_wait_ms = 50;
+  c->duration_s = 0.0;
+  c->startup_timeout_s = 5.0;
+  c->rt_priority = 80;
+  c->cpu = -1;
+  c->lock_memory = 1;
+  c->stale_cycles = 20;
+  c->frozen_cycles = 100;
+  c->qp_fail_cycles = 5;
+  c->link_window = 1000;
+  c->link_loss_max = 20;
+  c->hold_s = 1.0;
+  c->stop_cycles = 10;
+  c->q_margin = 0.05;
+  c->dq_max = 10.0;
+  c->tau_max = 300.0;
+  c->force_max = 500.0;
+  c->moment_max = 50.0;
+  memcpy(c->q_min, ctl_q_min, sizeof(c->q_min));
+  memcpy(c->q_max, ctl_q_max, sizeof(c->q_max));
+  memcpy(c->v_max, ctl_v_max, sizeof(c->v_max));
+  c->log_every = 1;
+}
+
+static int fail(char* err, size_t n, const char* fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  if (err && n) vsnprintf(err, n, fmt, ap);
+  va_end(ap);
+  return -1;
+}
+
+static const char* skip_space(const char* s) {
+  while (*s && (isspace((unsigned char)*s) || *s == ',')) ++s;
+  return s;
+}
+
+/* Parses up to max finite numbers separated by spaces or commas; returns the count or -1. */
+static int parse_numbers(const char* text, double* out, int max, const char* key, char* err, size_t n) {
+  int count = 0;
+  const char* s = skip_space(text);
+  while (*s) {
+    char* end;
+    double v;
+    errno = 0;
+    v = strtod(s, &end);
+    if (end == s || (*end && !isspace((unsigned char)*end) && *end != ','))
+      return fail(err, n, "%s: '%s' is not a number", key, text);
+    if (!isfinite(v) || errno == ERANGE) return fail(err, n, "%s: '%s' is not a finite number", key, text);
+    if (count == max) return fail(err, n, "%s: more than %d values", key, max);
+    out[count++] = v;
+    s = skip_space(end);
+  }
+  if (count == 0) return fail(err, n, "%s: no value", key);
+  return count;
+}
+
+/* Assigns values to dst[0..size) (all of them, or one for all) or to dst[index] (index >= 0). */
+static int assign(double* dst, int size, int index, const char* key, const char* text, double lo, double hi,
+                  char* err, size_t n) {
+  double v[CTL_NP > CTL_N ? CTL_NP : CTL_N];
+  int k, count, want = index >= 0 ? 1 : size;
+  if (index >= size) return fail(err, n, "%s: index %d out of range (size %d)", key, index, size);
+  count = parse_numbers(text, v, want, key, err, n);
+  if (count < 0) return -1;
+  if (count != want && count != 1)
+    return fail(err, n, "%s: expected %d values (or 1 for all), got %d", key, want, count);
+  for (k = 0; k < count; ++k)
+    if (v[k] < lo || v[k] > hi) return fail(err, n, "%s: %.17g is outside [%g, %g]", key, v[k], lo, hi);
+  if (index >= 0) dst[index] = v[0];
+  else
+    for (k = 0; k < size; ++k) dst[k] = v[count == 1 ? 0 : k];
+  return 0;
+}
+
+static void trim(char* s) {
+  size_t a = 0, b = strlen(s);
+  while (a < b && isspace((unsigned char)s[a])) ++a;
+  while (b > a && isspace((unsigned char)s[b - 1])) --b;
+  memmove(s, s + a, b - a);
+  s[b - a] = 0;
+}
+
+int rt_config_set(RtConfig* c, const char* key_in, const char* value_in, char* err, size_t n) {
+  char key[96], value[512], *br;
+  int k, index = -1;
+  if (strlen(key_in) >= sizeof(key)) return fail(err, n, "%.40s...: field name too long", key_in);
+  if (strlen(value_in) >= sizeof(value)) return fail(err, n, "%s: value too long", key_in);
+  strcpy(key, key_in);
+  strcpy(value, value_in);
+  trim(key);
+  trim(value);
+  br = strchr(key, '[');
+  if (br) {
+    char* end;
+    long i = strtol(br + 1, &end, 10);
+    if (end == br + 1 || strcmp(end, "]") != 0 || i < 0) return fail(err, n, "%s: bad index", key);
+    index = (int)i;
+    *br = 0;
+  }
+  for (k = 0; k < CTL_N_PARAM_BLOCKS; ++k) {
+    const CtlParamInfo* p = &ctl_param_info[k];
+    if (strcmp(key, p->name) == 0)
+      return assign(c->params.values + p->offset, p->size, index, key_in, value, -BIG, BIG, err, n);
+  }
+  for (k = 0; k < N_FIELDS; ++k) {
+    const Field* f = &fields[k];
+    char* at = (char*)c + f->offset;
+    if (strcmp(key, f->name) != 0) continue;
+    if (index >= 0 && f->kind != F_VEC) return fail(err, n, "%s: not a vector", key_in);
+    switch (f->kind) {
+      case F_TEXT:
+        if ((int)strlen(value) >= f->size) return fail(err, n, "%s: longer than %d characters", key, f->size - 1);
+        strcpy(at, value);
+        return 0;
+      case F_SYNC:
+        if (strcmp(value, "deadline") == 0) *(int*)at = RT_SYNC_DEADLINE;
+        else if (strcmp(value, "lockstep") == 0) *(int*)at = RT_SYNC_LOCKSTEP;
+        else return fail(err, n, "%s: '%s' is neither deadline nor lockstep", key, value);
+        return 0;
+      case F_INT: {
+        double v;
+        if (parse_numbers(value, &v, 1, key, err, n) < 0) return -1;
+        if (v != floor(v)) return fail(err, n, "%s: '%s' is not an integer", key, value);
+        if (v < f->lo || v > f->hi) return fail(err, n, "%s: %s is outside [%g, %g]", key, value, f->lo, f->hi);
+        *(int*)at = (int)v;
+        return 0;
+      }
+      case F_REAL:
+        return assign((double*)at, 1, -1, key, value, f->lo, f->hi, err, n);
+      case F_VEC:
+        return assign((double*)at, f->size, index, key_in, value, f->lo, f->hi, err, n);
+    }
+  }
+  return fail(err, n, "%s: unknown field (not a runtime setting nor a parameter of ctl_param_info)", key);
+}
+
+int rt_config_load(RtConfig* c, const char* path, char* err, size_t n) {
+  enum { MAX_KEYS = 512 };
+  static char seen[MAX_KEYS][96];
+  static int seen_line[MAX_KEYS];
+  char line[1024], e[400];
+  int lineno = 0, n_seen = 0, k;
+  FILE* f = fopen(path, "r");
+  if (!f) return fail(err, n, "%s: cannot open: %s", path, strerror(errno));
+  while (fgets(line, sizeof(line), f)) {
+    char *eq, *hash;
+    ++lineno;
+    if (!strchr(line, '\n') && !feof(f)) {
+      fclose(f);
+      return fail(err, n, "%s:%d: line longer than %d characters", path, lineno, (int)sizeof(line) - 2);
+    }
+    hash = strchr(line, '#');
+    if (hash) *hash = 0;
+    trim(line);
+    if (!line[0]) continue;
+    eq = strchr(line, '=');
+    if (!eq) {
+      fclose(f);
+      return fail(err, n, "%s:%d: '%s': expected 'field = value'", path, lineno, line);
+    }
+    *eq = 0;
+    trim(line);
+    for (k = 0; k < n_seen; ++k)
+      if (strcmp(seen[k], line) == 0) {
+        fclose(f);
+        return fail(err, n, "%s:%d: %s: set twice (first on line %d)", path, lineno, line, seen_line[k]);
+      }
+    if (rt_config_set(c, line, eq + 1, e, sizeof(e)) != 0) {
+      fclose(f);
+      return fail(err, n, "%s:%d: %s", path, lineno, e);
+    }
+    if (n_seen < MAX_KEYS && strlen(line) < sizeof(seen[0])) {
+      strcpy(seen[n_seen], line);
+      seen_line[n_seen++] = lineno;
+    }
+  }
+  fclose(f);
+  return 0;
+}
+
+int rt_address_allowed(const char* address) {
+  struct in_addr a;
+  if (inet_pton(AF_INET, address, &a) != 1) return 0;
+#ifdef RT_ALLOW_NETWORK
+  return 1;
+#else
+  return (ntohl(a.s_addr) >> 24) == 127;
+#endif
+}
+
+int rt_config_validate(const RtConfig* c, char* err, size_t n) {
+  struct in_addr a;
+  int k;
+  if (inet_pton(AF_INET, c->robot_address, &a) != 1)
+    return fail(err, n, "robot_address: '%s' is not a dotted IPv4 address", c->robot_address);
+  if (!rt_address_allowed(c->robot_address))
+    return fail(err, n, "robot_address: %s is not a loopback address (this build allows 127.0.0.0/8 only; "
+                "build with RT_ALLOW_NETWORK=1 for the robot's network)", c->robot_address);
+  if (inet_pton(AF_INET, c->local_address, &a) != 1)
+    return fail(err, n, "local_address: '%s' is not a dotted IPv4 address", c->local_address);
+  if (!rt_address_allowed(c->local_address))
+    return fail(err, n, "local_address: %s is not a loopback address (this build allows 127.0.0.0/8 only)",
+                c->local_address);
+  for (k = 0; k < CTL_N; ++k) {
+    if (c->q_min[k] < ctl_q_min[k])
+      return fail(err, n, "q_min[%d]: %.17g is below the robot's limit %.17g", k, c->q_min[k], ctl_q_min[k]);
+    if (c->q_max[k] > ctl_q_max[k])
+      return fail(err, n, "q_max[%d]: %.17g is above the robot's limit %.17g", k, c->q_max[k], ctl_q_max[k]);
+    if (!(c->q_min[k] < c->q_max[k]))
+      return fail(err, n, "q_min[%d]: %.17g is not below q_max[%d] = %.17g", k, c->q_min[k], k, c->q_max[k]);
+    if (!(c->v_max[k] > 0.0) || c->v_max[k] > ctl_v_max[k])
+      return fail(err, n, "v_max[%d]: %.17g is outside (0, %.17g], the robot's limit", k, c->v_max[k], ctl_v_max[k]);
+  }
+  if (c->link_loss_max > c->link_window)
+    return fail(err, n, "link_loss_max: %d is more than link_window = %d", c->link_loss_max, c->link_window);
+  return 0;
+}
+
+/* The shortest of %.15g, %.16g, %.17g that reads back as the same double. */
+static void write_values(FILE* f, const double* v, int size) {
+  int k, digits;
+  char buf[40];
+  for (k = 0; k < size; ++k) {
+    for (digits = 15; digits < 17; ++digits) {
+      snprintf(buf, sizeof(buf), "%.*g", digits, v[k]);
+      if (strtod(buf, 0) == v[k]) break;
+    }
+    snprintf(buf, sizeof(buf), "%.*g", digits, v[k]);
+    fprintf(f, "%s%s", k ? " " : "", buf);
+  }
+}
+
+void rt_config_write(const RtConfig* c, FILE* f) {
+  int k;
+  fprintf(f, "# ctl_runtime configuration for %s (spec %.16s): runtime settings, then the controller's\n"
+             "# parameters (ctl_param_info). Format: field = value; field[i] = value; '#' starts a comment.\n\n",
+          CTL_ROBOT_NAME, CTL_SPEC_HASH);
+  for (k = 0; k < N_FIELDS; ++k) {
+    const Field* fd = &fields[k];
+    const char* at = (const char*)c + fd->offset;
+    fprintf(f, "# %s%s%s%s\n%s = ", fd->doc, fd->unit[0] ? " [" : "", fd->unit, fd->unit[0] ? "]" : "", fd->name);
+    switch (fd->kind) {
+      case F_TEXT: fprintf(f, "%s", at); break;
+      case F_SYNC: fprintf(f, "%s", *(const int*)at == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline"); break;
+      case F_INT: fprintf(f, "%d", *(const int*)at); break;
+      case F_REAL: write_values(f, (const double*)at, 1); break;
+      case F_VEC: write_values(f, (const double*)at, fd->size); break;
+    }
+    fprintf(f, "\n");
+  }
+  fprintf(f, "\n# controller parameters\n");
+  for (k = 0; k < CTL_N_PARAM_BLOCKS; ++k) {
+    const CtlParamInfo* p = &ctl_param_info[k];
+    fprintf(f, "# %s [%s]\n%s = ", p->doc, p->unit, p->name);
+    write_values(f, c->params.values + p->offset, p->size);
+    fprintf(f, "\n");
+  }
+}

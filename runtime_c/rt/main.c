@@ -1,0 +1,502 @@
+/*
+ * main.c: ctl_runtime, the 1 kHz controller process for the robot PC.
+ *
+ *   ctl_runtime [--check] [--set FIELD=VALUE]... CONFIG
+ *   ctl_runtime --print-config [CONFIG]
+ *
+ * Each cycle: sleep to the next absolute deadline (clock_nanosleep, TIMER_ABSTIME); take the
+ * newest robot state (deadline mode: what has arrived, waiting at most rx_wait_us; lockstep
+ * mode: wait for it, up to lockstep_wait_ms); check it; ctl_step; check its output; filter the
+ * command (limits, rate) and send it; queue a log record. The safety layer (safety.h) decides
+ * what is commanded when anything goes wrong; SIGINT/SIGTERM lead into its safe hold too.
+ *
+ * Exit codes: 0 the run ended by duration_s or a signal; 2 bad configuration or arguments;
+ * 3 a fault tripped the safe hold; 4 no robot (socket or start-up timeout).
+ */
+#if defined(__linux__)
+#define _GNU_SOURCE
+#else
+#define _POSIX_C_SOURCE 200809L
+#endif
+#include <errno.h>
+#include <math.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include "config.h"
+#include "ctl.h"
+#include "log_ring.h"
+#include "protocol.h"
+#include "safety.h"
+#include "timing.h"
+#include "udp_io.h"
+
+/* Large state lives here, not on the stack (and is locked with the rest by mlockall). */
+static RtConfig cfg;
+static CtlState ctl;
+static CtlOutput out, last_out;
+static RtSafety safety;
+static RtRx rx;
+static RtUdp udp;
+static RtLog rt_log;
+static RtHist h_period, h_latency, h_rx_wait, h_compute, h_step;
+
+static volatile sig_atomic_t got_signal = 0;
+static void on_signal(int sig) { got_signal = sig; }
+
+typedef struct {
+  char mlock[160], sched[200], cpu[160];
+  unsigned long long overruns, missed_deadlines, superseded, hello_sent;
+  unsigned long long status_count[CTL_STATUS_COUNT];
+  double wall_s;
+} RunInfo;
+static RunInfo info;
+
+static void usage(FILE* f) {
+  fprintf(f,
+          "usage: ctl_runtime [--check] [--set FIELD=VALUE]... CONFIG\n"
+          "       ctl_runtime --print-config [CONFIG]\n"
+          "  --check         validate the configuration and exit (0: valid, 2: the error names the field)\n"
+          "  --set F=V       override a field of CONFIG (same syntax as a line of the file)\n"
+          "  --print-config  write every field with its value and documentation\n");
+}
+
+static void prefault_stack(void) {
+  volatile char buf[256 * 1024];
+  size_t k;
+  for (k = 0; k < sizeof(buf); k += 4096) buf[k] = 0;
+}
+
+static void setup_realtime(void) {
+  if (cfg.lock_memory) {
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) snprintf(info.mlock, sizeof(info.mlock), "locked");
+    else {
+      snprintf(info.mlock, sizeof(info.mlock), "not locked (mlockall: %s)", strerror(errno));
+      fprintf(stderr, "ctl_runtime: warning: memory %s: page faults may delay cycles\n", info.mlock);
+    }
+  } else {
+    snprintf(info.mlock, sizeof(info.mlock), "not locked (lock_memory = 0)");
+  }
+  prefault_stack();
+  snprintf(info.cpu, sizeof(info.cpu), "any");
+  if (cfg.cpu >= 0) {
+#if defined(__linux__)
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cfg.cpu, &set);
+    if (sched_setaffinity(0, sizeof(set), &set) == 0) snprintf(info.cpu, sizeof(info.cpu), "%d", cfg.cpu);
+    else {
+      snprintf(info.cpu, sizeof(info.cpu), "any (pinning to %d failed: %s)", cfg.cpu, strerror(errno));
+      fprintf(stderr, "ctl_runtime: warning: CPU %s\n", info.cpu);
+    }
+#else
+    snprintf(info.cpu, sizeof(info.cpu), "any (CPU pinning is not available on this system)");
+    fprintf(stderr, "ctl_runtime: warning: %s\n", info.cpu);
+#endif
+  }
+  if (cfg.rt_priority > 0) {
+    struct sched_param sp;
+    memset(&sp, 0, sizeof(sp));
+    sp.sched_priority = cfg.rt_priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) == 0) {
+      snprintf(info.sched, sizeof(info.sched), "SCHED_FIFO %d", cfg.rt_priority);
+    } else {
+      snprintf(info.sched, sizeof(info.sched), "SCHED_OTHER (SCHED_FIFO %d refused: %s)", cfg.rt_priority,
+               strerror(errno));
+      fprintf(stderr,
+              "ctl_runtime: warning: no real-time scheduling (%s); running anyway, timing will suffer "
+              "(grant CAP_SYS_NICE / rtprio, or set rt_priority = 0 to silence this)\n",
+              info.sched);
+    }
+  } else {
+    snprintf(info.sched, sizeof(info.sched), "SCHED_OTHER (rt_priority = 0)");
+  }
+}
+
+/* Takes every datagram waiting (at most 64); returns 1 if a fresh state was accepted. */
+static int drain(int fresh) {
+  static uint8_t buf[RT_MAX_PACKET];
+  int k;
+  for (k = 0; k < 64; ++k) {
+    const long n = rt_udp_recv(&udp, buf, sizeof(buf));
+    if (n <= 0) break;
+    if (rt_rx_feed(&rx, buf, (size_t)n) == RT_RX_ACCEPTED) {
+      if (fresh) info.superseded++;
+      fresh = 1;
+    }
+  }
+  return fresh;
+}
+
+/* Waits for a fresh state until the time until_ns. */
+static int wait_state(int64_t until_ns) {
+  int k, fresh = 0;
+  for (k = 0; k < 10000 && !fresh; ++k) { /* bounded in count; in time by until_ns */
+    if (!rt_udp_wait(&udp, until_ns)) {
+      if (rt_now_ns() >= until_ns || got_signal) break;
+      continue;
+    }
+    fresh = drain(0);
+  }
+  return fresh;
+}
+
+static void send_command(const RtSafeCommand* c, int stepped, uint32_t* tx_seq) {
+  static RtCommand cmd;
+  static uint8_t buf[RT_COMMAND_SIZE];
+  const CtlOutput* o = stepped ? &out : &last_out;
+  cmd.seq = (*tx_seq)++;
+  cmd.state_seq = rx.have_last ? rx.last.seq : 0;
+  cmd.t_state_ns = rx.have_last ? rx.last.t_sample_ns : 0;
+  cmd.mode = (uint32_t)c->mode;
+  cmd.safety_reason = (uint32_t)safety.reason;
+  cmd.ctl_status = o->status;
+  memcpy(cmd.q_cmd, c->q_cmd, sizeof(cmd.q_cmd));
+  memcpy(cmd.dq_cmd, c->dq_cmd, sizeof(cmd.dq_cmd));
+  memcpy(cmd.tau_l_hat, o->tau_l_hat, sizeof(cmd.tau_l_hat));
+  cmd.internal_force_target = o->internal_force_target;
+  cmd.internal_force = o->internal_force;
+  cmd.t_send_ns = (uint64_t)rt_now_ns();
+  rt_udp_send(&udp, buf, rt_encode_command(&cmd, buf));
+}
+
+static void log_cycle(unsigned long long cycle, int stepped, const RtSafeCommand* c, int64_t latency, int64_t compute) {
+  static RtLogRecord r;
+  const CtlInput* in = &rx.last.in;
+  const CtlOutput* o = stepped ? &out : &last_out;
+  r.cycle = cycle;
+  r.t = in->t;
+  r.seq = rx.last.seq;
+  r.fresh = stepped;
+  r.state = safety.state;
+  r.mode = c->mode;
+  r.ctl_status = o->status;
+  memcpy(r.q, in->q, sizeof(r.q));
+  memcpy(r.dq, in->dq, sizeof(r.dq));
+  memcpy(r.tau, in->tau, sizeof(r.tau));
+  memcpy(r.wrench, &in->wrench[0][0], sizeof(r.wrench));
+  memcpy(r.q_cmd, c->q_cmd, sizeof(r.q_cmd));
+  memcpy(r.dq_cmd, c->dq_cmd, sizeof(r.dq_cmd));
+  r.internal_force_target = o->internal_force_target;
+  r.internal_force = o->internal_force;
+  r.latency_ns = latency;
+  r.compute_ns = compute;
+  rt_log_push(&rt_log, &r);
+}
+
+/* The loop; returns when the safety layer is done (or start-up failed). */
+static void run(void) {
+  const int64_t period = (int64_t)llround(CTL_DT * 1e9);
+  const unsigned long long steps_limit = cfg.duration_s > 0 ? (unsigned long long)llround(cfg.duration_s / CTL_DT) : 0;
+  const int64_t t_start = rt_now_ns(), startup_until = t_start + (int64_t)llround(cfg.startup_timeout_s * 1e9);
+  const int logging = cfg.log_csv[0] != 0;
+  unsigned long long cycle, steps = 0;
+  uint32_t tx_seq = 1;
+  int64_t next = t_start + period, last_wake = 0, t_run = 0;
+  int signalled = 0;
+
+  for (cycle = 0;; ++cycle) {
+    struct timespec ts;
+    int64_t wake, t_have, t_sent, latency;
+    int fresh, ok = 0, stepped = 0;
+    unsigned long long lost_before = rx.lost;
+    RtSafeCommand c;
+
+    rt_ns_to_timespec(next, &ts);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, 0) == EINTR && rt_now_ns() < next && !got_signal) {
+    }
+    wake = rt_now_ns();
+    latency = wake - next;
+    rt_hist_add(&h_latency, latency);
+    if (last_wake) rt_hist_add(&h_period, wake - last_wake);
+    last_wake = wake;
+    rt_safety_begin_cycle(&safety, cycle);
+
+    if (got_signal && !signalled) {
+      signalled = 1;
+      if (safety.state == RT_STARTUP) { /* nothing commanded yet: nothing to hold */
+        safety.reason = RT_REASON_SIGNAL;
+        break;
+      }
+      rt_safety_trip(&safety, RT_REASON_SIGNAL, -1, (double)got_signal);
+    }
+
+    /* receive */
+    fresh = drain(0);
+    if (!fresh && safety.state == RT_RUN) {
+      if (cfg.sync == RT_SYNC_LOCKSTEP) fresh = wait_state(wake + (int64_t)cfg.lockstep_wait_ms * 1000000LL);
+      else if (cfg.rx_wait_us > 0) fresh = wait_state(wake + (int64_t)cfg.rx_wait_us * 1000LL);
+    }
+    t_have = rt_now_ns();
+    if (fresh) rt_hist_add(&h_rx_wait, t_have - wake);
+
+    /* check, step */
+    if (fresh) ok = rt_safety_check_input(&safety, &rx.last.in);
+    else rt_safety_no_input(&safety);
+    if (safety.state == RT_RUN) rt_safety_link(&safety, (int)(rx.lost - lost_before)); /* sequence gaps */
+    if (safety.state == RT_RUN && fresh && ok) {
+      const int64_t t0 = rt_now_ns();
+      ctl_step(&ctl, &cfg.params, &rx.last.in, &out);
+      rt_hist_add(&h_step, rt_now_ns() - t0);
+      info.status_count[out.status >= 0 && out.status < CTL_STATUS_COUNT ? out.status : CTL_NOT_INITIALIZED]++;
+      if (cfg.sync == RT_SYNC_LOCKSTEP) ++steps;
+      stepped = 1;
+      rt_safety_check_output(&safety, &out);
+      if (safety.state != RT_RUN) stepped = 0; /* tripped on this output: hold instead */
+    }
+
+    if (safety.state == RT_STARTUP) {
+      if (wake >= startup_until) rt_safety_trip(&safety, RT_REASON_STARTUP_TIMEOUT, -1, cfg.startup_timeout_s);
+      else {
+        if (cycle % 10 == 0) {
+          uint8_t hello[RT_HELLO_SIZE];
+          rt_udp_send(&udp, hello, rt_encode_hello(tx_seq++, (uint64_t)rt_now_ns(), hello));
+          info.hello_sent++;
+        }
+        goto next_deadline;
+      }
+    }
+    if (safety.reason == RT_REASON_STARTUP_TIMEOUT) break; /* nothing was ever commanded */
+
+    /* command */
+    if (cfg.sync == RT_SYNC_DEADLINE && safety.state == RT_RUN) { /* deadline mode: periods since the start */
+      if (!t_run) t_run = wake;
+      steps = (unsigned long long)((wake - t_run) / period) + 1;
+    }
+    rt_safety_command(&safety, stepped ? &out : 0, &c);
+    send_command(&c, stepped, &tx_seq);
+    if (stepped) memcpy(&last_out, &out, sizeof(out));
+    t_sent = rt_now_ns();
+    if (stepped) rt_hist_add(&h_compute, t_sent - t_have);
+    if (steps_limit && steps >= steps_limit) rt_safety_trip(&safety, RT_REASON_DURATION, -1, cfg.duration_s);
+    if (logging && cycle % (unsigned long long)cfg.log_every == 0)
+      log_cycle(cycle, stepped, &c, latency, stepped ? t_sent - t_have : 0);
+    if (rt_safety_done(&safety)) break;
+
+  next_deadline:
+    next += period;
+    {
+      const int64_t now = rt_now_ns();
+      if (now >= next) { /* the cycle ran past the next deadline: skip the deadlines already gone */
+        const int64_t behind = (now - next) / period + 1;
+        info.overruns++;
+        info.missed_deadlines += (unsigned long long)(behind - 1);
+        next += behind * period;
+      }
+    }
+  }
+  info.wall_s = (double)(rt_now_ns() - t_start) * 1e-9;
+}
+
+static void json_string(FILE* f, const char* s) {
+  fputc('"', f);
+  for (; *s; ++s) {
+    if (*s == '"' || *s == '\\') fputc('\\', f);
+    if ((unsigned char)*s >= 0x20) fputc(*s, f);
+  }
+  fputc('"', f);
+}
+
+static void json_number(FILE* f, double v) {
+  if (isfinite(v)) fprintf(f, "%.17g", v);
+  else fprintf(f, "null");
+}
+
+static void write_stats(FILE* f) {
+  int k;
+  char line[400];
+  fprintf(f, "{\n  \"robot\": \"%s\", \"spec_hash\": \"%s\", \"sync\": \"%s\",\n", CTL_ROBOT_NAME, CTL_SPEC_HASH,
+          cfg.sync == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline");
+  fprintf(f, "  \"cycles\": %llu, \"control_ticks\": %llu, \"wall_s\": %.6f,\n", (unsigned long long)safety.cycle + 1,
+          (unsigned long long)h_step.count, info.wall_s);
+  fprintf(f, "  \"realtime\": {\"memory\": ");
+  json_string(f, info.mlock);
+  fprintf(f, ", \"scheduler\": ");
+  json_string(f, info.sched);
+  fprintf(f, ", \"cpu\": ");
+  json_string(f, info.cpu);
+  fprintf(f, "},\n  \"timing\": {\n    \"overruns\": %llu, \"missed_deadlines\": %llu,\n    \"period\": ", info.overruns,
+          info.missed_deadlines);
+  rt_hist_json(&h_period, f);
+  fprintf(f, ",\n    \"wakeup_latency\": ");
+  rt_hist_json(&h_latency, f);
+  fprintf(f, ",\n    \"rx_wait\": ");
+  rt_hist_json(&h_rx_wait, f);
+  fprintf(f, ",\n    \"compute\": ");
+  rt_hist_json(&h_compute, f);
+  fprintf(f, ",\n    \"ctl_step\": ");
+  rt_hist_json(&h_step, f);
+  fprintf(f, "\n  },\n  \"rx\": {");
+  for (k = 0; k < RT_RX_RESULT_COUNT; ++k) fprintf(f, "\"%s\": %llu, ", rt_rx_result_name(k), rx.count[k]);
+  fprintf(f, "\"malformed\": %llu, \"lost\": %llu, \"superseded\": %llu, \"datagrams\": %llu, \"foreign\": %llu, "
+             "\"truncated\": %llu},\n",
+          rt_rx_malformed(&rx), rx.lost, info.superseded, udp.received, udp.foreign, udp.truncated);
+  fprintf(f, "  \"tx\": {\"sent\": %llu, \"errors\": %llu, \"hello\": %llu},\n", udp.sent, udp.send_errors,
+          info.hello_sent);
+  rt_input_channel_name(safety.channel, line, sizeof(line));
+  fprintf(f, "  \"safety\": {\"state\": \"%s\", \"reason\": \"%s\", \"message\": ", rt_safety_state_name(safety.state),
+          rt_safety_reason_name(safety.reason));
+  json_string(f, rt_safety_reason_message(safety.reason));
+  fprintf(f, ", \"channel\": ");
+  json_string(f, line);
+  fprintf(f, ", \"value\": ");
+  json_number(f, safety.value);
+  fprintf(f, ",\n    \"clamped_q\": %llu, \"rate_limited\": %llu, \"clamped_dq\": %llu, \"stale_cycles\": %llu, "
+             "\"qp_fail_ticks\": %llu, \"link_missing_in_window\": %d,\n    \"transitions\": [",
+          safety.clamped_q, safety.rate_limited, safety.clamped_dq, safety.stale_total, safety.qp_fail_total,
+          safety.link_sum);
+  for (k = 0; k < safety.n_transitions; ++k) {
+    const RtTransition* t = &safety.transitions[k];
+    rt_safety_describe(&safety, k, line, sizeof(line));
+    fprintf(f, "%s\n      {\"cycle\": %llu, \"from\": \"%s\", \"to\": \"%s\", \"reason\": \"%s\", \"text\": ",
+            k ? "," : "", t->cycle, rt_safety_state_name(t->from), rt_safety_state_name(t->to),
+            rt_safety_reason_name(t->reason));
+    json_string(f, line);
+    fprintf(f, "}");
+  }
+  fprintf(f, "]},\n  \"controller\": {\"status_counts\": {");
+  for (k = 0; k < CTL_STATUS_COUNT; ++k) fprintf(f, "%s\"%d\": %llu", k ? ", " : "", k, info.status_count[k]);
+  fprintf(f, "}},\n  \"log\": {\"path\": ");
+  json_string(f, cfg.log_csv);
+  fprintf(f, ", \"records\": %llu, \"dropped\": %llu}\n}\n", rt_log.written, rt_log.dropped);
+}
+
+static void print_summary(void) {
+  fprintf(stderr, "ctl_runtime: %llu cycles, %llu control ticks in %.3f s; final state %s (%s)\n",
+          (unsigned long long)safety.cycle + 1, (unsigned long long)h_step.count, info.wall_s,
+          rt_safety_state_name(safety.state), rt_safety_reason_message(safety.reason));
+  fprintf(stderr, "  period          ");
+  rt_hist_line(&h_period, stderr);
+  fprintf(stderr, "  wake-up latency ");
+  rt_hist_line(&h_latency, stderr);
+  fprintf(stderr, "  compute         ");
+  rt_hist_line(&h_compute, stderr);
+  fprintf(stderr, "  ctl_step        ");
+  rt_hist_line(&h_step, stderr);
+  fprintf(stderr, "  overruns %llu, missed deadlines %llu\n", info.overruns, info.missed_deadlines);
+  fprintf(stderr, "  rx: %llu accepted, %llu malformed, %llu duplicate, %llu out of order, %llu stale, %llu lost, "
+                  "%llu superseded, %llu foreign\n",
+          rx.count[RT_RX_ACCEPTED], rt_rx_malformed(&rx), rx.count[RT_RX_DUPLICATE], rx.count[RT_RX_OUT_OF_ORDER],
+          rx.count[RT_RX_STALE], rx.lost, info.superseded, udp.foreign);
+  fprintf(stderr, "  safety: %llu q clamped, %llu rate-limited, %llu dq clamped; log: %llu records, %llu dropped\n",
+          safety.clamped_q, safety.rate_limited, safety.clamped_dq, rt_log.written, rt_log.dropped);
+}
+
+int main(int argc, char** argv) {
+  const char* path = 0;
+  int k, check = 0, print = 0, rc;
+  char err[600];
+  struct sigaction sa;
+
+  rt_config_defaults(&cfg);
+  for (k = 1; k < argc; ++k) { /* first pass: flags and the file */
+    if (strcmp(argv[k], "--check") == 0) check = 1;
+    else if (strcmp(argv[k], "--print-config") == 0) print = 1;
+    else if (strcmp(argv[k], "--help") == 0 || strcmp(argv[k], "-h") == 0) {
+      usage(stdout);
+      return 0;
+    } else if (strcmp(argv[k], "--set") == 0) {
+      if (++k == argc) {
+        usage(stderr);
+        return 2;
+      }
+    } else if (argv[k][0] == '-') {
+      fprintf(stderr, "ctl_runtime: unknown option %s\n", argv[k]);
+      usage(stderr);
+      return 2;
+    } else if (path) {
+      fprintf(stderr, "ctl_runtime: one CONFIG only (got %s and %s)\n", path, argv[k]);
+      return 2;
+    } else {
+      path = argv[k];
+    }
+  }
+  if (!path && !print) {
+    usage(stderr);
+    return 2;
+  }
+  if (path && rt_config_load(&cfg, path, err, sizeof(err)) != 0) {
+    fprintf(stderr, "ctl_runtime: error: %s\n", err);
+    return 2;
+  }
+  for (k = 1; k < argc; ++k) /* second pass: --set overrides the file */
+    if (strcmp(argv[k], "--set") == 0) {
+      char field[128];
+      const char* eq = strchr(argv[++k], '=');
+      size_t n = eq ? (size_t)(eq - argv[k]) : 0;
+      if (!eq || n >= sizeof(field)) {
+        fprintf(stderr, "ctl_runtime: error: --set %s: expected FIELD=VALUE\n", argv[k]);
+        return 2;
+      }
+      memcpy(field, argv[k], n);
+      field[n] = 0;
+      if (rt_config_set(&cfg, field, eq + 1, err, sizeof(err)) != 0) {
+        fprintf(stderr, "ctl_runtime: error: --set: %s\n", err);
+        return 2;
+      }
+    }
+  if (rt_config_validate(&cfg, err, sizeof(err)) != 0) {
+    fprintf(stderr, "ctl_runtime: error: %s%s%s\n", path ? path : "", path ? ": " : "", err);
+    return 2;
+  }
+  if (print) {
+    rt_config_write(&cfg, stdout);
+    return 0;
+  }
+  if (check) {
+    printf("ctl_runtime: %s: valid (%s, spec %.16s, sync %s)\n", path, CTL_ROBOT_NAME, CTL_SPEC_HASH,
+           cfg.sync == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline");
+    return 0;
+  }
+
+  memset(&sa, 0, sizeof(sa));
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, 0);
+  sigaction(SIGTERM, &sa, 0);
+
+  if ((rc = ctl_init(&ctl, &cfg.params)) != CTL_INIT_OK) {
+    fprintf(stderr, "ctl_runtime: error: ctl_init failed (%d)\n", rc);
+    return 2;
+  }
+  if (rt_udp_open(&udp, cfg.local_address, cfg.local_port, cfg.robot_address, cfg.robot_port, err, sizeof(err)) != 0) {
+    fprintf(stderr, "ctl_runtime: error: robot link: %s\n", err);
+    return 4;
+  }
+  rt_rx_init(&rx);
+  rt_safety_init(&safety, &cfg);
+  rt_hist_init(&h_period);
+  rt_hist_init(&h_latency);
+  rt_hist_init(&h_rx_wait);
+  rt_hist_init(&h_compute);
+  rt_hist_init(&h_step);
+  if (rt_log_start(&rt_log, cfg.log_csv, &safety) != 0) return 2;
+  setup_realtime(); /* after the log thread started: it keeps normal scheduling */
+  fprintf(stderr, "ctl_runtime: %s, %s:%d <-> robot %s:%d, sync %s, memory %s, %s\n", CTL_ROBOT_NAME,
+          cfg.local_address, rt_udp_local_port(&udp), cfg.robot_address, cfg.robot_port,
+          cfg.sync == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline", info.mlock, info.sched);
+
+  run();
+
+  ctl_release(&ctl);
+  rt_udp_close(&udp);
+  rt_log_stop(&rt_log);
+  print_summary();
+  if (cfg.stats_json[0]) {
+    FILE* f = fopen(cfg.stats_json, "w");
+    if (f) {
+      write_stats(f);
+      fclose(f);
+    } else {
+      fprintf(stderr, "ctl_runtime: stats_json: cannot write %s: %s\n", cfg.stats_json, strerror(errno));
+    }
+  }
+  if (safety.reason == RT_REASON_DURATION || safety.reason == RT_REASON_SIGNAL) return 0;
+  if (safety.reason == RT_REASON_STARTUP_TIMEOUT) return 4;
+  return 3;
+}

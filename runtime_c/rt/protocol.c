@@ -1,0 +1,172 @@
+/*
+ * protocol.c: encoding, CRC and the receiver's classification (the format is in protocol.h).
+ * Byte by byte, so the wire format does not depend on the host's byte order or alignment.
+ */
+#include "protocol.h"
+
+#include <string.h>
+
+/* CRC-32 (reflected polynomial 0xEDB88320, initial and final XOR 0xFFFFFFFF), four bits at a time. */
+static const uint32_t crc_nibble[16] = {
+    0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u, 0x4DB26158u, 0x5005713Cu,
+    0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu, 0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu};
+
+uint32_t rt_crc32(const uint8_t* p, size_t n) {
+  uint32_t c = 0xFFFFFFFFu;
+  size_t k;
+  for (k = 0; k < n; ++k) {
+    c ^= p[k];
+    c = (c >> 4) ^ crc_nibble[c & 15u];
+    c = (c >> 4) ^ crc_nibble[c & 15u];
+  }
+  return ~c;
+}
+
+static void put_u16(uint8_t* b, uint16_t v) {
+  b[0] = (uint8_t)v;
+  b[1] = (uint8_t)(v >> 8);
+}
+static void put_u32(uint8_t* b, uint32_t v) {
+  int k;
+  for (k = 0; k < 4; ++k) b[k] = (uint8_t)(v >> (8 * k));
+}
+static void put_u64(uint8_t* b, uint64_t v) {
+  int k;
+  for (k = 0; k < 8; ++k) b[k] = (uint8_t)(v >> (8 * k));
+}
+static void put_f64(uint8_t* b, double v) {
+  uint64_t u;
+  memcpy(&u, &v, sizeof(u));
+  put_u64(b, u);
+}
+static void put_f64s(uint8_t* b, const double* v, int n) {
+  int k;
+  for (k = 0; k < n; ++k) put_f64(b + 8 * k, v[k]);
+}
+static uint16_t get_u16(const uint8_t* b) { return (uint16_t)(b[0] | (b[1] << 8)); }
+static uint32_t get_u32(const uint8_t* b) {
+  return (uint32_t)b[0] | ((uint32_t)b[1] << 8) | ((uint32_t)b[2] << 16) | ((uint32_t)b[3] << 24);
+}
+static uint64_t get_u64(const uint8_t* b) { return (uint64_t)get_u32(b) | ((uint64_t)get_u32(b + 4) << 32); }
+static double get_f64(const uint8_t* b) {
+  uint64_t u = get_u64(b);
+  double v;
+  memcpy(&v, &u, sizeof(v));
+  return v;
+}
+static void get_f64s(const uint8_t* b, double* v, int n) {
+  int k;
+  for (k = 0; k < n; ++k) v[k] = get_f64(b + 8 * k);
+}
+
+static void put_header(uint8_t* b, uint16_t type, uint32_t length, uint32_t seq) {
+  put_u32(b, RT_PROTO_MAGIC);
+  put_u16(b + 4, RT_PROTO_VERSION);
+  put_u16(b + 6, type);
+  put_u32(b + 8, length);
+  put_u32(b + 12, seq);
+}
+
+static size_t seal(uint8_t* b, size_t length) {
+  put_u32(b + length - 4, rt_crc32(b, length - 4));
+  return length;
+}
+
+/* STATE field offsets */
+enum { S_T_SAMPLE = 16, S_T_SEND = 24, S_Q = 32, S_DQ = S_Q + 8 * CTL_N, S_TAU = S_DQ + 8 * CTL_N,
+       S_WRENCH = S_TAU + 8 * CTL_N, S_FLAGS = S_WRENCH + 8 * 12 };
+/* COMMAND field offsets */
+enum { C_T_SEND = 16, C_T_STATE = 24, C_STATE_SEQ = 32, C_MODE = 36, C_REASON = 40, C_STATUS = 44, C_Q = 48,
+       C_DQ = C_Q + 8 * CTL_N, C_TAU_L = C_DQ + 8 * CTL_N, C_F_TARGET = C_TAU_L + 8 * CTL_N, C_F = C_F_TARGET + 8 };
+
+size_t rt_encode_state(const RtState* s, uint8_t* b) {
+  put_header(b, RT_MSG_STATE, RT_STATE_SIZE, s->seq);
+  put_u64(b + S_T_SAMPLE, s->t_sample_ns);
+  put_u64(b + S_T_SEND, s->t_send_ns);
+  put_f64s(b + S_Q, s->in.q, CTL_N);
+  put_f64s(b + S_DQ, s->in.dq, CTL_N);
+  put_f64s(b + S_TAU, s->in.tau, CTL_N);
+  put_f64s(b + S_WRENCH, &s->in.wrench[0][0], 12);
+  put_u32(b + S_FLAGS, s->robot_flags);
+  return seal(b, RT_STATE_SIZE);
+}
+
+size_t rt_encode_command(const RtCommand* c, uint8_t* b) {
+  put_header(b, RT_MSG_COMMAND, RT_COMMAND_SIZE, c->seq);
+  put_u64(b + C_T_SEND, c->t_send_ns);
+  put_u64(b + C_T_STATE, c->t_state_ns);
+  put_u32(b + C_STATE_SEQ, c->state_seq);
+  put_u32(b + C_MODE, c->mode);
+  put_u32(b + C_REASON, c->safety_reason);
+  put_u32(b + C_STATUS, (uint32_t)c->ctl_status);
+  put_f64s(b + C_Q, c->q_cmd, CTL_N);
+  put_f64s(b + C_DQ, c->dq_cmd, CTL_N);
+  put_f64s(b + C_TAU_L, c->tau_l_hat, CTL_N);
+  put_f64(b + C_F_TARGET, c->internal_force_target);
+  put_f64(b + C_F, c->internal_force);
+  return seal(b, RT_COMMAND_SIZE);
+}
+
+size_t rt_encode_hello(uint32_t seq, uint64_t t_send_ns, uint8_t* b) {
+  put_header(b, RT_MSG_HELLO, RT_HELLO_SIZE, seq);
+  put_u64(b + 16, t_send_ns);
+  return seal(b, RT_HELLO_SIZE);
+}
+
+void rt_rx_init(RtRx* rx) { memset(rx, 0, sizeof(*rx)); }
+
+static int classify(RtRx* rx, const uint8_t* b, size_t len) {
+  uint32_t seq;
+  int32_t d;
+  if (len < RT_HEADER_SIZE) return RT_RX_BAD_SIZE;
+  if (get_u32(b) != RT_PROTO_MAGIC) return RT_RX_BAD_MAGIC;
+  if (get_u16(b + 4) != RT_PROTO_VERSION) return RT_RX_BAD_VERSION;
+  if (get_u16(b + 6) != RT_MSG_STATE) return RT_RX_BAD_TYPE;
+  if (len != RT_STATE_SIZE || get_u32(b + 8) != RT_STATE_SIZE) return RT_RX_BAD_SIZE;
+  if (get_u32(b + len - 4) != rt_crc32(b, len - 4)) return RT_RX_BAD_CRC;
+  seq = get_u32(b + 12);
+  if (rx->have_last) {
+    d = (int32_t)(seq - rx->last_seq); /* modulo 2^32: wraps around */
+    if (d == 0) return RT_RX_DUPLICATE;
+    if (d < 0) return RT_RX_OUT_OF_ORDER;
+    rx->lost += (unsigned long long)(d - 1);
+    rx->last_seq = seq; /* a stale packet came in order: the gap after it is not its loss */
+    if (get_u64(b + S_T_SAMPLE) <= rx->last_t_sample_ns) return RT_RX_STALE;
+  }
+  return RT_RX_ACCEPTED;
+}
+
+int rt_rx_feed(RtRx* rx, const uint8_t* b, size_t len) {
+  int r = classify(rx, b, len);
+  RtState* s = &rx->last;
+  rx->count[r]++;
+  if (r != RT_RX_ACCEPTED) return r;
+  s->seq = get_u32(b + 12);
+  s->t_sample_ns = get_u64(b + S_T_SAMPLE);
+  s->t_send_ns = get_u64(b + S_T_SEND);
+  s->in.t = (double)s->t_sample_ns * 1e-9;
+  get_f64s(b + S_Q, s->in.q, CTL_N);
+  get_f64s(b + S_DQ, s->in.dq, CTL_N);
+  get_f64s(b + S_TAU, s->in.tau, CTL_N);
+  get_f64s(b + S_WRENCH, &s->in.wrench[0][0], 12);
+  s->robot_flags = get_u32(b + S_FLAGS);
+  rx->have_last = 1;
+  rx->last_seq = s->seq;
+  rx->last_t_sample_ns = s->t_sample_ns;
+  return r;
+}
+
+unsigned long long rt_rx_malformed(const RtRx* rx) {
+  return rx->count[RT_RX_BAD_SIZE] + rx->count[RT_RX_BAD_MAGIC] + rx->count[RT_RX_BAD_VERSION] +
+         rx->count[RT_RX_BAD_TYPE] + rx->count[RT_RX_BAD_CRC];
+}
+
+const char* rt_rx_result_name(int r) {
+  static const char* const names[RT_RX_RESULT_COUNT] = {
+      "accepted", "bad_size", "bad_magic", "bad_version", "bad_type", "bad_crc", "duplicate", "out_of_order", "stale"};
+  return r >= 0 && r < RT_RX_RESULT_COUNT ? names[r] : "unknown";
+}
+
+unsigned long rt_rx_size(void) { return (unsigned long)sizeof(RtRx); }
+unsigned long long rt_rx_count(const RtRx* rx, int r) { return r >= 0 && r < RT_RX_RESULT_COUNT ? rx->count[r] : 0; }
+unsigned long long rt_rx_lost(const RtRx* rx) { return rx->lost; }

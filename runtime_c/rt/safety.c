@@ -1,0 +1,295 @@
+/*
+ * safety.c: checks, the safe-hold state machine and the command filter (see safety.h).
+ */
+#include "safety.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "atomic.h"
+#include "protocol.h"
+
+static double clampd(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
+static int finite(double v) { return v == v && v <= 1e308 && v >= -1e308; }
+
+unsigned long rt_safety_size(void) { return (unsigned long)sizeof(RtSafety); }
+int rt_safety_state(const RtSafety* s) { return s->state; }
+int rt_safety_reason(const RtSafety* s) { return s->reason; }
+int rt_safety_channel(const RtSafety* s) { return s->channel; }
+
+void rt_safety_init(RtSafety* s, const RtConfig* c) {
+  memset(s, 0, sizeof(*s));
+  memcpy(s->q_min, c->q_min, sizeof(s->q_min));
+  memcpy(s->q_max, c->q_max, sizeof(s->q_max));
+  memcpy(s->v_max, c->v_max, sizeof(s->v_max));
+  s->dt = CTL_DT;
+  s->q_margin = c->q_margin;
+  s->dq_max = c->dq_max;
+  s->tau_max = c->tau_max;
+  s->force_max = c->force_max;
+  s->moment_max = c->moment_max;
+  s->stale_cycles = c->stale_cycles;
+  s->frozen_cycles = c->frozen_cycles;
+  s->qp_fail_cycles = c->qp_fail_cycles;
+  s->link_window = c->link_window < RT_LINK_WINDOW_MAX ? c->link_window : RT_LINK_WINDOW_MAX;
+  s->link_loss_max = c->link_loss_max;
+  s->hold_cycles = (int)floor(c->hold_s / CTL_DT + 0.5);
+  s->stop_cycles = c->stop_cycles;
+  s->state = RT_STARTUP;
+  s->channel = -1;
+}
+
+void rt_safety_begin_cycle(RtSafety* s, unsigned long long cycle) { s->cycle = cycle; }
+
+static void transition(RtSafety* s, int to, int reason, int channel, double value) {
+  int n = s->n_transitions;
+  if (n < RT_MAX_TRANSITIONS) {
+    RtTransition* t = &s->transitions[n];
+    t->cycle = s->cycle;
+    t->from = s->state;
+    t->to = to;
+    t->reason = reason;
+    t->channel = channel;
+    t->value = value;
+    RT_STORE_RELEASE(&s->n_transitions, n + 1);
+  }
+  s->state = to;
+}
+
+void rt_safety_trip(RtSafety* s, int reason, int channel, double value) {
+  if (s->state == RT_RUN) {
+    s->reason = reason, s->channel = channel, s->value = value;
+    transition(s, RT_HOLD, reason, channel, value);
+  } else if (s->state == RT_STARTUP) {
+    s->reason = reason, s->channel = channel, s->value = value;
+    transition(s, RT_STOPPED, reason, channel, value);
+  }
+}
+
+static void flatten(const CtlInput* in, double* u) {
+  int j, k;
+  memcpy(u + CTL_U_Q, in->q, sizeof(in->q));
+  memcpy(u + CTL_U_DQ, in->dq, sizeof(in->dq));
+  memcpy(u + CTL_U_TAU, in->tau, sizeof(in->tau));
+  for (j = 0; j < 2; ++j)
+    for (k = 0; k < 6; ++k) u[CTL_U_WRENCH + 6 * j + k] = in->wrench[j][k];
+}
+
+int rt_safety_check_input(RtSafety* s, const CtlInput* in) {
+  double u[CTL_NU];
+  int i, g;
+  /* the sensor groups watched for freezing: joint state, left F/T, right F/T */
+  static const int group_start[3] = {0, CTL_U_WRENCH, CTL_U_WRENCH + 6};
+  static const int group_size[3] = {CTL_U_WRENCH, 6, 6};
+  if (s->state != RT_RUN && s->state != RT_STARTUP) return 0;
+  if (s->state == RT_STARTUP) /* what a stop would command if this first state is faulty */
+    for (i = 0; i < CTL_N; ++i)
+      s->q_last[i] = finite(in->q[i]) ? clampd(in->q[i], s->q_min[i], s->q_max[i]) : 0.5 * (s->q_min[i] + s->q_max[i]);
+  s->have_last = 1;
+  flatten(in, u);
+  for (i = 0; i < CTL_NU; ++i)
+    if (!finite(u[i])) {
+      rt_safety_trip(s, RT_REASON_SENSOR_NOT_FINITE, i, u[i]);
+      return 0;
+    }
+  for (i = 0; i < CTL_NU; ++i) {
+    double lo, hi;
+    if (i < CTL_U_DQ) {
+      lo = ctl_q_min[i] - s->q_margin, hi = ctl_q_max[i] + s->q_margin;
+    } else if (i < CTL_U_TAU) {
+      lo = -s->dq_max, hi = s->dq_max;
+    } else if (i < CTL_U_WRENCH) {
+      lo = -s->tau_max, hi = s->tau_max;
+    } else {
+      double m = (i - CTL_U_WRENCH) % 6 < 3 ? s->force_max : s->moment_max;
+      lo = -m, hi = m;
+    }
+    if (u[i] < lo || u[i] > hi) {
+      rt_safety_trip(s, RT_REASON_SENSOR_OUT_OF_RANGE, i, u[i]);
+      return 0;
+    }
+  }
+  if (s->frozen_cycles > 0 && s->have_prev)
+    for (g = 0; g < 3; ++g) {
+      const size_t bytes = sizeof(double) * (size_t)group_size[g];
+      if (memcmp(u + group_start[g], s->prev_u + group_start[g], bytes) == 0) {
+        if (++s->frozen_count[g] >= s->frozen_cycles) {
+          rt_safety_trip(s, RT_REASON_SENSOR_FROZEN, group_start[g], (double)s->frozen_count[g]);
+          return 0;
+        }
+      } else {
+        s->frozen_count[g] = 0;
+      }
+    }
+  memcpy(s->prev_u, u, sizeof(u));
+  s->have_prev = 1;
+  s->stale_count = 0;
+  if (s->state == RT_STARTUP) {
+    transition(s, RT_RUN, RT_REASON_NONE, -1, 0.0);
+  }
+  return 1;
+}
+
+void rt_safety_no_input(RtSafety* s) {
+  if (s->state != RT_RUN) return;
+  s->stale_total++;
+  if (++s->stale_count >= s->stale_cycles)
+    rt_safety_trip(s, RT_REASON_NO_FRESH_STATE, -1, (double)s->stale_count);
+}
+
+void rt_safety_link(RtSafety* s, int missing) {
+  if (s->state != RT_RUN) return;
+  if (missing > 65535) missing = 65535;
+  s->link_sum += missing - s->link_missing[s->link_pos];
+  s->link_missing[s->link_pos] = (unsigned short)missing;
+  s->link_pos = (s->link_pos + 1) % s->link_window;
+  if (s->link_loss_max > 0 && s->link_sum > s->link_loss_max)
+    rt_safety_trip(s, RT_REASON_LINK_LOSS, -1, (double)s->link_sum);
+}
+
+void rt_safety_check_output(RtSafety* s, const CtlOutput* out) {
+  int k, failed = 0;
+  if (s->state != RT_RUN) return;
+  if (out->status == CTL_INPUT_NOT_FINITE || out->status == CTL_INPUT_OUT_OF_RANGE) {
+    rt_safety_trip(s, RT_REASON_CONTROLLER_INPUT, out->bad_input_index, (double)out->status);
+    return;
+  }
+  if (out->status == CTL_LEVEL1_FAILED || out->status == CTL_NOT_INITIALIZED) {
+    rt_safety_trip(s, RT_REASON_LEVEL1_FAILED, -1, (double)out->status);
+    return;
+  }
+  for (k = 0; k < CTL_N; ++k) {
+    if (!finite(out->q_cmd[k])) {
+      rt_safety_trip(s, RT_REASON_OUTPUT_NOT_FINITE, k, out->q_cmd[k]);
+      return;
+    }
+    if (!finite(out->dq_cmd[k])) {
+      rt_safety_trip(s, RT_REASON_OUTPUT_NOT_FINITE, CTL_N + k, out->dq_cmd[k]);
+      return;
+    }
+  }
+  for (k = 0; k < 3; ++k)
+    if (out->qp_status[k] != CTL_QP_STATUS_SOLVED && out->qp_status[k] != CTL_QP_STATUS_SKIPPED) failed = 1;
+  if (!failed) {
+    s->qp_fail_count = 0;
+    return;
+  }
+  s->qp_fail_total++;
+  if (++s->qp_fail_count >= s->qp_fail_cycles)
+    rt_safety_trip(s, RT_REASON_QP_FAILURES, -1, (double)s->qp_fail_count);
+}
+
+void rt_safety_command(RtSafety* s, const CtlOutput* out, RtSafeCommand* cmd) {
+  int k;
+  const int run = s->state == RT_RUN && out != 0;
+  if (!s->have_last) { /* nothing commanded yet (a fault in the very first state) */
+    for (k = 0; k < CTL_N; ++k) s->q_last[k] = 0.5 * (s->q_min[k] + s->q_max[k]);
+    s->have_last = 1;
+  }
+  cmd->mode = s->state == RT_HOLD ? RT_MODE_HOLD : (s->state == RT_STOPPED ? RT_MODE_STOP : RT_MODE_RUN);
+  for (k = 0; k < CTL_N; ++k) {
+    const double step = s->v_max[k] * s->dt;
+    double q = run ? out->q_cmd[k] : s->q_last[k];
+    double dq = run ? out->dq_cmd[k] : 0.0;
+    double qc, qr, dqc;
+    if (!finite(q)) q = s->q_last[k];
+    if (!finite(dq)) dq = 0.0;
+    qc = clampd(q, s->q_min[k], s->q_max[k]);
+    qr = clampd(qc, s->q_last[k] - step, s->q_last[k] + step);
+    dqc = clampd(dq, -s->v_max[k], s->v_max[k]);
+    s->clamped_q += qc != q;
+    s->rate_limited += qr != qc;
+    s->clamped_dq += dqc != dq;
+    cmd->q_cmd[k] = qr;
+    cmd->dq_cmd[k] = dqc;
+    s->q_last[k] = qr;
+  }
+  if (s->state == RT_HOLD && ++s->hold_count >= s->hold_cycles)
+    transition(s, RT_STOPPED, s->reason, s->channel, s->value);
+  else if (s->state == RT_STOPPED && cmd->mode == RT_MODE_STOP)
+    s->stop_count++;
+}
+
+int rt_safety_done(const RtSafety* s) { return s->state == RT_STOPPED && s->stop_count >= s->stop_cycles; }
+
+const char* rt_safety_state_name(int state) {
+  static const char* const names[RT_STATE_COUNT] = {"startup", "run", "hold", "stopped"};
+  return state >= 0 && state < RT_STATE_COUNT ? names[state] : "unknown";
+}
+
+const char* rt_safety_reason_name(int r) {
+  static const char* const names[RT_REASON_COUNT] = {
+      "none", "sensor_not_finite", "sensor_out_of_range", "sensor_frozen", "controller_input", "level1_failed",
+      "qp_failures", "no_fresh_state", "link_loss", "output_not_finite", "signal", "duration", "startup_timeout"};
+  return r >= 0 && r < RT_REASON_COUNT ? names[r] : "unknown";
+}
+
+const char* rt_safety_reason_message(int r) {
+  static const char* const msgs[RT_REASON_COUNT] = {
+      "running",
+      "a sensor value is NaN or infinite",
+      "a sensor value is outside its plausible range",
+      "a sensor repeats its values bit for bit (frozen)",
+      "the controller rejected its input",
+      "the level-1 QP (15) failed (or the controller is not initialised)",
+      "QP failures on consecutive ticks",
+      "no fresh robot state for too many cycles",
+      "too many robot states missing in the link window",
+      "the controller's output is not finite",
+      "SIGINT/SIGTERM: shutting down",
+      "end of the configured duration",
+      "no robot state at start-up",
+  };
+  return r >= 0 && r < RT_REASON_COUNT ? msgs[r] : "unknown";
+}
+
+void rt_input_channel_name(int i, char* buf, unsigned long n) {
+  static const char* const axes[6] = {"fx", "fy", "fz", "mx", "my", "mz"};
+  const int half = CTL_N / 2;
+  if (i < 0 || i >= CTL_NU) {
+    snprintf(buf, n, "-");
+  } else if (i < CTL_U_WRENCH) {
+    static const char* const what[3] = {"q", "dq", "tau"};
+    const int j = i % CTL_N;
+    snprintf(buf, n, "%s[%d] (%s_j%d)", what[i / CTL_N], j, j < half ? "left" : "right", j % half + 1);
+  } else {
+    const int j = (i - CTL_U_WRENCH) / 6, k = (i - CTL_U_WRENCH) % 6;
+    snprintf(buf, n, "wrench[%d][%d] (%s F/T %s)", j, k, j ? "right" : "left", axes[k]);
+  }
+}
+
+void rt_safety_describe(const RtSafety* s, int k, char* buf, unsigned long n) {
+  static const char* const groups[3] = {"joint state", "left F/T", "right F/T"};
+  const RtTransition* t = &s->transitions[k];
+  char ch[64], what[200];
+  int len = snprintf(buf, n, "cycle %llu: %s -> %s", t->cycle, rt_safety_state_name(t->from),
+                     rt_safety_state_name(t->to));
+  if (t->reason == RT_REASON_NONE || len < 0 || (unsigned long)len >= n) return;
+  rt_input_channel_name(t->channel, ch, sizeof(ch));
+  switch (t->reason) {
+    case RT_REASON_SENSOR_NOT_FINITE:
+    case RT_REASON_SENSOR_OUT_OF_RANGE: snprintf(what, sizeof(what), "%s = %.17g", ch, t->value); break;
+    case RT_REASON_SENSOR_FROZEN:
+      snprintf(what, sizeof(what), "%s unchanged for %.0f cycles",
+               groups[t->channel == CTL_U_WRENCH ? 1 : (t->channel > CTL_U_WRENCH ? 2 : 0)], t->value);
+      break;
+    case RT_REASON_CONTROLLER_INPUT:
+    case RT_REASON_LEVEL1_FAILED:
+      snprintf(what, sizeof(what), "ctl_step: %s%s%s", ctl_status_message((int)t->value), t->channel >= 0 ? ", " : "",
+               t->channel >= 0 ? ch : "");
+      break;
+    case RT_REASON_QP_FAILURES:
+    case RT_REASON_NO_FRESH_STATE: snprintf(what, sizeof(what), "%.0f cycles", t->value); break;
+    case RT_REASON_LINK_LOSS:
+      snprintf(what, sizeof(what), "%.0f states missing in the last %d cycles", t->value, s->link_window);
+      break;
+    case RT_REASON_OUTPUT_NOT_FINITE:
+      snprintf(what, sizeof(what), "%s[%d] = %.17g", t->channel < CTL_N ? "q_cmd" : "dq_cmd", t->channel % CTL_N,
+               t->value);
+      break;
+    default: what[0] = 0; break;
+  }
+  snprintf(buf + len, n - (unsigned long)len, ": %s (%s)%s%s", rt_safety_reason_message(t->reason),
+           rt_safety_reason_name(t->reason), what[0] ? ": " : "", what);
+}

@@ -1,0 +1,40 @@
+"""Config files for the runtime process (runtime_c/rt/config.h): a scenario's controller
+parameters plus runtime settings, as `field = value` lines.
+
+    text = config_text(scenarios.get("push-both"), sync="lockstep", duration_s=5.0)
+
+Parameters are written under the names of ctl_param_info with 17 significant digits, so the
+runtime's strtod reads back exactly the doubles the in-process `c` backend uses.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from codegen.control.signals import param_values
+from sim.paper_controller import spec_for
+
+
+def _text(value) -> str:
+    if isinstance(value, str):
+        return value
+    return " ".join(repr(float(v)) for v in np.ravel(value))
+
+
+def config_text(scenario=None, **settings) -> str:
+    """The config of `scenario`'s controller parameters (None: the generated defaults) and the
+    runtime `settings` (field -> value: str, number or sequence)."""
+    lines = ["# written by sim/runtime_config.py", ""]
+    lines += [f"{key} = {_text(value)}" for key, value in settings.items()]
+    if scenario is not None:
+        lines += ["", f"# controller parameters of scenario {scenario.name}"]
+        lines += [f"{name} = {_text(value)}" for name, value in param_values(spec_for(scenario)).items()]
+    return "\n".join(lines) + "\n"
+
+
+def write_config(path: Path, scenario=None, **settings) -> Path:
+    path = Path(path)
+    path.write_text(config_text(scenario, **settings))
+    return path

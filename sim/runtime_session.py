@@ -1,0 +1,211 @@
+"""One closed-loop session of the runtime process against the MuJoCo robot server, on loopback.
+
+    s = run_session(Path("build/session"), "push-both", duration=5.0, sync="lockstep")
+    s.metrics, s.stats, s.commands, s.csv()    # server metrics, runtime stats JSON, ...
+
+Starts `python -m sim.robot_server` (port 0, written to a file), writes the runtime's config
+(sim/runtime_config.py: the scenario's parameters plus the settings given), starts
+build/runtime/ctl_runtime against that port and waits for both, every wait bounded in time.
+With fault="kill" the server is killed (SIGKILL) when it reports its kill point.
+
+    python -m sim.runtime_session OUT SCENARIO [--duration S] [--sync deadline|lockstep] [--set FIELD=VALUE]...
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sim import scenarios
+from sim.runtime_config import write_config
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNTIME = ROOT / "build" / "runtime" / "ctl_runtime"
+
+
+class SessionError(RuntimeError):
+    """A process did not start, or did not finish in time; the message carries its output."""
+
+
+@dataclass
+class Session:
+    folder: Path
+    runtime_rc: int
+    server_rc: int | None
+    runtime_stderr: str
+    server_stdout: str
+
+    def _json(self, name: str) -> dict:
+        p = self.folder / name
+        return json.loads(p.read_text()) if p.exists() else {}
+
+    @property
+    def stats(self) -> dict:
+        """The runtime's statistics JSON."""
+        return self._json("runtime_stats.json")
+
+    @property
+    def metrics(self) -> dict:
+        """sim.metrics of the server's run (empty if the server was killed)."""
+        return self._json("server/metrics.json")
+
+    @property
+    def server(self) -> dict:
+        return self._json("server/server.json")
+
+    @property
+    def commands(self) -> dict[str, np.ndarray]:
+        p = self.folder / "server" / "commands.npz"
+        return dict(np.load(p)) if p.exists() else {}
+
+    @property
+    def log(self) -> dict[str, np.ndarray]:
+        p = self.folder / "server" / "log.npz"
+        return dict(np.load(p)) if p.exists() else {}
+
+    @property
+    def sent_seqs(self) -> np.ndarray:
+        return np.load(self.folder / "server" / "sent_seqs.npy")
+
+    def csv(self) -> dict[str, np.ndarray]:
+        """The runtime's log (every cycle it commanded): column -> array (state as text)."""
+        with open(self.folder / "runtime_log.csv", newline="") as f:
+            rows = list(csv.reader(f))
+        head, body = rows[0], rows[1:]
+        cols = {}
+        for k, name in enumerate(head):
+            values = [r[k] for r in body]
+            cols[name] = np.array(values) if name == "state" else np.array(values, dtype=float)
+        return cols
+
+
+def _wait_file(path: Path, proc: subprocess.Popen, timeout: float) -> str:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists():
+            return path.read_text().strip()
+        if proc.poll() is not None:
+            break
+        time.sleep(0.02)
+    raise SessionError(f"the robot server did not write {path.name} within {timeout} s (rc {proc.poll()})")
+
+
+def run_session(
+    folder: Path,
+    scenario: str,
+    duration: float,
+    sync: str = "lockstep",
+    server_duration: float | None = None,
+    fault: str = "none",
+    fault_at: float = 2.5,
+    seed: int = 0,
+    settings: dict | None = None,
+    signal_at: float | None = None,
+    runtime: Path = RUNTIME,
+    timeout: float = 300.0,
+) -> Session:
+    """Runs the runtime (duration_s = duration) against the server (server_duration, default
+    duration + hold_s + 0.5 s, or + 1.5 s free running) and returns what both left in `folder`. signal_at [s]: SIGTERM
+    the runtime when the server's clock passes this time."""
+    if not Path(runtime).exists():
+        raise SessionError(f"{runtime} not found: run `make runtime` first")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    sc = scenarios.get(scenario)
+    s = {
+        "sync": sync,
+        "duration_s": duration,
+        "startup_timeout_s": 60.0,
+        "rt_priority": 0,
+        "hold_s": 0.2,
+        "stats_json": str(folder / "runtime_stats.json"),
+        "log_csv": str(folder / "runtime_log.csv"),
+    }
+    s.update(settings or {})
+    config = write_config(folder / "runtime.cfg", sc, **s)
+    if server_duration is None:  # free running, the runtime may skip states: a second more
+        server_duration = duration + float(s["hold_s"]) + (0.5 if sync == "lockstep" else 1.5)
+    port_file = folder / "server.port"
+    port_file.unlink(missing_ok=True)
+    server_cmd = [
+        sys.executable, "-m", "sim.robot_server", scenario,
+        "--duration", repr(server_duration), "--mode", "lockstep" if sync == "lockstep" else "free",
+        "--fault", fault, "--fault-at", repr(fault_at), "--seed", str(seed), "--port-file", str(port_file),
+        "--out", str(folder / "server"), "--metrics-duration", repr(min(duration, server_duration)),
+    ]  # fmt: skip
+    if signal_at is not None:
+        server_cmd += ["--mark-at", repr(signal_at)]
+    watch = fault == "kill" or signal_at is not None
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    server_out = open(folder / "server.out", "w")
+    server = subprocess.Popen(
+        server_cmd, cwd=ROOT, env=env, text=True, stdout=subprocess.PIPE if watch else server_out,
+        stderr=subprocess.STDOUT,
+    )  # fmt: skip
+    runtime_proc = None
+    try:
+        port = _wait_file(port_file, server, 60.0)
+        runtime_err = open(folder / "runtime.err", "w")
+        runtime_proc = subprocess.Popen(
+            [str(runtime), str(config), "--set", f"robot_port={port}"], stdout=runtime_err, stderr=subprocess.STDOUT
+        )
+        if watch:
+            for line in server.stdout:  # ends when the server's stdout closes (it exits or is killed)
+                server_out.write(line)
+                if line.startswith("kill point"):
+                    server.kill()
+                elif line.startswith("mark"):
+                    runtime_proc.send_signal(signal.SIGTERM)
+        runtime_rc = runtime_proc.wait(timeout=timeout)
+        server_rc = server.wait(timeout=timeout)
+    except subprocess.TimeoutExpired as exc:
+        raise SessionError(f"session did not finish within {timeout} s: {exc}") from exc
+    finally:
+        for p in (runtime_proc, server):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait(timeout=10)
+        server_out.close()
+    return Session(
+        folder,
+        runtime_rc,
+        server_rc,
+        (folder / "runtime.err").read_text(),
+        (folder / "server.out").read_text(),
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sim.runtime_session", description=__doc__.split("\n\n")[0])
+    p.add_argument("out", type=Path)
+    p.add_argument("scenario", choices=list(scenarios.SCENARIOS))
+    p.add_argument("--duration", type=float, default=5.0)
+    p.add_argument("--server-duration", type=float, default=None)
+    p.add_argument("--sync", choices=("lockstep", "deadline"), default="lockstep")
+    p.add_argument("--fault", default="none")
+    p.add_argument("--fault-at", type=float, default=2.5)
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+    args = p.parse_args(argv)
+    settings = dict(kv.split("=", 1) for kv in args.set)
+    s = run_session(
+        args.out, args.scenario, args.duration, args.sync, args.server_duration, args.fault, args.fault_at,
+        settings=settings, timeout=args.duration * 10 + 120,
+    )  # fmt: skip
+    print(s.runtime_stderr, end="")
+    print(s.server_stdout, end="")
+    print(f"runtime exit {s.runtime_rc}, server exit {s.server_rc}; outputs in {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,83 @@
+"""runtime_c/rt/config.c through `ctl_runtime --check` / `--print-config`: every error names the
+field (and the line), valid files round-trip exactly."""
+
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+from runtime_fixtures import build
+
+from sim import scenarios
+from sim.runtime_config import config_text
+
+
+def _run(*args, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run([str(build()), *map(str, args)], capture_output=True, text=True, timeout=30, cwd=cwd)
+
+
+def test_the_printed_defaults_are_a_valid_config_and_round_trip(tmp_path):
+    printed = _run("--print-config")
+    assert printed.returncode == 0, printed.stderr
+    assert "K_obs = 50 50" in printed.stdout and "sync = deadline" in printed.stdout
+    path = tmp_path / "robot.cfg"
+    path.write_text(printed.stdout)
+    r = _run("--check", path)
+    assert r.returncode == 0 and "valid" in r.stdout, r.stderr
+    assert _run("--print-config", path).stdout == printed.stdout
+
+
+def test_a_scenario_config_reads_back_exactly(tmp_path):
+    path = tmp_path / "push-both.cfg"
+    path.write_text(config_text(scenarios.get("constant-12n"), sync="lockstep", duration_s=5.0, rt_priority=0))
+    assert _run("--check", path).returncode == 0
+    printed = _run("--print-config", path).stdout
+    assert "constant_mode = 1\n" in printed and "constant_internal_force = 12\n" in printed
+    assert "sync = lockstep" in printed and "rt_priority = 0" in printed
+    # an element, a broadcast, and --set over the file
+    path.write_text("K_obs[3] = 40\nK_a = 5\n")
+    printed = _run("--print-config", path, "--set", "mu=0.125", "--set", "q_max[0] = 0.5").stdout
+    assert "K_obs = 50 50 50 40 50" in printed and "K_a = 5 5 5 5 5 5\n" in printed
+    assert "\nmu = 0.125\n" in printed and "q_max = 0.5 1.66" in printed
+
+
+BAD = [
+    ("K_aa = 1", "robot.cfg:2: K_aa: unknown field"),
+    ("K_a = 1 2", "robot.cfg:2: K_a: expected 6 values (or 1 for all), got 2"),
+    ("mu = abc", "robot.cfg:2: mu: 'abc' is not a number"),
+    ("mu = nan", "robot.cfg:2: mu: 'nan' is not a finite number"),
+    ("K_obs[14] = 1", "robot.cfg:2: K_obs[14]: index 14 out of range"),
+    ("stale_cycles = 0", "robot.cfg:2: stale_cycles: 0 is outside [1, "),
+    ("rx_wait_us = 2.5", "robot.cfg:2: rx_wait_us: '2.5' is not an integer"),
+    ("sync = sometimes", "robot.cfg:2: sync: 'sometimes' is neither deadline nor lockstep"),
+    ("hold_s = -1", "robot.cfg:2: hold_s: -1 is outside [0, 3600]"),
+    ("mu", "robot.cfg:2: 'mu': expected 'field = value'"),
+    ("mu = 0.1\nmu = 0.2", "robot.cfg:3: mu: set twice (first on line 2)"),
+    ("q_max[3] = 0.5", "q_max[3]: 0.5 is above the robot's limit 0"),
+    ("q_min[0] = 1", "q_min[0]: 1 is not below q_max[0] = 0.87"),
+    ("v_max = 4", "v_max[0]: 4 is outside (0, 3], the robot's limit"),
+    ("robot_address = 10.0.0.2", "robot_address: 10.0.0.2 is not a loopback address"),
+    ("local_address = 0.0.0.0", "local_address: 0.0.0.0 is not a loopback address"),
+    ("robot_address = localhost", "robot_address: 'localhost' is not a dotted IPv4 address"),
+    ("link_loss_max = 2000", "link_loss_max: 2000 is more than link_window = 1000"),
+]
+
+
+@pytest.mark.parametrize("line, message", BAD, ids=[b[0].split()[0] for b in BAD])
+def test_check_names_the_bad_field(tmp_path, line, message):
+    path = tmp_path / "robot.cfg"
+    path.write_text(f"# a config\n{line}\n")
+    r = _run("--check", path, cwd=tmp_path)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert message in r.stderr, r.stderr
+
+
+def test_bad_arguments(tmp_path):
+    assert _run().returncode == 2
+    assert _run("--check", tmp_path / "missing.cfg").returncode == 2
+    assert "cannot open" in _run("--check", tmp_path / "missing.cfg").stderr
+    (tmp_path / "ok.cfg").write_text("")
+    r = _run("--check", tmp_path / "ok.cfg", "--set", "mu")
+    assert r.returncode == 2 and "expected FIELD=VALUE" in r.stderr
+    r = _run("--check", tmp_path / "ok.cfg", "--set", "tau_max=-3")
+    assert r.returncode == 2 and "--set: tau_max: -3 is outside" in r.stderr
