@@ -57,9 +57,14 @@ void ctl_reset(CtlState* s) {
   memset(s->x, 0, sizeof(s->x));
   s->ticks = 0;
   if (s->owner) {
+    /* back to the generated workspaces' starting point: zero iterates and the initial rho
+       (adaptive rho would otherwise carry over from a previous run in the same process) */
     osqp_cold_start(&CTL_QP_FRICTION_SOLVER);
     osqp_cold_start(&CTL_QP_LEVEL1_SOLVER);
     osqp_cold_start(&CTL_QP_LEVEL2_SOLVER);
+    osqp_update_rho(&CTL_QP_FRICTION_SOLVER, CTL_QP_FRICTION_RHO);
+    osqp_update_rho(&CTL_QP_LEVEL1_SOLVER, CTL_QP_LEVEL1_RHO);
+    osqp_update_rho(&CTL_QP_LEVEL2_SOLVER, CTL_QP_LEVEL2_RHO);
   }
 }
 

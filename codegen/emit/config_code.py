@@ -89,6 +89,7 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
             f"#define CTL_QP_{key}_M {s['m']}",
             f"#define CTL_QP_{key}_P_NNZ {s['P'].nnz()}",
             f"#define CTL_QP_{key}_A_NNZ {s['A'].nnz()}",
+            f"#define CTL_QP_{key}_RHO {_c_double(SETTINGS[qp]['rho'])}  /* initial ADMM rho (adaptive) */",
         ]
     h += [f"#define CTL_QP_{qp.upper()}_ITER_LIMIT {SETTINGS[qp]['max_iter']}" for qp in QP_NAMES] + [""]
     h += ["/* Controller status: worse conditions have larger values; a tick reports the worst. */", "typedef enum {"]

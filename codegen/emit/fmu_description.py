@@ -4,14 +4,14 @@
 Nothing here is kept in sync by hand: the inputs are the blocks of `input_layout`, the outputs
 those of `output_layout` plus the statuses, the tunable parameters those of `param_layout` (the
 same blocks, offsets, units and docs as `ctl_param_info`), each block one scalar variable per
-element, named in FMI's structured convention (`q[3]`, `wrench[4,2]`, `k_p`). Value reference =
+element, named in FMI's structured convention (`q[3]`, `k_p`; matrices by column-major element index,
+`wrench[10]` = right mx). Value reference =
 position in one table shared by both FMI versions: 0 is `time`, then inputs, outputs, statuses,
 parameters. The spec hash is the FMI 2 GUID and the FMI 3 instantiation token.
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from xml.sax.saxutils import escape, quoteattr
 
@@ -136,12 +136,12 @@ def _element_labels(block: Block, joints: tuple[str, ...]) -> list[str]:
 
 
 def _element_names(block: Block) -> list[str]:
-    rows, cols = block.shape
+    """'k_p', 'q[1]'..'q[14]'; a matrix block by its column-major element index ('wrench[1]'..
+    'wrench[12]': left fx..mz, right fx..mz), the order of the C vector and of CtlInput.wrench
+    (CSV tools split column names at commas, so no 'wrench[1,2]')."""
     if block.size == 1:
         return [block.name]
-    if cols == 1:
-        return [f"{block.name}[{r + 1}]" for r in range(rows)]
-    return [f"{block.name}[{r + 1},{c + 1}]" for c in range(cols) for r in range(rows)]
+    return [f"{block.name}[{k + 1}]" for k in range(block.size)]
 
 
 def _block_variables(layout: Layout, kind: str, joints, first_vr: int, start: np.ndarray | None) -> list[Variable]:
@@ -400,17 +400,30 @@ def check_against_manifest(spec: ControllerSpec, manifest: dict) -> None:
             raise FmuDescriptionError(f"layout {lay.name} differs from generated/: run make generate")
 
 
+def summary_rows(spec: ControllerSpec) -> list[tuple[str, str, str, str]]:
+    """(variable, causality, unit, description), one row per block: 'q[1..14]', 'k_p', ..."""
+    vs = variables(spec)
+    groups: dict[str, list[Variable]] = {}
+    for v in vs:
+        groups.setdefault(v.name.split("[")[0], []).append(v)
+    n = len(spec.robot.joints)
+    docs = {b.name: b.doc for lay in (input_layout(n), output_layout(n), param_layout(spec)) for b in lay.blocks}
+    rows = []
+    for base, members in groups.items():
+        v = members[0]
+        shown = f"{base}[1..{len(members)}]" if len(members) > 1 else base
+        names = []
+        for m in members:
+            u = _unit_name(m)
+            if u and u not in names:
+                names.append(u)
+        doc = docs.get(base, v.description if len(members) == 1 else v.description.split(" of the ")[0])
+        rows.append((shown, v.causality, ", ".join(names), doc))
+    return rows
+
+
 def summary_table(spec: ControllerSpec) -> str:
-    """Markdown table of the variables, one row per block (for the FMU's documentation)."""
-    rows = ["| variable | causality | unit | description |", "| --- | --- | --- | --- |"]
-    seen = set()
-    for v in variables(spec):
-        base = re.sub(r"\[.*\]$", "", v.name)
-        if base in seen:
-            continue
-        seen.add(base)
-        count = sum(1 for w in variables(spec) if re.sub(r"\[.*\]$", "", w.name) == base)
-        shown = f"{base}[{count}]" if count > 1 else base
-        unit = _unit_name(v) or ""
-        rows.append(f"| {shown} | {v.causality} | {unit} | {escape(v.description.split(' (')[0])} |")
-    return "\n".join(rows) + "\n"
+    """Markdown table of summary_rows (the FMU's documentation/variables.md)."""
+    lines = ["| variable | causality | unit | description |", "| --- | --- | --- | --- |"]
+    lines += [f"| {a} | {b} | {c} | {escape(d).replace('|', chr(92) + '|')} |" for a, b, c, d in summary_rows(spec)]
+    return "\n".join(lines) + "\n"

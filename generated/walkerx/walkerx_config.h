@@ -93,16 +93,19 @@
 #define CTL_QP_FRICTION_M 37
 #define CTL_QP_FRICTION_P_NNZ 18
 #define CTL_QP_FRICTION_A_NNZ 132
+#define CTL_QP_FRICTION_RHO 0.1  /* initial ADMM rho (adaptive) */
 #define CTL_QP_LEVEL1_SOLVER level1_solver
 #define CTL_QP_LEVEL1_N 14
 #define CTL_QP_LEVEL1_M 14
 #define CTL_QP_LEVEL1_P_NNZ 56
 #define CTL_QP_LEVEL1_A_NNZ 14
+#define CTL_QP_LEVEL1_RHO 0.1  /* initial ADMM rho (adaptive) */
 #define CTL_QP_LEVEL2_SOLVER level2_solver
 #define CTL_QP_LEVEL2_N 2
 #define CTL_QP_LEVEL2_M 14
 #define CTL_QP_LEVEL2_P_NNZ 2
 #define CTL_QP_LEVEL2_A_NNZ 14
+#define CTL_QP_LEVEL2_RHO 0.1  /* initial ADMM rho (adaptive) */
 #define CTL_QP_FRICTION_ITER_LIMIT 10000
 #define CTL_QP_LEVEL1_ITER_LIMIT 4000
 #define CTL_QP_LEVEL2_ITER_LIMIT 2000

@@ -7,7 +7,7 @@
  * (fmu_variables.h, written by codegen/emit/fmu_description.py from the controller's layouts).
  *
  * One instance per process: the controller's OSQP workspaces are globals of OSQP's embedded
- * code, and ctl_init refuses a second CtlState while one holds them; fmu_instantiate then logs
+ * code, and ctl_init refuses a second CtlState while one holds them; fmu_setup then logs
  * why and returns NULL (canBeInstantiatedOnlyOncePerProcess="true").
  *
  * Statuses are FMI's (OK, Warning, Discard, Error, Fatal = 0..4 in both versions). After an
@@ -44,7 +44,7 @@ typedef struct {
   void* logger_env;
   int logging_on;           /* logEvents messages; warnings and errors are always logged */
   FmuPhase phase;
-  CtlState ctl;             /* holds the OSQP workspaces from fmu_instantiate to fmu_free */
+  CtlState ctl;             /* holds the OSQP workspaces from fmu_setup to fmu_release */
   CtlState scratch;         /* never initialised: ctl_step on it gives the hold command */
   CtlParams params;
   double u[FMU_NU];         /* inputs, in the controller's input layout */
@@ -55,11 +55,12 @@ typedef struct {
   int last_status;          /* for logging status changes only */
 } FmuInstance;
 
-/* Allocates and initialises an instance (NULL and a logged reason on a bad token or a busy
-   process). alloc must return zeroed memory. */
-FmuInstance* fmu_instantiate(const char* name, const char* token, FmuLogger logger, void* logger_env,
-                             int logging_on, void* (*alloc)(size_t), const char* fn);
-/* Gives the OSQP workspaces back; the caller frees the memory. */
+/* Sets up an instance in zeroed memory the adapter allocated and takes the OSQP workspaces;
+   FMU_ERROR and a logged reason on a bad name or token or when another instance holds them
+   (the adapter then frees the memory without fmu_release). */
+FmuStatus fmu_setup(FmuInstance* inst, const char* name, const char* token, FmuLogger logger, void* logger_env,
+                    int logging_on, const char* fn);
+/* Gives the OSQP workspaces back; the adapter then frees the memory. */
 void fmu_release(FmuInstance* inst);
 
 /* 1 if inst is in one of the phases of mask; else logs "fn: not allowed ..." and returns 0. */

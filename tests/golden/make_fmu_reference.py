@@ -9,7 +9,8 @@ FMU input (names from codegen/emit/fmu_description.py). Output: what the generat
 `fmpy simulate --output-interval 0.001`: the row at t = 0 is the FMU's output before its first
 step (ctl_step of a state that has not run: hold the measured q), the row at t = (k + 1) ms is
 ctl_step's output of tick k. Both files ship in the FMUs (documentation/reference/); the tests
-check that `fmpy simulate` of either FMU with this input reproduces this output.
+check that `fmpy simulate` of either FMU with this input reproduces the generated C bit for bit,
+and this file to 1e-6 (run this script again when the generated C changes beyond that).
 """
 
 from __future__ import annotations
@@ -43,16 +44,21 @@ def _row(t: float, values) -> str:
     return ",".join([repr(float(t))] + [repr(float(v)) if isinstance(v, float) else str(v) for v in values])
 
 
-def main() -> None:
-    spec = controller_spec()
-    g = np.load(HERE / "closed_loop_inputs.npz")
-    lib = CtlLibrary()
-    n = lib.n
+def reference_inputs(spec) -> tuple[list, np.ndarray]:
+    """(the FMU's input variables, (TICKS, 54) inputs in their order) from the recorded run."""
+    g = dict(np.load(HERE / "closed_loop_inputs.npz"))
     u = np.concatenate(
         [g["q"][:TICKS], g["dq"][:TICKS], g["tau"][:TICKS], g["wrench"][:TICKS].reshape(TICKS, 12)], axis=1
     )
     inputs = [v for v in variables(spec) if v.causality == "input"]
     assert [v.offset for v in inputs] == list(range(u.shape[1]))
+    return inputs, u
+
+
+def reference_outputs(spec, lib: CtlLibrary, u: np.ndarray) -> list[list]:
+    """Rows (t, recorded outputs) of the generated C in `lib` answering the inputs u (TICKS, 54):
+    t = 0 before the first tick, t = (k + 1) ms after tick k."""
+    n, ticks = lib.n, len(u)
     outs = recorded_outputs(spec)
 
     def pick(res: dict) -> list:
@@ -64,8 +70,6 @@ def main() -> None:
                 vals.append(int(res["status"] if v.offset == 0 else res["qp_status"][v.offset - 1]))
         return vals
 
-    rows_in = ['"time",' + ",".join(f'"{v.name}"' for v in inputs)]
-    rows_in += [_row(k * DT, u[k]) for k in range(TICKS)]
     # Row 0: ctl_step of a state ctl_init never saw (the FMU's outputs before its first step).
     blank = ctypes.create_string_buffer(lib.state_size)
     params, inp, out = lib.Params(), lib.Input(), lib.Output()
@@ -73,15 +77,25 @@ def main() -> None:
     inp.q[:], inp.dq[:], inp.tau[:] = u[0, :n], u[0, n : 2 * n], u[0, 2 * n : 3 * n]
     inp.wrench[0][:], inp.wrench[1][:] = u[0, 42:48], u[0, 48:54]
     lib.lib.ctl_step(blank, ctypes.byref(params), ctypes.byref(inp), ctypes.byref(out))
-    first = {"y": np.array(out.y), "status": out.status, "qp_status": list(out.qp_status)}
-    rows_out = ['"time",' + ",".join(f'"{v.name}"' for v in outs), _row(0.0, pick(first))]
+    rows = [[0.0] + pick({"y": np.array(out.y), "status": out.status, "qp_status": list(out.qp_status)})]
     ctl = lib.controller()
     try:
-        for k in range(TICKS):
+        for k in range(ticks):
             res = ctl.step(u[k, :n], u[k, n : 2 * n], u[k, 2 * n : 3 * n], u[k, 42:].reshape(2, 6), k * DT)
-            rows_out.append(_row((k + 1) * DT, pick(res)))
+            rows.append([(k + 1) * DT] + pick(res))
     finally:
         ctl.close()
+    return rows
+
+
+def main() -> None:
+    spec = controller_spec()
+    inputs, u = reference_inputs(spec)
+    rows = reference_outputs(spec, CtlLibrary(), u)
+    rows_in = ['"time",' + ",".join(f'"{v.name}"' for v in inputs)]
+    rows_in += [_row(k * DT, u[k]) for k in range(TICKS)]
+    rows_out = ['"time",' + ",".join(f'"{v.name}"' for v in recorded_outputs(spec))]
+    rows_out += [_row(r[0], r[1:]) for r in rows]
     INPUT.write_text("\n".join(rows_in) + "\n")
     OUTPUT.write_text("\n".join(rows_out) + "\n")
     print(f"wrote {INPUT.name} ({TICKS} rows) and {OUTPUT.name} ({TICKS + 1} rows)")
