@@ -126,6 +126,21 @@ def reference_step_us(cf, g, n=1000) -> dict:
     return stats(np.array(times))
 
 
+def simulation_speed(name: str = "optimized") -> dict:
+    """Wall time per simulated second of a whole scenario with the generated C (MuJoCo at
+    0.5 ms, the controller at 1 ms, sensors, disturbances and logging included)."""
+    from sim import controllers, runner, scenarios
+
+    sc = scenarios.get(name)
+    ctl = controllers.make("c", sc)
+    t0 = time.perf_counter()
+    runner.run(sc, ctl, duration=sc.duration)
+    wall = time.perf_counter() - t0
+    ctl.close()
+    return {"scenario": name, "simulated_s": sc.duration, "wall_s": wall, "wall_s_per_sim_s": wall / sc.duration,
+            "faster_than_real_time": sc.duration / wall}  # fmt: skip
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=100_000)
@@ -176,6 +191,7 @@ def main() -> int:
             "p99": float(np.percentile(ctl_first, 99) / np.percentile(q_total, 99)),
         },
         "reference_step_us": reference_step_us(cf, g),
+        "simulation": simulation_speed(),
         "qp_sizes": {
             name: {
                 "n": dims[name][0],
@@ -211,6 +227,11 @@ def main() -> int:
     q3 = results["qpoases_hotstart_us"]["three_qps"]
     print(f"qpOASES, three QPs: median {q3['median']:.1f} us, p99 {q3['p99']:.1f} us; ratio ctl_step / qpOASES: "
           f"median {r['median']:.2f}, p99 {r['p99']:.2f}")  # fmt: skip
+    sm = results["simulation"]
+    print(
+        f"simulation ({sm['scenario']}, {sm['simulated_s']:.0f} s with the C controller): "
+        f"{sm['wall_s_per_sim_s']:.3f} s wall per simulated s, {sm['faster_than_real_time']:.1f}x real time"
+    )
     rs = results["reference_step_us"]
     print(f"Python reference step: median {rs['median']:.0f} us, p99 {rs['p99']:.0f} us")
     print(f"wrote {out}")
