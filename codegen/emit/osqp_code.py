@@ -15,15 +15,17 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-# Chosen from measurements on the golden sequence (tests/golden, 5300 ticks, replayed against
-# the exact qpOASES reference):
-# - friction QP (Newtons, a vertex optimum: the hard one for ADMM): eps 5e-6 keeps W*_r,dx
-#   within 5.0e-4 N of the exact answer with every status equal (1e-5 reached 1.0e-3 N; 3e-6
-#   hit the 4000-iteration cap once, where the box starts to slip). Iterations: see bench/.
+# Chosen from measurements on the golden sequence (tests/golden, 9000 ticks, replayed against
+# the exact qpOASES reference) and the six scenarios:
+# - friction QP (Newtons, a vertex optimum: the hard one for ADMM): eps_abs 1e-5, eps_rel 2e-6
+#   keeps W*_r,dx within 5.8e-4 N of the exact answer (dq_cmd within 7.9e-5 rad/s) with every
+#   status equal, and converged on every tick of joint-limit (max 4600 iterations). Measured
+#   alternatives: 5e-6/5e-6 reached 1.04e-3 N; 1e-5/3e-6 1.01e-4 rad/s; 2e-6/2e-6 passed the
+#   golden but hit a 10000-iteration cap on 224 ticks of joint-limit.
 # - level 1: solved exactly where no bound or one active-set step holds (see ctl.c); OSQP,
 #   at eps 1e-7, only when that check fails.
-# - level 2 works on the null space of J_c (2 variables), so the priority holds exactly;
-#   eps 1e-6 is enough for dq_cmd within 1.5e-5 rad/s of the reference.
+# - level 2 works on the null space of J_c (2 variables) and is solved exactly per arm; OSQP
+#   (eps 1e-6) is its fallback.
 _COMMON = {
     "warm_starting": True,
     "polishing": False,
@@ -34,7 +36,7 @@ _COMMON = {
     "verbose": False,
 }
 SETTINGS = {
-    "friction": {**_COMMON, "eps_abs": 2e-6, "eps_rel": 2e-6, "max_iter": 10000},
+    "friction": {**_COMMON, "eps_abs": 1e-5, "eps_rel": 2e-6, "max_iter": 6000},
     "level1": {**_COMMON, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 4000},
     "level2": {**_COMMON, "eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 2000},
 }
