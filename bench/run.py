@@ -16,6 +16,7 @@ import sysconfig
 import time
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,11 +89,11 @@ def dense_qp_file(qpdata: Path, patterns: dict, n_ticks: int, out: Path) -> dict
                 Psp, Asp = patterns[name]
                 n, m = Psp.size1(), Asp.size1()
                 dims[name] = (n, m)
-                P = _dense(Psp, raw[k : k + Psp.nnz()])
+                P = ca.DM(Psp, raw[k : k + Psp.nnz()]).full()
                 k += Psp.nnz()
                 q = raw[k : k + n]
                 k += n
-                A = _dense(Asp, raw[k : k + Asp.nnz()])
+                A = ca.DM(Asp, raw[k : k + Asp.nnz()]).full()
                 k += Asp.nnz()
                 lo, hi = np.maximum(raw[k : k + m], -1e20), np.minimum(raw[k + m : k + 2 * m], 1e20)
                 k += 2 * m + n  # bounds, then the OSQP solution (not needed here)
@@ -101,15 +102,6 @@ def dense_qp_file(qpdata: Path, patterns: dict, n_ticks: int, out: Path) -> dict
                     np.ascontiguousarray(part, dtype="<f8").tofile(f)
     assert k == raw.size, "QP data file does not match the patterns"
     return dims
-
-
-def _dense(spy, values):
-    M = np.zeros((spy.size1(), spy.size2()))
-    colind, row = spy.colind(), spy.row()
-    for c in range(spy.size2()):
-        for idx in range(colind[c], colind[c + 1]):
-            M[row[idx], c] = values[idx]
-    return M
 
 
 def reference_step_us(cf, g, n=1000) -> dict:

@@ -26,8 +26,8 @@ from pathlib import Path
 
 from codegen.control.spec import ControllerSpec
 from codegen.emit import fmu_description
-from codegen.emit.generate import spec_from_reference
 from codegen.emit.osqp_sources import copy_sources
+from codegen.spec_reference import spec_from_reference
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNTIME = ROOT / "runtime_c"

@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import filecmp
 import hashlib
-import importlib
 import json
 import sys
 import tempfile
@@ -25,6 +24,7 @@ from codegen.control.stages import build
 from codegen.emit import casadi_code, config_code, osqp_code
 from codegen.emit.stamp import GENERATOR, VERSION, stamp
 from codegen.robot.functions import load
+from codegen.spec_reference import spec_from_reference
 
 
 def generate(spec: ControllerSpec, out: Path) -> list[Path]:
@@ -61,13 +61,6 @@ def generate(spec: ControllerSpec, out: Path) -> list[Path]:
     manifest_path = out / "manifest.json"
     manifest_path.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     return files + [manifest_path]
-
-
-def spec_from_reference(ref: str) -> ControllerSpec:
-    module, _, attr = ref.partition(":")
-    if not attr:
-        raise SystemExit(f"spec reference {ref!r} must be MODULE:FUNCTION")
-    return getattr(importlib.import_module(module), attr)()
 
 
 def main(argv: list[str] | None = None) -> int:

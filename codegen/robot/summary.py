@@ -8,7 +8,6 @@ MODULE:FUNCTION returns a RobotSpec; codegen/ is handed the spec, it never looks
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 import time
 
@@ -18,13 +17,7 @@ import pinocchio as pin
 from codegen.robot.exporter import build_exporter
 from codegen.robot.functions import load
 from codegen.robot.spec import RobotSpec
-
-
-def spec_from_reference(ref: str) -> RobotSpec:
-    module, _, attr = ref.partition(":")
-    if not attr:
-        raise SystemExit(f"spec reference {ref!r} must be MODULE:FUNCTION")
-    return getattr(importlib.import_module(module), attr)()
+from codegen.spec_reference import spec_from_reference
 
 
 def _eval_us(f, args, repeat=200) -> float:
