@@ -2,7 +2,8 @@
    each wrap), built with -DCTL_PROFILE for the per-block breakdown.
    usage: bench_ctl INPUTS.bin NTICKS_IN_FILE TICKS OUT_TIMES.bin OUT_QPDATA.bin
    INPUTS.bin: rows of q, dq, tau (CTL_N each), wrench (12) as little-endian doubles.
-   OUT_TIMES.bin: per tick, 9 int64 (total ns, then the 8 blocks) and 3 int32 iterations.
+   OUT_TIMES.bin: per tick, 9 int64 (total ns, then the 8 blocks), 3 int32 OSQP iterations, the
+   3 int32 steps of the exact solves (-1: OSQP solved it) and the double priority violation.
    OUT_QPDATA.bin: for the first pass, each QP's data (P, q, A, l, u nonzeros) and solution,
    for the qpOASES comparison. */
 #include <stdio.h>
@@ -56,6 +57,8 @@ int main(int argc, char** argv) {
     for (j = 0; j < 8; ++j) rec[j + 1] = out.profile_ns[j];
     fwrite(rec, sizeof(long long), 9, times);
     fwrite(out.qp_iter, sizeof(int), 3, times);
+    fwrite(out.qp_exact_steps, sizeof(int), 3, times);
+    fwrite(&out.priority_violation, sizeof(double), 1, times);
     if (k < n_in) {
       put(qp, state.fP, CTL_QP_FRICTION_P_NNZ); put(qp, state.fq, CTL_QP_FRICTION_N);
       put(qp, state.fA, CTL_QP_FRICTION_A_NNZ); put(qp, state.fl, CTL_QP_FRICTION_M);

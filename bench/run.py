@@ -78,11 +78,13 @@ def qp_patterns():
     }
 
 
-def dense_qp_file(qpdata: Path, patterns: dict, n_ticks: int, out: Path) -> dict:
-    """Nonzeros written by bench_ctl -> dense H (full), g, A, lbA, ubA per tick for qpOASES."""
+def dense_qp_file(qpdata: Path, patterns: dict, n_ticks: int, out: Path) -> tuple[dict, dict]:
+    """Nonzeros written by bench_ctl -> dense H (full), g, A, lbA, ubA per tick for qpOASES;
+    also the largest constraint violation of the controller's solution of each QP."""
     raw = np.fromfile(qpdata, dtype="<f8")
     k = 0
     dims = {}
+    violation = {name: 0.0 for name in QPS}
     with open(out, "wb") as f:
         for _ in range(n_ticks):
             for name in QPS:
@@ -96,12 +98,15 @@ def dense_qp_file(qpdata: Path, patterns: dict, n_ticks: int, out: Path) -> dict
                 A = ca.DM(Asp, raw[k : k + Asp.nnz()]).full()
                 k += Asp.nnz()
                 lo, hi = np.maximum(raw[k : k + m], -1e20), np.minimum(raw[k + m : k + 2 * m], 1e20)
-                k += 2 * m + n  # bounds, then the OSQP solution (not needed here)
+                x = raw[k + 2 * m : k + 2 * m + n]
+                k += 2 * m + n  # bounds, then the controller's solution
+                Ax = A @ x
+                violation[name] = max(violation[name], float(np.max(np.maximum(lo - Ax, Ax - hi), initial=0.0)))
                 H = P + np.triu(P, 1).T
                 for part in (H, q, A, lo, hi):
                     np.ascontiguousarray(part, dtype="<f8").tofile(f)
     assert k == raw.size, "QP data file does not match the patterns"
-    return dims
+    return dims, violation
 
 
 def reference_step_us(cf, g, n=1000) -> dict:
@@ -147,12 +152,14 @@ def main() -> int:
     exe = build_bench()
     times_path, qp_path = BUILD / "times.bin", BUILD / "qpdata.bin"
     subprocess.run([str(exe), str(inputs), str(n_in), str(args.ticks), str(times_path), str(qp_path)], check=True)
-    rec = np.fromfile(times_path, dtype=np.dtype([("ns", "<i8", 9), ("iter", "<i4", 3)]))
+    rec = np.fromfile(
+        times_path, dtype=np.dtype([("ns", "<i8", 9), ("iter", "<i4", 3), ("exact", "<i4", 3), ("pv", "<f8")])
+    )
     total = rec["ns"][:, 0]
 
     cf, patterns = qp_patterns()
     dense = BUILD / "qp_dense.bin"
-    dims = dense_qp_file(qp_path, patterns, n_in, dense)
+    dims, violation = dense_qp_file(qp_path, patterns, n_in, dense)
     qexe = build_qpoases()
     q_out = BUILD / "qpoases.bin"
     subprocess.run(
@@ -172,6 +179,18 @@ def main() -> int:
                 "max": int(rec["iter"][:, k].max()),
             }
             for k, name in enumerate(QPS)
+        },
+        "exact_solves": {
+            name: {
+                "share_of_ticks": float(np.mean(rec["exact"][:, k] >= 0)),
+                "steps_median": float(np.median(rec["exact"][:, k])),
+                "steps_max": int(rec["exact"][:, k].max()),
+            }
+            for k, name in enumerate(QPS)
+        },
+        "accuracy": {
+            "priority_violation_max": float(rec["pv"].max()),
+            "constraint_violation_max": violation,
         },
         "qpoases_hotstart_us": {
             **{name: stats(qrec["ns"][:, k]) for k, name in enumerate(QPS)},
@@ -215,6 +234,12 @@ def main() -> int:
         qb = results["qpoases_hotstart_us"][name]
         print(f"OSQP {name:<9} iterations median {it['median']:.0f} p99 {it['p99']:.0f} max {it['max']}; "
               f"qpOASES hot-start median {qb['median']:.1f} us p99 {qb['p99']:.1f} us")  # fmt: skip
+    acc = results["accuracy"]
+    for name, e in results["exact_solves"].items():
+        print(f"exact {name:<9} {100 * e['share_of_ticks']:.3f} % of ticks (steps median {e['steps_median']:.0f}, "
+              f"max {e['steps_max']}; -1 = OSQP or skipped)")  # fmt: skip
+    print(f"largest violation: priority {acc['priority_violation_max']:.1e}, constraints "
+          + ", ".join(f"{k} {v:.1e}" for k, v in acc["constraint_violation_max"].items()))  # fmt: skip
     r = results["ratio_ctl_step_to_qpoases"]
     q3 = results["qpoases_hotstart_us"]["three_qps"]
     print(f"qpOASES, three QPs: median {q3['median']:.1f} us, p99 {q3['p99']:.1f} us; ratio ctl_step / qpOASES: "

@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
 GENERATED = ROOT / "generated" / "walkerx"
 RUNTIME_C = ROOT / "runtime_c"
-EXCLUDE = ("fmu",)  # runtime_c/ folders the robot PC does not build
+EXCLUDE = ("fmu", "fuzz")  # runtime_c/ folders the robot PC does not build
 MTIME = 1704067200  # 2024-01-01, for every entry
 
 

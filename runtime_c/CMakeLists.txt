@@ -15,7 +15,8 @@ get_filename_component(CTL_OSQP "${CTL_OSQP}" ABSOLUTE)
 
 file(GLOB GEN_SRC "${CTL_GENERATED}/*.c")
 file(GLOB OSQP_SRC "${CTL_OSQP}/src/*.c")
-set(ALL_SRC ctl.c ${GEN_SRC} ${OSQP_SRC})
+file(GLOB CTL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/*.c")
+set(ALL_SRC ${CTL_SRC} ${GEN_SRC} ${OSQP_SRC})
 
 # Same warning policy as the Makefile: everything is an error; code we do not write is spared
 # only the warnings its generator triggers by design.

@@ -10,7 +10,7 @@ WARN    := -Wall -Wextra -Werror
 CFLAGS  += -std=c99 $(OPT) -fPIC $(WARN)
 INC     := -I. -I$(GEN) -I$(OSQP)/inc/public -I$(OSQP)/inc/private
 
-CTL_SRC  := ctl.c
+CTL_SRC  := $(wildcard *.c)
 GEN_SRC  := $(wildcard $(GEN)/*.c)
 OSQP_SRC := $(wildcard $(OSQP)/src/*.c)
 OBJ := $(patsubst %.c,$(OUT)/ctl/%.o,$(notdir $(CTL_SRC))) \
@@ -27,7 +27,7 @@ $(OUT)/ctl/%.o: %.c $(HDR)
 # Code we do not write keeps -Wall -Wextra -Werror less the warnings its generators trigger by
 # design: OSQP leaves struct fields to their zero default, mixes && with || unbracketed and
 # keeps helpers and parameters its embedded mode does not use;
-# CasADi's functions take work arrays they may not use. Our own code (ctl.c) gets no exception.
+# CasADi's functions take work arrays they may not use. Our own code (ctl.c, qp_dual.c) gets no exception.
 OSQP_FLAGS   := -Wno-missing-field-initializers -Wno-parentheses -Wno-unused-function -Wno-unused-parameter -Wno-empty-body
 CASADI_FLAGS := -Wno-unused-parameter
 $(OUT)/gen/%.o: $(GEN)/%.c $(HDR)

@@ -1,5 +1,5 @@
 /*
- * ctl.c: one controller tick, sequencing the generated functions and the three OSQP solves.
+ * ctl.c: one controller tick, sequencing the generated functions and the three QP solves.
  * All math is in the generated functions; this file only orders calls, checks statuses and
  * applies the fallbacks (they match codegen/control/reference.py tick for tick).
  */
@@ -105,16 +105,59 @@ static void clamp_bounds(double* l, double* u, int m) {
   }
 }
 
-/* Updates one workspace with this tick's data, solves (warm-started from the last tick) and
-   maps OSQP's status onto CtlQpStatus. */
-static int solve(OSQPSolver* solver, double* P, int p_nnz, double* q, double* A, int a_nnz, double* l,
-                 double* u, int m, double* x_out, int n, int* iter) {
-  int k, status;
-  clamp_bounds(l, u, m);
-  if (osqp_update_data_mat(solver, P, OSQP_NULL, p_nnz, A, OSQP_NULL, a_nnz) != 0) return CTL_QP_STATUS_FAILED;
+/* One QP of the tick: its OSQP workspace, sizes and constant sparsity (CSC, P upper). */
+typedef struct {
+  OSQPSolver* solver;
+  int n, m, p_nnz, a_nnz;
+  const int *P_colptr, *P_row, *A_colptr, *A_row;
+} QpInfo;
+#define QP_INFO(solver, KEY, key)                                                          \
+  {&solver, CTL_QP_##KEY##_N, CTL_QP_##KEY##_M, CTL_QP_##KEY##_P_NNZ, CTL_QP_##KEY##_A_NNZ, \
+   ctl_qp_##key##_P_colptr, ctl_qp_##key##_P_row, ctl_qp_##key##_A_colptr, ctl_qp_##key##_A_row}
+static const QpInfo qp_info[3] = {QP_INFO(CTL_QP_FRICTION_SOLVER, FRICTION, friction),
+                                  QP_INFO(CTL_QP_LEVEL1_SOLVER, LEVEL1, level1),
+                                  QP_INFO(CTL_QP_LEVEL2_SOLVER, LEVEL2, level2)};
+
+/* KKT residual up to which an exact solve is taken (rounding leaves ~1e-12 at these scales). */
+static const double EXACT_KKT_TOL = 1e-7;
+
+/* The QP solved exactly (qp_dual.c) from this tick's data, and its KKT conditions checked; OSQP
+   is then warm-started from the answer. Returns 0 when the solve or its check fails (an
+   infeasible QP among them: OSQP, the solver of record, reports that). */
+static int solve_exact(CtlState* s, const QpInfo* qp, const double* P, const double* q, const double* A,
+                       const double* l, const double* u, double* x, int* steps) {
+  const int n = qp->n, m = qp->m;
+  int j, k;
+  memset(s->P_dense, 0, sizeof(double) * (size_t)(n * n));
+  memset(s->A_dense, 0, sizeof(double) * (size_t)(m * n));
+  for (j = 0; j < n; ++j) {
+    for (k = qp->P_colptr[j]; k < qp->P_colptr[j + 1]; ++k) {
+      const int i = qp->P_row[k];
+      s->P_dense[i + n * j] = P[k];
+      s->P_dense[j + n * i] = P[k];
+    }
+    for (k = qp->A_colptr[j]; k < qp->A_colptr[j + 1]; ++k) s->A_dense[qp->A_row[k] * n + j] = A[k];
+  }
+  if (qpd_solve(&s->qpd, n, m, s->P_dense, q, s->A_dense, l, u, x, s->dual, steps) != QPD_SOLVED) return 0;
+  if (!(qpd_kkt_error(n, m, s->P_dense, q, s->A_dense, l, u, x, s->dual) <= EXACT_KKT_TOL)) return 0;
+  osqp_warm_start(qp->solver, x, s->dual);
+  return 1;
+}
+
+/* Solves QP `k` with this tick's data: exactly if it can, else by OSQP (warm-started from the
+   last tick, iterations capped); maps OSQP's status onto CtlQpStatus. */
+static int solve(CtlState* s, CtlOutput* out, int k, double* P, double* q, double* A, double* l, double* u,
+                 double* x) {
+  const QpInfo* qp = &qp_info[k];
+  OSQPSolver* solver = qp->solver;
+  int i, status;
+  clamp_bounds(l, u, qp->m);
+  if (solve_exact(s, qp, P, q, A, l, u, x, &out->qp_exact_steps[k])) return CTL_QP_STATUS_SOLVED;
+  out->qp_exact_steps[k] = -1;
+  if (osqp_update_data_mat(solver, P, OSQP_NULL, qp->p_nnz, A, OSQP_NULL, qp->a_nnz) != 0) return CTL_QP_STATUS_FAILED;
   if (osqp_update_data_vec(solver, q, l, u) != 0) return CTL_QP_STATUS_FAILED;
   osqp_solve(solver);
-  *iter = (int)solver->info->iter;
+  out->qp_iter[k] = (int)solver->info->iter;
   switch (solver->info->status_val) {
     case OSQP_SOLVED: status = CTL_QP_STATUS_SOLVED; break;
     case OSQP_MAX_ITER_REACHED: status = CTL_QP_STATUS_MAX_ITER; break;
@@ -122,7 +165,7 @@ static int solve(OSQPSolver* solver, double* P, int p_nnz, double* q, double* A,
     case OSQP_PRIMAL_INFEASIBLE_INACCURATE: status = CTL_QP_STATUS_INFEASIBLE; break;
     default: status = CTL_QP_STATUS_FAILED; break;
   }
-  for (k = 0; k < n; ++k) x_out[k] = solver->solution->x[k];
+  for (i = 0; i < qp->n; ++i) x[i] = solver->solution->x[i];
   if (status != CTL_QP_STATUS_SOLVED) osqp_cold_start(solver);  /* a failed iterate is no warm start */
   return status;
 }
@@ -190,6 +233,27 @@ static void fill_output(CtlOutput* out) {
   out->priority_violation = out->y[CTL_Y_PRIORITY_VIOLATION];
 }
 
+/* The first parameter that is NaN or outside its allowed range (the spec's), or -1. */
+static int bad_param(const double* p) {
+  int k;
+  for (k = 0; k < CTL_NP; ++k) {
+    const double v = p[k], lo = ctl_param_lo[k];
+    if (!(v <= ctl_param_hi[k] && (ctl_param_lo_open[k] ? v > lo : v >= lo) && is_finite(v))) return k;
+  }
+  return -1;
+}
+
+/* Every output finite and the command within the limits (the stages guarantee the latter;
+   this is the last line before the servos). */
+static int output_ok(const double* y) {
+  int k;
+  for (k = 0; k < CTL_NY; ++k)
+    if (!is_finite(y[k])) return 0;
+  for (k = 0; k < CTL_N; ++k)
+    if (!(y[CTL_Y_Q_CMD + k] >= ctl_q_min[k] && y[CTL_Y_Q_CMD + k] <= ctl_q_max[k])) return 0;
+  return 1;
+}
+
 /* A tick that holds: the last command (or, before the first good tick, the measured q where it
    is finite), clamped into the limits; zero velocity; the state does not move. */
 static void hold(const CtlState* s, CtlOutput* out) {
@@ -214,8 +278,10 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   for (k = 0; k < 3; ++k) {
     out->qp_status[k] = CTL_QP_STATUS_SKIPPED;
     out->qp_iter[k] = 0;
+    out->qp_exact_steps[k] = -1;
   }
   out->bad_input_index = -1;
+  out->bad_param_index = -1;
   memcpy(s->u + CTL_U_Q, in->q, sizeof(in->q));
   memcpy(s->u + CTL_U_DQ, in->dq, sizeof(in->dq));
   memcpy(s->u + CTL_U_TAU, in->tau, sizeof(in->tau));
@@ -225,6 +291,13 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   if (!s->owner) {
     hold(s, out);
     out->status = CTL_NOT_INITIALIZED;
+    return out->status;
+  }
+
+  out->bad_param_index = bad_param(p);
+  if (out->bad_param_index >= 0) {
+    hold(s, out);
+    out->status = CTL_PARAM_OUT_OF_RANGE;
     return out->status;
   }
 
@@ -242,8 +315,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   if (p[CTL_P_CONSTANT_MODE] > 0.5) {
     memset(s->w_opt, 0, sizeof(s->w_opt));
   } else {
-    int st = solve(&CTL_QP_FRICTION_SOLVER, s->fP, CTL_QP_FRICTION_P_NNZ, s->fq, s->fA, CTL_QP_FRICTION_A_NNZ,
-                   s->fl, s->fu, CTL_QP_FRICTION_M, s->w_opt, CTL_QP_FRICTION_N, &out->qp_iter[QP_FRICTION]);
+    const int st = solve(s, out, QP_FRICTION, s->fP, s->fq, s->fA, s->fl, s->fu, s->w_opt);
     out->qp_status[QP_FRICTION] = st;
     ok = st == CTL_QP_STATUS_SOLVED ? 1.0 : 0.0;
     if (st == CTL_QP_STATUS_INFEASIBLE) status = worse(status, CTL_FRICTION_QP_INFEASIBLE);
@@ -257,14 +329,14 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     memcpy(s->dq1, s->dq1_free, sizeof(s->dq1));
     osqp_warm_start(&CTL_QP_LEVEL1_SOLVER, s->dq1, OSQP_NULL);
     out->qp_status[QP_LEVEL1] = CTL_QP_STATUS_SOLVED;
+    out->qp_exact_steps[QP_LEVEL1] = 0;
   } else if (level1_active_set(s)) {
     memcpy(s->dq1, s->dq1_act, sizeof(s->dq1));
     osqp_warm_start(&CTL_QP_LEVEL1_SOLVER, s->dq1, OSQP_NULL);
     out->qp_status[QP_LEVEL1] = CTL_QP_STATUS_SOLVED;
+    out->qp_exact_steps[QP_LEVEL1] = 0;
   } else {
-    out->qp_status[QP_LEVEL1] = solve(&CTL_QP_LEVEL1_SOLVER, s->aP, CTL_QP_LEVEL1_P_NNZ, s->aq, s->aA,
-                                      CTL_QP_LEVEL1_A_NNZ, s->al, s->au, CTL_QP_LEVEL1_M, s->dq1, CTL_N,
-                                      &out->qp_iter[QP_LEVEL1]);
+    out->qp_status[QP_LEVEL1] = solve(s, out, QP_LEVEL1, s->aP, s->aq, s->aA, s->al, s->au, s->dq1);
   }
   PROFILE_MARK(4);
   if (out->qp_status[QP_LEVEL1] != CTL_QP_STATUS_SOLVED) {
@@ -279,10 +351,9 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
       memcpy(s->z, s->z_free, sizeof(s->z));
       osqp_warm_start(&CTL_QP_LEVEL2_SOLVER, s->z, OSQP_NULL);
       out->qp_status[QP_LEVEL2] = CTL_QP_STATUS_SOLVED;
+      out->qp_exact_steps[QP_LEVEL2] = 0;
     } else {
-      out->qp_status[QP_LEVEL2] = solve(&CTL_QP_LEVEL2_SOLVER, s->bP, CTL_QP_LEVEL2_P_NNZ, s->bq, s->bA,
-                                        CTL_QP_LEVEL2_A_NNZ, s->bl, s->bu, CTL_QP_LEVEL2_M, s->z,
-                                        CTL_QP_LEVEL2_N, &out->qp_iter[QP_LEVEL2]);
+      out->qp_status[QP_LEVEL2] = solve(s, out, QP_LEVEL2, s->bP, s->bq, s->bA, s->bl, s->bu, s->z);
     }
     if (out->qp_status[QP_LEVEL2] != CTL_QP_STATUS_SOLVED) {
       status = worse(status, CTL_LEVEL2_FAILED);
@@ -291,8 +362,14 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   }
 
   PROFILE_MARK(6);
-  call(CTL_FN_COMMAND, s, ARGS(s->u, p, s->c2, s->dq1, s->z), RES(out->y, s->x));
+  call(CTL_FN_COMMAND, s, ARGS(s->u, p, s->c2, s->dq1, s->z), RES(out->y, s->x_next));
   PROFILE_MARK(7);
+  if (!output_ok(out->y)) {
+    hold(s, out);
+    out->status = CTL_OUTPUT_NOT_FINITE;
+    return out->status;
+  }
+  memcpy(s->x, s->x_next, sizeof(s->x));
   s->ticks++;
   fill_output(out);
   out->status = status;

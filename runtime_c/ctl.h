@@ -1,7 +1,8 @@
 /*
  * ctl.h: the clamping controller's step, the only public header of the controller.
  *
- * One tick (1 kHz) sequences the generated functions and OSQP's three embedded solvers:
+ * One tick (1 kHz) sequences the generated functions and three QPs, each solved exactly
+ * (closed-form shortcuts, then qp_dual.h) with OSQP's embedded solver as the fallback:
  * input check -> sense -> friction QP (9) -> task -> level-1 QP (15) -> nullspace -> level-2
  * QP (16) -> command. Nothing allocates, nothing prints, and there is no global state beyond
  * the three prefixed OSQP workspaces, which is why only one controller may be initialised per
@@ -15,6 +16,7 @@
 #define CTL_H
 
 #include "ctl_generated.h"
+#include "qp_dual.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -42,8 +44,11 @@ typedef struct {
   double priority_violation;        /* |J_c (dq_cmd - dq_1)|_inf */
   int status;                       /* CtlStatus: the worst of this tick */
   int bad_input_index;              /* offset in the input vector of the first bad value, or -1 */
+  int bad_param_index;              /* offset (CTL_P_*) of the first bad parameter, or -1 */
   int qp_status[3];                 /* CtlQpStatus of friction, level 1, level 2 */
   int qp_iter[3];                   /* OSQP iterations (0 if not solved by OSQP) */
+  int qp_exact_steps[3];            /* steps of the exact solve (0: a closed-form shortcut), or
+                                       -1 when OSQP solved it or it was skipped */
   double y[CTL_NY];                 /* every output (offsets CTL_Y_*) */
 #ifdef CTL_PROFILE
   /* bench builds only: nanoseconds of check, sense, friction solve, task, level-1 solve,
@@ -54,6 +59,7 @@ typedef struct {
 
 typedef struct {
   double x[CTL_NX];                 /* controller state (offsets CTL_X_*) */
+  double x_next[CTL_NX];            /* the next state, taken only when the command is finite */
   double u[CTL_NU];
   double c1[CTL_NC1], c2[CTL_NC2];
   double fP[CTL_QP_FRICTION_P_NNZ], fq[CTL_QP_FRICTION_N], fA[CTL_QP_FRICTION_A_NNZ];
@@ -66,6 +72,9 @@ typedef struct {
   double dq1_free[CTL_N], z_free[CTL_QP_LEVEL2_N];  /* the levels' optima without bounds */
   double fixed[CTL_N], x_fixed[CTL_N], dq1_act[CTL_N], grad[CTL_N];  /* level 1's active-set step */
   double check_out[2];
+  /* the QP being solved, dense, for the exact solve (qp_dual.h), and its duals */
+  double P_dense[QPD_N_MAX * QPD_N_MAX], A_dense[QPD_M_MAX * QPD_N_MAX], dual[QPD_M_MAX];
+  QpdWork qpd;
   /* casadi work area, sized by the generated functions' *_work */
   const double* arg[CTL_SZ_ARG];
   double* res[CTL_SZ_RES];
@@ -89,8 +98,9 @@ int ctl_init(CtlState* state, const CtlParams* params);
 void ctl_reset(CtlState* state);
 /* Gives the OSQP workspaces back. */
 void ctl_release(CtlState* state);
-/* One tick; returns out->status. On a bad input or a level-1 failure it holds the last
-   command; it never writes a q_cmd outside the joint limits. */
+/* One tick; returns out->status. On a bad input, a parameter outside its range (checked every
+   tick: they may change between ticks), a level-1 failure or a non-finite result it holds the
+   last command; it never writes a q_cmd outside the joint limits. */
 int ctl_step(CtlState* state, const CtlParams* params, const CtlInput* in, CtlOutput* out);
 const char* ctl_status_message(int status);
 /* sizeof(CtlState), for bindings that allocate it (CtlState is large: keep it off small stacks). */

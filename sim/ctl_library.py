@@ -44,8 +44,9 @@ class CtlLibrary:
             _fields_ = [
                 ("q_cmd", D * n), ("dq_cmd", D * n), ("internal_force_target", D), ("internal_force", D),
                 ("tau_l_hat", D * n), ("tau_ext_hat", D * n), ("priority_violation", D), ("status", ctypes.c_int),
-                ("bad_input_index", ctypes.c_int), ("qp_status", ctypes.c_int * 3), ("qp_iter", ctypes.c_int * 3),
-                ("y", D * dims["ny"]),
+                ("bad_input_index", ctypes.c_int), ("bad_param_index", ctypes.c_int), ("qp_status", ctypes.c_int * 3),
+                ("qp_iter", ctypes.c_int * 3),
+                ("qp_exact_steps", ctypes.c_int * 3), ("y", D * dims["ny"]),
             ]  # fmt: skip
 
         self.Input, self.Params, self.Output = Input, Params, Output
@@ -128,6 +129,8 @@ class CController:
             "priority_violation": out.priority_violation,
             "status": out.status,
             "bad_input_index": out.bad_input_index,
+            "bad_param_index": out.bad_param_index,
             "qp_status": list(out.qp_status),
             "qp_iter": list(out.qp_iter),
+            "qp_exact_steps": list(out.qp_exact_steps),
         }

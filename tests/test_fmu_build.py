@@ -45,7 +45,8 @@ def test_archive_holds_binary_sources_build_description_and_reference(fmus, fmi)
     assert (md.guid if fmi == 2 else md.instantiationToken) == controller_spec().hash()
     assert {"modelDescription.xml", BINARY[fmi], "sources/buildDescription.xml"} <= names
     sources = md.buildConfigurations[0].sourceFileSets[0].sourceFiles
-    ours = {"ctl.c", "fmu_instance.c", f"fmu_fmi{fmi}.c", "fmu_variables.c", "walkerx_functions.c", "osqp_api.c"}
+    ours = {"ctl.c", "qp_dual.c", "fmu_instance.c", f"fmu_fmi{fmi}.c", "fmu_variables.c", "walkerx_functions.c"}
+    ours.add("osqp_api.c")
     assert ours <= set(sources)
     assert all(f"sources/{s}" in names for s in sources)
     assert {"sources/ctl.h", "sources/fmu_instance.h", "sources/osqp.h", "sources/osqp_configure.h"} <= names

@@ -60,6 +60,9 @@ BAD = [
     ("local_address = 0.0.0.0", "local_address: 0.0.0.0 is not a loopback address"),
     ("robot_address = localhost", "robot_address: 'localhost' is not a dotted IPv4 address"),
     ("link_loss_max = 2000", "link_loss_max: 2000 is more than link_window = 1000"),
+    ("B_a[2] = -1", "robot.cfg:2: B_a[2]: -1 is outside (0, inf] [N s/m | N m s/rad]"),
+    ("mu = 0", "robot.cfg:2: mu[0]: 0 is outside (0, 2] [1]"),
+    ("k_p = 101", "robot.cfg:2: k_p[0]: 101 is outside [0, 100] [1]"),
 ]
 
 

@@ -20,7 +20,7 @@ from contextlib import contextmanager
 import casadi as ca
 import numpy as np
 
-from codegen.control.signals import param_values
+from codegen.control.signals import param_ranges, param_values
 from codegen.control.stages import QP_NAMES, ControllerFunctions
 from codegen.control.status import QP, STATUS
 
@@ -86,6 +86,14 @@ class ReferenceController:
             name: ExactQP(name, stage.sparsity_out(k), stage.sparsity_out(k + 2))
             for name, (stage, k) in functions.qp_functions().items()
         }
+        self.param_lo, self.param_hi, lo_open = (np.array(v) for v in param_ranges(functions.spec))
+        self.param_lo_open = lo_open.astype(bool)
+
+    def bad_param(self, p: np.ndarray) -> int:
+        """The first parameter that is NaN or outside its allowed range, or -1 (as ctl.c)."""
+        ok = np.isfinite(p) & (p <= self.param_hi)
+        ok &= np.where(self.param_lo_open, p > self.param_lo, p >= self.param_lo)
+        return int(np.argmin(ok)) if not ok.all() else -1
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(self.f.x.size)
@@ -106,6 +114,10 @@ class ReferenceController:
         f, p = self.f, self.params
         u = np.asarray(u, float)
         info: dict = {"qp": {}, "qp_status": {name: QP["SKIPPED"] for name in QP_NAMES}}
+        info["bad_param"] = self.bad_param(np.asarray(p, float))
+        if info["bad_param"] >= 0:
+            info["status"] = STATUS["PARAM_OUT_OF_RANGE"]
+            return self.hold_output(u, x), x.copy(), info
         code, index = (float(v) for v in f.check(u))
         info["input_check"] = (int(code), int(index))
         if code != 0:
@@ -148,6 +160,10 @@ class ReferenceController:
                 status = max(status, STATUS["LEVEL2_FAILED"])
                 z = np.zeros(2)
         y, x_next = (np.array(v).ravel() for v in f.command(u, p, c2, dq1, z))
+        q_cmd = f.y.unpack(y)["q_cmd"].ravel()
+        if not (np.all(np.isfinite(y)) and np.all((q_cmd >= f.q_min) & (q_cmd <= f.q_max))):
+            info["status"] = STATUS["OUTPUT_NOT_FINITE"]
+            return self.hold_output(u, x), x.copy(), info
         info["status"] = status
         ys = f.y.unpack(y)
         info["priority_violation"] = float(ys["priority_violation"][0])

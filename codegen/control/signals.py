@@ -79,6 +79,18 @@ def param_layout(spec: ControllerSpec) -> Layout:
     return Layout("p", blocks)
 
 
+def param_ranges(spec: ControllerSpec) -> tuple[list, list, list]:
+    """Per element of the parameter vector: its spec field's (lo, hi, lo_open)."""
+    meta = {name: m for name, _, m in spec.numeric_fields()}
+    lo, hi, lo_open = [], [], []
+    for b in param_layout(spec).blocks:
+        m = meta.get(b.name, {"lo": 0.0, "hi": 1.0, "lo_open": False})  # constant_mode: a 0/1 switch
+        lo += [m["lo"]] * b.size
+        hi += [m["hi"]] * b.size
+        lo_open += [1 if m["lo_open"] else 0] * b.size
+    return lo, hi, lo_open
+
+
 def param_values(spec: ControllerSpec) -> dict:
     values = {b.name: getattr(spec, b.name) for b in param_layout(spec).blocks if b.name != "constant_mode"}
     values["constant_mode"] = 1.0 if spec.internal_force_mode == "constant" else 0.0

@@ -3,8 +3,9 @@ C header (enum + message table, sentinel last)."""
 
 from __future__ import annotations
 
-# (name, message); the value is the index. Worse conditions come later in the list: a tick
-# reports the worst that happened.
+# (name, message); the value is the index, a contract (logs, FMU outputs, the runtime's
+# packets): new codes are appended. Among the QP outcomes a tick reports the worst (later in the
+# list); the holds below them end the tick at once.
 CONTROLLER_STATUS = [
     ("OK", "ok"),
     ("FRICTION_QP_FAILED", "friction QP (9) did not converge: kept the last internal force target"),
@@ -17,6 +18,8 @@ CONTROLLER_STATUS = [
     ("INPUT_OUT_OF_RANGE", "a sensor value is outside its plausible range: holding the last command"),
     ("INPUT_NOT_FINITE", "a sensor value is NaN or infinite: holding the last command"),
     ("NOT_INITIALIZED", "the state was not initialised by ctl_init (or was released): holding"),
+    ("PARAM_OUT_OF_RANGE", "a parameter is NaN or outside its allowed range: holding the last command"),
+    ("OUTPUT_NOT_FINITE", "the computed command is not finite: holding the last command"),
 ]
 STATUS = {name: k for k, (name, _) in enumerate(CONTROLLER_STATUS)}
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.control.layout import Layout
-from codegen.control.signals import param_values
+from codegen.control.signals import param_ranges, param_values
 from codegen.control.stages import QP_NAMES, ControllerFunctions
 from codegen.control.status import CONTROLLER_STATUS, QP_STATUS
 from codegen.emit.casadi_code import work_sizes
@@ -31,6 +31,10 @@ def _array(values) -> str:
     vals = [_c_double(v) for v in np.asarray(values, float).ravel()]
     lines = [", ".join(vals[k : k + 6]) for k in range(0, len(vals), 6)]
     return "{\n  " + ",\n  ".join(lines) + "\n}"
+
+
+def _ints(values) -> str:
+    return "{" + ", ".join(str(int(v)) for v in values) + "}"
 
 
 def _c_string(s: str) -> str:
@@ -109,13 +113,27 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
         f"#define CTL_N_PARAM_BLOCKS {len(cf.p.blocks)}",
         "extern const double ctl_q_min[CTL_N], ctl_q_max[CTL_N], ctl_v_max[CTL_N];  /* [rad], [rad/s] */",
         "extern const double ctl_default_param_values[CTL_NP];",
+        "/* Each parameter's allowed range (the spec's): lo < v (lo_open) or lo <= v, and v <= hi. */",
+        "extern const double ctl_param_lo[CTL_NP], ctl_param_hi[CTL_NP];",
+        "extern const int ctl_param_lo_open[CTL_NP];",
         "extern const CtlParamInfo ctl_param_info[CTL_N_PARAM_BLOCKS];",
+        "/* The QPs' constant sparsity (CSC: column pointers, row indices; P upper triangle). */",
+    ]
+    for qp in QP_NAMES:
+        key = qp.upper()
+        for mat in ("P", "A"):
+            h += [
+                f"extern const int ctl_qp_{qp}_{mat}_colptr[CTL_QP_{key}_N + 1], "
+                f"ctl_qp_{qp}_{mat}_row[CTL_QP_{key}_{mat}_NNZ];"
+            ]
+    h += [
         "extern const char* const ctl_status_messages[CTL_STATUS_COUNT];",
         "extern const char* const ctl_qp_status_messages[CTL_QP_STATUS_COUNT];",
         "",
         f"#endif /* {up}_CONFIG_H */",
     ]
     params = cf.p.pack_numeric(param_values(spec))
+    lo, hi, lo_open = param_ranges(spec)
     c = [
         f'#include "{name}_config.h"',
         "",
@@ -123,13 +141,22 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
         f"const double ctl_q_max[CTL_N] = {_array(cf.q_max)};",
         f"const double ctl_v_max[CTL_N] = {_array(cf.v_max)};",
         f"const double ctl_default_param_values[CTL_NP] = {_array(params)};",
+        f"const double ctl_param_lo[CTL_NP] = {_array(lo)};",
+        f"const double ctl_param_hi[CTL_NP] = {_array(hi)};",
+        f"const int ctl_param_lo_open[CTL_NP] = {_ints(lo_open)};",
         "const CtlParamInfo ctl_param_info[CTL_N_PARAM_BLOCKS] = {",
     ]
     for b in cf.p.blocks:
         c.append(
             f"  {{{_c_string(b.name)}, {cf.p.offset(b.name)}, {b.size}, {_c_string(b.unit)}, {_c_string(b.doc)}}},"
         )
-    c += ["};", "const char* const ctl_status_messages[CTL_STATUS_COUNT] = {"]
+    c += ["};"]
+    for qp in QP_NAMES:
+        for mat in ("P", "A"):
+            sp = shapes[qp][mat]
+            c.append(f"const int ctl_qp_{qp}_{mat}_colptr[] = {_ints(sp.colind())};")
+            c.append(f"const int ctl_qp_{qp}_{mat}_row[] = {_ints(sp.row())};")
+    c += ["const char* const ctl_status_messages[CTL_STATUS_COUNT] = {"]
     c += [f"  {_c_string(m)}," for _, m in CONTROLLER_STATUS] + ["};"]
     c += ["const char* const ctl_qp_status_messages[CTL_QP_STATUS_COUNT] = {"]
     c += [f"  {_c_string(m)}," for _, m in QP_STATUS] + ["};"]

@@ -3,7 +3,7 @@
     python -m codegen.emit.fmu_build MODULE:FUNCTION [--name WalkerXController] [--out build/fmu]
 
 Each FMU holds modelDescription.xml, the linux64 / x86_64-linux binary, and the C sources flat in
-sources/ (runtime_c/ctl.c, the FMU glue of runtime_c/fmu/, generated/<robot>/, OSQP's embedded
+sources/ (runtime_c/*.c, *.h, the FMU glue of runtime_c/fmu/, generated/<robot>/, OSQP's embedded
 sources, the generated value-reference table) with buildDescription.xml, so `fmpy compile`
 rebuilds it; documentation/ carries OSQP's licence and the reference run (tests/golden/fmu_*).
 The FMI headers come from the installed fmpy at build time; nothing third-party is committed.
@@ -73,7 +73,7 @@ def stage_sources(spec: ControllerSpec, name: str, generated: Path, osqp: Path, 
     """Writes the flat source folder; returns {'common': [...], 2: [...], 3: [...]} (.c names)."""
     src.mkdir(parents=True, exist_ok=True)
     origin: dict[str, Path] = {}
-    ours = [RUNTIME / "ctl.c", RUNTIME / "ctl.h"] + sorted((RUNTIME / "fmu").glob("*.[ch]"))
+    ours = sorted(RUNTIME.glob("*.[ch]")) + sorted((RUNTIME / "fmu").glob("*.[ch]"))
     gen = sorted(p for p in generated.iterdir() if p.suffix in (".c", ".h"))
     third = sorted((osqp / "src").glob("*.c")) + sorted((osqp / "inc").glob("*/*.h"))
     _copy_flat(ours + gen + third, src, origin)

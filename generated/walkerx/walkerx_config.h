@@ -120,6 +120,8 @@ typedef enum {
   CTL_INPUT_OUT_OF_RANGE = 5,
   CTL_INPUT_NOT_FINITE = 6,
   CTL_NOT_INITIALIZED = 7,
+  CTL_PARAM_OUT_OF_RANGE = 8,
+  CTL_OUTPUT_NOT_FINITE = 9,
   CTL_STATUS_COUNT
 } CtlStatus;
 
@@ -143,7 +145,17 @@ typedef struct {
 #define CTL_N_PARAM_BLOCKS 26
 extern const double ctl_q_min[CTL_N], ctl_q_max[CTL_N], ctl_v_max[CTL_N];  /* [rad], [rad/s] */
 extern const double ctl_default_param_values[CTL_NP];
+/* Each parameter's allowed range (the spec's): lo < v (lo_open) or lo <= v, and v <= hi. */
+extern const double ctl_param_lo[CTL_NP], ctl_param_hi[CTL_NP];
+extern const int ctl_param_lo_open[CTL_NP];
 extern const CtlParamInfo ctl_param_info[CTL_N_PARAM_BLOCKS];
+/* The QPs' constant sparsity (CSC: column pointers, row indices; P upper triangle). */
+extern const int ctl_qp_friction_P_colptr[CTL_QP_FRICTION_N + 1], ctl_qp_friction_P_row[CTL_QP_FRICTION_P_NNZ];
+extern const int ctl_qp_friction_A_colptr[CTL_QP_FRICTION_N + 1], ctl_qp_friction_A_row[CTL_QP_FRICTION_A_NNZ];
+extern const int ctl_qp_level1_P_colptr[CTL_QP_LEVEL1_N + 1], ctl_qp_level1_P_row[CTL_QP_LEVEL1_P_NNZ];
+extern const int ctl_qp_level1_A_colptr[CTL_QP_LEVEL1_N + 1], ctl_qp_level1_A_row[CTL_QP_LEVEL1_A_NNZ];
+extern const int ctl_qp_level2_P_colptr[CTL_QP_LEVEL2_N + 1], ctl_qp_level2_P_row[CTL_QP_LEVEL2_P_NNZ];
+extern const int ctl_qp_level2_A_colptr[CTL_QP_LEVEL2_N + 1], ctl_qp_level2_A_row[CTL_QP_LEVEL2_A_NNZ];
 extern const char* const ctl_status_messages[CTL_STATUS_COUNT];
 extern const char* const ctl_qp_status_messages[CTL_QP_STATUS_COUNT];
 

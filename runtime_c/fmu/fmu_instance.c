@@ -212,7 +212,8 @@ FmuStatus fmu_do_step(FmuInstance* inst, double t, double h, double* reached, co
     fill_input(inst, &in);
     st = ctl_step(&inst->ctl, &inst->params, &in, &inst->out);
     inst->ticks++;
-    if (st == CTL_INPUT_NOT_FINITE || st == CTL_NOT_INITIALIZED) {
+    if (st == CTL_INPUT_NOT_FINITE || st == CTL_NOT_INITIALIZED || st == CTL_PARAM_OUT_OF_RANGE ||
+        st == CTL_OUTPUT_NOT_FINITE) {
       take_statuses(inst, st);
       return fmu_fail(inst, FMU_ERROR, fn, "t = %.4f s: %s", in.t, ctl_status_message(st));
     }

@@ -151,6 +151,27 @@ static int assign(double* dst, int size, int index, const char* key, const char*
   return 0;
 }
 
+/* A parameter block (or one element): parsed, then each value checked against the spec's range
+   (ctl_param_lo/hi, as ctl_step checks them); a bad value leaves the block as it was. */
+static int set_param(RtConfig* c, const CtlParamInfo* p, int index, const char* key, const char* text, char* err,
+                     size_t n) {
+  double keep[CTL_NP];
+  double* dst = c->params.values + p->offset;
+  int k;
+  memcpy(keep, dst, sizeof(double) * (size_t)p->size);
+  if (assign(dst, p->size, index, key, text, -BIG, BIG, err, n) != 0) return -1;
+  for (k = 0; k < p->size; ++k) {
+    const int o = p->offset + k;
+    const double v = dst[k], lo = ctl_param_lo[o], hi = ctl_param_hi[o];
+    if (!(v <= hi && (ctl_param_lo_open[o] ? v > lo : v >= lo))) {
+      memcpy(dst, keep, sizeof(double) * (size_t)p->size);
+      return fail(err, n, "%s[%d]: %.17g is outside %s%g, %g] [%s]", p->name, k, v, ctl_param_lo_open[o] ? "(" : "[",
+                  lo, hi, p->unit);
+    }
+  }
+  return 0;
+}
+
 static void trim(char* s) {
   size_t a = 0, b = strlen(s);
   while (a < b && isspace((unsigned char)s[a])) ++a;
@@ -178,8 +199,7 @@ int rt_config_set(RtConfig* c, const char* key_in, const char* value_in, char* e
   }
   for (k = 0; k < CTL_N_PARAM_BLOCKS; ++k) {
     const CtlParamInfo* p = &ctl_param_info[k];
-    if (strcmp(key, p->name) == 0)
-      return assign(c->params.values + p->offset, p->size, index, key_in, value, -BIG, BIG, err, n);
+    if (strcmp(key, p->name) == 0) return set_param(c, p, index, key_in, value, err, n);
   }
   for (k = 0; k < N_FIELDS; ++k) {
     const Field* f = &fields[k];

@@ -155,6 +155,14 @@ void rt_safety_check_output(RtSafety* s, const CtlOutput* out) {
     rt_safety_trip(s, RT_REASON_CONTROLLER_INPUT, out->bad_input_index, (double)out->status);
     return;
   }
+  if (out->status == CTL_PARAM_OUT_OF_RANGE) {
+    rt_safety_trip(s, RT_REASON_CONTROLLER_PARAM, out->bad_param_index, (double)out->status);
+    return;
+  }
+  if (out->status == CTL_OUTPUT_NOT_FINITE) {
+    rt_safety_trip(s, RT_REASON_OUTPUT_NOT_FINITE, -1, (double)out->status);
+    return;
+  }
   if (out->status == CTL_LEVEL1_FAILED || out->status == CTL_NOT_INITIALIZED) {
     rt_safety_trip(s, RT_REASON_LEVEL1_FAILED, -1, (double)out->status);
     return;
@@ -221,7 +229,8 @@ const char* rt_safety_state_name(int state) {
 const char* rt_safety_reason_name(int r) {
   static const char* const names[RT_REASON_COUNT] = {
       "none", "sensor_not_finite", "sensor_out_of_range", "sensor_frozen", "controller_input", "level1_failed",
-      "qp_failures", "no_fresh_state", "link_loss", "output_not_finite", "signal", "duration", "startup_timeout"};
+      "qp_failures", "no_fresh_state", "link_loss", "output_not_finite", "signal", "duration", "startup_timeout",
+      "controller_param"};
   return r >= 0 && r < RT_REASON_COUNT ? names[r] : "unknown";
 }
 
@@ -240,6 +249,7 @@ const char* rt_safety_reason_message(int r) {
       "SIGINT/SIGTERM: shutting down",
       "end of the configured duration",
       "no robot state at start-up",
+      "a controller parameter is outside its allowed range",
   };
   return r >= 0 && r < RT_REASON_COUNT ? msgs[r] : "unknown";
 }

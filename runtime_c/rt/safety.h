@@ -41,6 +41,7 @@ typedef enum {
   RT_REASON_SIGNAL = 10,
   RT_REASON_DURATION = 11,
   RT_REASON_STARTUP_TIMEOUT = 12,
+  RT_REASON_CONTROLLER_PARAM = 13,  /* ctl_step's parameter check */
   RT_REASON_COUNT
 } RtReason;
 

@@ -1,0 +1,76 @@
+/*
+ * qp_dual.h: the exact solution of a small dense strictly convex QP
+ *     min 1/2 x^T P x + q^T x   s.t.   l <= A x <= u      (rows with l = u are equalities)
+ * by the dual active-set method of Goldfarb and Idnani (Math. Programming 27, 1983).
+ *
+ * It starts from the unconstrained minimum and adds the most violated constraint until none is
+ * violated, keeping every multiplier of the right sign: a finite number of steps to the exact
+ * optimum, or a proof of infeasibility. ctl.c solves each of its three QPs with it (after the
+ * closed-form shortcuts) and checks the answer (qpd_kkt_error) before taking it; OSQP solves
+ * whenever it fails. ADMM needed hundreds to thousands of iterations on the friction QP (9)
+ * around load steps; this takes at most a few dozen steps.
+ *
+ * Sizes are fixed at compile time (QPD_N_MAX, QPD_M_MAX); nothing allocates.
+ */
+#ifndef QP_DUAL_H
+#define QP_DUAL_H
+
+#include "ctl_generated.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* large enough for each of the controller's three QPs */
+#define QPD_MAX2(a, b) ((a) > (b) ? (a) : (b))
+#define QPD_N_MAX QPD_MAX2(CTL_QP_FRICTION_N, QPD_MAX2(CTL_QP_LEVEL1_N, CTL_QP_LEVEL2_N))
+#define QPD_M_MAX QPD_MAX2(CTL_QP_FRICTION_M, QPD_MAX2(CTL_QP_LEVEL1_M, CTL_QP_LEVEL2_M))
+#define QPD_C_MAX (2 * QPD_M_MAX) /* a two-sided row gives two one-sided constraints */
+
+/* A bound at or beyond this magnitude is absent (OSQP's infinity is 1e30). */
+#define QPD_INFINITY 1e20
+
+typedef enum {
+  QPD_SOLVED = 0,
+  QPD_INFEASIBLE = 1,   /* no x satisfies the constraints */
+  QPD_NOT_CONVEX = 2,   /* P is not positive definite */
+  QPD_DEPENDENT = 3,    /* the equality rows are linearly dependent */
+  QPD_ITER_LIMIT = 4,   /* more steps than QPD_C_MAX + QPD_N_MAX (rounding), no answer */
+  QPD_BAD_SIZE = 5      /* n or m exceeds the compiled maxima */
+} QpdStatus;
+
+typedef struct {
+  double J[QPD_N_MAX * QPD_N_MAX];   /* L^-T rotated so its first columns span the active normals */
+  double R[QPD_N_MAX * QPD_N_MAX];   /* upper triangular: J^T N_active = [R; 0] */
+  double d[QPD_N_MAX], z[QPD_N_MAX], r[QPD_N_MAX], np[QPD_N_MAX];
+  double mult[QPD_N_MAX];            /* multipliers of the active constraints, in active order */
+  int active[QPD_N_MAX];             /* active constraints (indices into the list below) */
+  int in_active[QPD_C_MAX];
+  /* the constraint list: n_j^T x >= b_j (or = b_j), n_j = side_j * A[row_j, :] */
+  int row[QPD_C_MAX];
+  /* each row's nonzero columns (rows of the controller's QPs touch few variables) */
+  int nz_count[QPD_M_MAX], nz_col[QPD_M_MAX][QPD_N_MAX];
+  int np_row;                        /* the row of the normal in np */
+  double side[QPD_C_MAX], b[QPD_C_MAX];
+  int n_eq, n_con;
+} QpdWork;
+
+/* P: n x n, full (both triangles), column-major. A: m x n, row-major. y: OSQP's duals (m), so
+   that P x + q + A^T y = 0 with y < 0 at an active lower and y > 0 at an active upper bound.
+   iterations: constraints added and dropped. Returns a QpdStatus; x and y only on QPD_SOLVED. */
+int qpd_solve(QpdWork* w, int n, int m, const double* P, const double* q, const double* A, const double* l,
+              const double* u, double* x, double* y, int* iterations);
+
+/* sizeof(QpdWork), for bindings. */
+unsigned long qpd_work_size(void);
+
+/* The largest KKT residual of (x, y): bound violation of A x, stationarity |P x + q + A^T y|,
+   a dual of the wrong sign, complementarity |y_k| * (distance to the bound it pushes on). */
+double qpd_kkt_error(int n, int m, const double* P, const double* q, const double* A, const double* l,
+                     const double* u, const double* x, const double* y);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* QP_DUAL_H */

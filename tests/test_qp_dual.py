@@ -1,0 +1,136 @@
+"""The dual active-set solver (runtime_c/qp_dual.c) against qpOASES on random and degenerate QPs,
+through the built library (make lib)."""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+LIB = Path(__file__).resolve().parents[1] / "build" / "runtime" / "libctl.so"
+SOLVED, INFEASIBLE, NOT_CONVEX, DEPENDENT, ITER_LIMIT, BAD_SIZE = range(6)
+N_MAX, M_MAX = 14, 37  # the compiled maxima (the WalkerX QPs' largest n and m)
+
+D = ctypes.POINTER(ctypes.c_double)
+
+
+@pytest.fixture(scope="module")
+def qpd():
+    lib = ctypes.CDLL(str(LIB))
+    lib.qpd_work_size.restype = ctypes.c_ulong
+    lib.qpd_solve.restype = ctypes.c_int
+    lib.qpd_kkt_error.restype = ctypes.c_double
+    work = ctypes.create_string_buffer(lib.qpd_work_size())
+
+    def arr(a):
+        a = np.ascontiguousarray(a, dtype=float)
+        return a, a.ctypes.data_as(D)
+
+    def solve(P, q, A, l, u):
+        n, m = len(q), len(l)
+        keep = [arr(P.T), arr(q), arr(A), arr(l), arr(u)]  # P column-major, A row-major
+        x, y = np.zeros(n), np.zeros(max(m, 1))
+        it = ctypes.c_int()
+        st = lib.qpd_solve(work, n, m, *[p for _, p in keep], x.ctypes.data_as(D), y.ctypes.data_as(D),
+                           ctypes.byref(it))  # fmt: skip
+        kkt = lib.qpd_kkt_error(n, m, *[p for _, p in keep], x.ctypes.data_as(D), y.ctypes.data_as(D))
+        return st, x, y[:m], it.value, kkt
+
+    return solve
+
+
+def qpoases(P, q, A, l, u):
+    n, m = len(q), len(l)
+    solver = ca.conic("ref", "qpoases", {"h": ca.DM(P).sparsity(), "a": ca.DM(A).sparsity()},
+                      {"printLevel": "none", "error_on_fail": False})  # fmt: skip
+    r = solver(h=P, g=q, a=A, lba=l, uba=u)
+    assert solver.stats()["success"], "qpOASES failed on a feasible test QP"
+    return np.array(r["x"]).ravel(), n, m
+
+
+def random_qp(rng, n, m, n_eq):
+    """A strictly convex QP feasible at a random x0: n_eq equalities, then two-sided, one-sided
+    and free rows, several of them tight at x0 (the optimum is then usually on a vertex)."""
+    B = rng.standard_normal((n, n))
+    P = B @ B.T + 1e-3 * np.eye(n)
+    q = rng.standard_normal(n) * 10
+    A = rng.standard_normal((m, n)) * (rng.random((m, n)) < 0.6)
+    A[np.abs(A).sum(axis=1) == 0, 0] = 1.0
+    x0 = rng.standard_normal(n)
+    ax = A @ x0
+    gap = rng.random(m) * (rng.random(m) < 0.7)  # 30 % tight at x0
+    l, u = ax - gap, ax + rng.random(m)
+    kind = rng.integers(0, 4, m)
+    l[kind == 1] = -np.inf  # upper only
+    u[kind == 2] = np.inf  # lower only
+    l[:n_eq] = u[:n_eq] = ax[:n_eq]
+    return P, q, A, l, u
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_random_qps_match_qpoases(qpd, seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, N_MAX + 1))
+    m = int(rng.integers(1, M_MAX + 1))
+    P, q, A, l, u = random_qp(rng, n, m, n_eq=int(rng.integers(0, min(n, m) // 2 + 1)))
+    st, x, y, steps, kkt = qpd(P, q, A, l, u)
+    assert st == SOLVED
+    ref, _, _ = qpoases(P, q, A, l, u)
+    f = lambda v: 0.5 * v @ P @ v + q @ v  # noqa: E731
+    assert f(x) <= f(ref) + 1e-8 * (1 + abs(f(ref)))
+    np.testing.assert_allclose(x, ref, atol=1e-6 * (1 + np.abs(ref).max()))
+    assert kkt < 1e-8 * (1 + np.abs(q).max() + np.abs(y).max())
+    # the duals say which bound holds: negative at an active lower, positive at an active upper
+    ax = A @ x
+    assert np.all((y >= -1e-12) | (np.abs(ax - l) < 1e-7)) and np.all((y <= 1e-12) | (np.abs(ax - u) < 1e-7))
+    assert 0 <= steps <= 2 * m + n
+
+
+def test_degenerate_vertex(qpd):
+    """A pyramid's apex with more active faces than variables (the friction cone's octagon at
+    zero tangential force is like this): still the exact optimum."""
+    n, k = 3, 8
+    th = (2 * np.arange(k) + 1) * np.pi / k
+    A = np.column_stack([0.5 * np.ones(k), np.cos(th), np.sin(th)])  # 0.5 f_x + n_k.(f_y, f_z) <= 0
+    A = np.vstack([A, A[:3]])  # and some of them twice
+    l, u = np.full(len(A), -np.inf), np.zeros(len(A))
+    P, q = np.eye(n), np.array([1.0, 0.0, 0.0])  # pulls f_x negative: the optimum is inside
+    st, x, *_ = qpd(P, q, A, l, u)
+    assert st == SOLVED and np.allclose(x, [-1, 0, 0])
+    q = np.array([-1.0, 0.3, -0.2])  # pulls outwards: the apex, every face active
+    st, x, *_, kkt = qpd(P, q, A, l, u)
+    assert st == SOLVED and np.abs(x).max() < 1e-12 and kkt < 1e-12
+
+
+def test_infeasible_and_bad_problems(qpd):
+    P, q = np.eye(2), np.zeros(2)
+    A = np.array([[1.0, 0.0], [1.0, 0.0]])
+    assert qpd(P, q, A, np.array([1.0, -np.inf]), np.array([np.inf, 0.0]))[0] == INFEASIBLE  # x >= 1, x <= 0
+    assert qpd(np.diag([1.0, -1.0]), q, A, np.zeros(2), np.ones(2))[0] == NOT_CONVEX
+    assert qpd(P, q, A, np.array([1.0, 2.0]), np.array([1.0, 2.0]))[0] == DEPENDENT  # x = 1 and x = 2
+    big = np.eye(N_MAX + 1)
+    assert qpd(big, np.zeros(N_MAX + 1), big, np.zeros(N_MAX + 1), np.ones(N_MAX + 1))[0] == BAD_SIZE
+
+
+def test_kkt_error_sees_a_wrong_answer(qpd):
+    """The check ctl.c trusts before taking an exact solve must fail a perturbed solution."""
+    rng = np.random.default_rng(7)
+    P, q, A, l, u = random_qp(rng, 12, 37, 6)
+    st, x, y, _, kkt = qpd(P, q, A, l, u)
+    assert st == SOLVED and kkt < 1e-8
+    lib = ctypes.CDLL(str(LIB))
+    lib.qpd_kkt_error.restype = ctypes.c_double
+    args = [np.ascontiguousarray(v, dtype=float) for v in (P.T, q, A, l, u)]
+
+    def err(xv, yv):
+        ptrs = [a.ctypes.data_as(D) for a in (*args, np.ascontiguousarray(xv), np.ascontiguousarray(yv))]
+        return lib.qpd_kkt_error(12, 37, *ptrs)
+
+    assert err(x + 1e-5, y) > 1e-7
+    y_bad = y.copy()
+    y_bad[np.argmax(np.abs(y))] *= -1  # a dual of the wrong sign
+    assert err(x, y_bad) > 1e-7
+    assert err(x, y) == pytest.approx(kkt)
