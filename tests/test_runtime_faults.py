@@ -131,7 +131,9 @@ def test_the_server_killed_mid_run_leads_to_a_hold_after_stale_cycles(sessions):
     assert s.server_rc == -9  # SIGKILL
     st = _safe_hold(s, "no_fresh_state")
     assert st["control_ticks"] == int(FAULT_AT * 1000)  # every state sent before the kill
-    assert st["safety"]["stale_cycles"] == 20 == st["safety"]["value"]
+    assert st["safety"]["value"] == 20  # stale cycles in a row at the trip
+    # the run's total also counts isolated late states before the kill (a loaded machine has some)
+    assert st["safety"]["stale_cycles"] >= 20
     assert st["rx"]["lost"] == st["rx"]["malformed"] == 0
 
 

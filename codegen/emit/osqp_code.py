@@ -15,17 +15,17 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-# Chosen from measurements on the golden sequence (tests/golden, 9000 ticks, replayed against
-# the exact qpOASES reference) and the six scenarios:
+# OSQP is the fallback of every QP: ctl.c first takes the exact closed-form shortcuts, then the
+# dual active-set solver (runtime_c/qp_dual.c) with a KKT check, and calls OSQP only when both
+# fail (an infeasible QP always; on the golden sequence and the six scenarios, no other tick).
+# The settings were chosen when OSQP still solved the friction QP on every tick, from
+# measurements on the golden sequence (tests/golden, 9000 ticks) against the exact reference:
 # - friction QP (Newtons, a vertex optimum: the hard one for ADMM): eps_abs 1e-5, eps_rel 2e-6
-#   keeps W*_r,dx within 5.8e-4 N of the exact answer (dq_cmd within 7.9e-5 rad/s) with every
+#   kept W*_r,dx within 5.8e-4 N of the exact answer (dq_cmd within 7.9e-5 rad/s) with every
 #   status equal, and converged on every tick of joint-limit (max 4600 iterations). Measured
 #   alternatives: 5e-6/5e-6 reached 1.04e-3 N; 1e-5/3e-6 1.01e-4 rad/s; 2e-6/2e-6 passed the
 #   golden but hit a 10000-iteration cap on 224 ticks of joint-limit.
-# - level 1: solved exactly where no bound or one active-set step holds (see ctl.c); OSQP,
-#   at eps 1e-7, only when that check fails.
-# - level 2 works on the null space of J_c (2 variables) and is solved exactly per arm; OSQP
-#   (eps 1e-6) is its fallback.
+# - level 1 at eps 1e-7, level 2 (the null space of J_c, 2 variables) at eps 1e-6.
 _COMMON = {
     "warm_starting": True,
     "polishing": False,
