@@ -233,13 +233,17 @@ static void fill_output(CtlOutput* out) {
   out->priority_violation = out->y[CTL_Y_PRIORITY_VIOLATION];
 }
 
-/* The first parameter that is NaN or outside its allowed range (the spec's), or -1. */
+/* The first parameter that is NaN or outside its allowed range (the spec's), or -1; also a
+   joint admittance damping with dt B_j / Lambda_j >= 2, where the discrete (14) diverges (as
+   ControllerSpec.validate checks it). */
 static int bad_param(const double* p) {
   int k;
   for (k = 0; k < CTL_NP; ++k) {
     const double v = p[k], lo = ctl_param_lo[k];
     if (!(v <= ctl_param_hi[k] && (ctl_param_lo_open[k] ? v > lo : v >= lo) && is_finite(v))) return k;
   }
+  for (k = 0; k < CTL_N; ++k)
+    if (!(CTL_DT * p[CTL_P_B_J + k] < 2.0 * p[CTL_P_LAMBDA_J + k])) return CTL_P_B_J + k;
   return -1;
 }
 

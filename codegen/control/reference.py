@@ -93,7 +93,13 @@ class ReferenceController:
         """The first parameter that is NaN or outside its allowed range, or -1 (as ctl.c)."""
         ok = np.isfinite(p) & (p <= self.param_hi)
         ok &= np.where(self.param_lo_open, p > self.param_lo, p >= self.param_lo)
-        return int(np.argmin(ok)) if not ok.all() else -1
+        if not ok.all():
+            return int(np.argmin(ok))
+        # the discrete joint admittance (14) diverges for dt B_j / Lambda_j >= 2
+        b, lam = self.f.p.offset("B_j"), self.f.p.offset("Lambda_j")
+        n = self.f.robot.n
+        stable = self.f.spec.dt * p[b : b + n] < 2 * p[lam : lam + n]
+        return -1 if stable.all() else b + int(np.argmin(stable))
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(self.f.x.size)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
@@ -22,11 +23,16 @@ class SpecError(ValueError):
     """A controller spec field is invalid; the message names the field and its allowed range."""
 
 
-def _f(default, unit: str, lo: float, hi: float, doc: str, tunable: bool = True, lo_open: bool = False):
-    return field(
-        default=default,
-        metadata={"unit": unit, "lo": lo, "hi": hi, "doc": doc, "tunable": tunable, "lo_open": lo_open},
-    )
+def _f(
+    default, unit: str, lo: float, hi: float, doc: str, tunable: bool = True, lo_open: bool = False, integer=False
+):
+    meta = {"unit": unit, "lo": lo, "hi": hi, "doc": doc, "tunable": tunable, "lo_open": lo_open, "integer": integer}
+    return field(default=default, metadata=meta)
+
+
+# What casadi's code generator accepts as a name (and a C identifier): ASCII letters and digits,
+# single underscores between them.
+_NAME = re.compile(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*")
 
 
 INF = math.inf
@@ -72,7 +78,9 @@ class ControllerSpec:
     lam: float = _f(0.01, "m", 0, 1, "safe torsional friction coefficient (9e)")
     delta_y: float = _f(0.08, "m", 0, 1, "plate side along the contact y axis (9g)", lo_open=True)
     delta_z: float = _f(0.10, "m", 0, 1, "plate side along the contact z axis (9f)", lo_open=True)
-    cone_faces: int = _f(8, "1", 4, 32, "faces of the pyramid inscribed in the friction cone (9d)", tunable=False)
+    cone_faces: int = _f(
+        8, "1", 4, 32, "faces of the pyramid inscribed in the friction cone (9d)", tunable=False, integer=True
+    )
     normal_force_max: float = _f(
         80.0, "N", 0, 10000, "most a plate may push (9c), from the arm's efforts", lo_open=True
     )
@@ -94,38 +102,66 @@ class ControllerSpec:
         """(name, value, metadata) of every number-valued field."""
         return [(f.name, getattr(self, f.name), f.metadata) for f in fields(self) if f.metadata]
 
+    @staticmethod
+    def is_vector(name: str) -> bool:
+        """A field of one value per joint or per wrench axis (its default is a tuple)."""
+        return isinstance(next(f for f in fields(ControllerSpec) if f.name == name).default, tuple)
+
     def validate(self) -> None:
         """Raises SpecError naming the first bad field and its allowed range."""
         self.robot.validate()
+        if len(self.robot.ft_frames) != 2:
+            raise SpecError("ft_frames: the controller needs the robot's left and right F/T sensor frames")
         n = len(self.robot.joints)
         sizes = {"K_a": 6, "B_a": 6, "K_r": 6, "B_r": 6}
+        if not isinstance(self.name, str) or not _NAME.fullmatch(self.name):
+            raise SpecError(
+                f"name: {self.name!r} must be a C identifier of ASCII letters and digits with single"
+                " underscores between them, starting with a letter (as casadi's code generator needs)"
+            )
         for name, value, meta in self.numeric_fields():
             lo, hi, unit = meta["lo"], meta["hi"], meta["unit"]
             bracket = "(" if meta["lo_open"] else "["
             allowed = f"{bracket}{lo}, {hi}] [{unit}]"
-            values = value if isinstance(value, tuple) else (value,)
-            if isinstance(value, tuple):
-                want = sizes.get(name, n)
+            want = sizes.get(name, n)
+            if self.is_vector(name):
+                if not isinstance(value, tuple):
+                    raise SpecError(f"{name}: {value!r} is not a tuple of {want} values; allowed each {allowed}")
                 if len(value) != want:
                     raise SpecError(f"{name}: {len(value)} values, expected {want}")
+            elif isinstance(value, (tuple, list)):
+                raise SpecError(f"{name}: {value!r} is not a number ({len(value)} values); allowed {allowed}")
+            values = value if isinstance(value, tuple) else (value,)
             for k, v in enumerate(values):
                 label = f"{name}[{k}]" if isinstance(value, tuple) else name
-                if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) and v != INF:
-                    raise SpecError(f"{label}: {v!r} is not a number; allowed {allowed}")
+                # every value is finite: an "inf" upper end only means no upper bound
+                if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+                    raise SpecError(f"{label}: {v!r} is not a number, or not finite; allowed {allowed}")
                 if v < lo or v > hi or (meta["lo_open"] and v == lo):
                     raise SpecError(f"{label}: {v} is outside the allowed range {allowed}")
+                if meta.get("integer") and not isinstance(v, int):
+                    raise SpecError(f"{label}: {v!r} is not an integer; allowed {allowed}")
         if self.internal_force_mode not in ("optimized", "constant"):
             raise SpecError(f"internal_force_mode: {self.internal_force_mode!r}, allowed 'optimized' or 'constant'")
         if self.internal_force_min > self.normal_force_max:
             raise SpecError(
                 f"internal_force_min: {self.internal_force_min} exceeds normal_force_max {self.normal_force_max} [N]"
             )
+        for k, (lam, b) in enumerate(zip(self.Lambda_j, self.B_j)):
+            if not self.dt * b < 2 * lam:
+                raise SpecError(
+                    f"B_j[{k}]: dt B_j / Lambda_j = {self.dt * b / lam:.4g} must be below 2 (the discrete joint"
+                    f" admittance (14) diverges otherwise): B_j[{k}] < {2 * lam / self.dt:.6g} [N m s/rad]"
+                )
         for name in ("object_rotation_in_left", "object_rotation_in_right"):
-            R = np.array(getattr(self, name), dtype=float)
-            if R.shape != (3, 3) or np.abs(R @ R.T - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0:
+            try:
+                R = np.array(getattr(self, name), dtype=float)
+            except (TypeError, ValueError):
+                R = np.full((1,), np.nan)
+            if R.shape != (3, 3) or not np.all(np.isfinite(R)) or not np.abs(R @ R.T - np.eye(3)).max() <= 1e-9:
                 raise SpecError(f"{name}: must be a 3x3 rotation matrix (orthonormal, det +1)")
-        if not self.name.isidentifier():
-            raise SpecError(f"name: {self.name!r} must be a C identifier")
+            if not np.linalg.det(R) > 0:
+                raise SpecError(f"{name}: must be a 3x3 rotation matrix (orthonormal, det +1)")
 
     def to_json(self) -> str:
         """Canonical JSON (sorted keys); the URDF enters by its content hash."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -89,8 +90,12 @@ class RobotSpec:
             frame_joint = model.frames[model.getFrameId(contact)].parentJoint
             if ids[-1] not in model.supports[frame_joint]:
                 raise RobotSpecError(f"{side}_contact: frame {contact!r} is not carried by {side}_joints")
+        if len(self.ft_frames) not in (0, 2):
+            raise RobotSpecError(
+                f"ft_frames: {len(self.ft_frames)} frames, expected 2 (left, right F/T sensor) or none"
+            )
         for name in self.ft_frames:
-            if not model.existFrame(name):
+            if not isinstance(name, str) or not model.existFrame(name):
                 raise RobotSpecError(f"ft_frames: unknown frame {name!r} in {path.name}")
         if self.armature:
             if len(self.armature) != len(self.joints):
@@ -98,5 +103,5 @@ class RobotSpec:
                     f"armature: {len(self.armature)} values, expected {len(self.joints)} (one per joint)"
                 )
             for k, a in enumerate(self.armature):
-                if not a >= 0.0:
-                    raise RobotSpecError(f"armature[{k}]: {a} must be >= 0 [kg m^2]")
+                if isinstance(a, bool) or not isinstance(a, (int, float)) or not (0.0 <= a < math.inf):
+                    raise RobotSpecError(f"armature[{k}]: {a!r} must be a finite number >= 0 [kg m^2]")
