@@ -23,9 +23,7 @@ class SpecError(ValueError):
     """A controller spec field is invalid; the message names the field and its allowed range."""
 
 
-def _f(
-    default, unit: str, lo: float, hi: float, doc: str, tunable: bool = True, lo_open: bool = False, integer=False
-):
+def _f(default, unit: str, lo: float, hi: float, doc: str, tunable: bool = True, lo_open: bool = False, integer=False):
     meta = {"unit": unit, "lo": lo, "hi": hi, "doc": doc, "tunable": tunable, "lo_open": lo_open, "integer": integer}
     return field(default=default, metadata=meta)
 
