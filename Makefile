@@ -11,7 +11,7 @@ GEN    := generated/walkerx
 OSQP   := build/osqp
 LIB    := build/runtime/libctl.so
 
-.PHONY: help setup demo test bench models check-models generate check-generated lib fmu runtime bundle exporter lint format clean
+.PHONY: help setup demo test bench soak models check-models generate check-generated lib fmu runtime bundle exporter fuzz lint format clean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -41,6 +41,10 @@ test: setup lib runtime
 ## bench            time ctl_step (100k ticks, per block) against qpOASES on the same QPs -> bench/results.json
 bench: setup lib
 	$(PY) bench/run.py
+
+## soak             10 min of push-both with a random seeded schedule through ctl_runtime and the robot server -> results/soak.json
+soak: setup lib runtime
+	$(PY) -m sim.soak --minutes 10 --out results
 
 ## models           rewrite models/walkerx/walkerx.urdf and walkerx_scene.xml from their source
 models: setup
@@ -80,6 +84,12 @@ bundle: runtime
 ## exporter         build the C++ robot-layer exporter (cached under build/exporter)
 exporter: setup
 	$(PY) -m codegen.robot.exporter --build
+
+## fuzz             libFuzzer+ASan+UBSan on ctl_step and the UDP protocol, FUZZ_SECONDS (600) each (runtime_c/fuzz/)
+FUZZ_SECONDS ?= 600
+fuzz: $(OSQP)/VERSION
+	$(MAKE) -C runtime_c/fuzz -j2 all
+	$(MAKE) -C runtime_c/fuzz run FUZZ_SECONDS=$(FUZZ_SECONDS)
 
 ## lint             ruff check and format check
 lint: setup

@@ -220,3 +220,42 @@ class Disturbances:
     def active(self, t: float, kind: str) -> bool:
         """Is any push of this kind ('box' or 'arm') acting at time t?"""
         return any(p.kind == kind and p.pulse.active(t) for p in self.schedule.pushes)
+
+
+def schedule_to_dict(schedule: Schedule) -> dict:
+    """A JSON-ready dict of `schedule` (times [s], wrenches [N], [N m]); schedule_from_dict reads it back."""
+    return {
+        "handover": {"release": schedule.handover.release, "ramp": schedule.handover.ramp},
+        "pushes": [
+            {
+                "body": p.body,
+                "wrench": list(p.wrench),
+                "pulse": {"start": p.pulse.start, "ramp": p.pulse.ramp, "hold": p.pulse.hold},
+                "kind": p.kind,
+                "point": None if p.point is None else list(p.point),
+                "label": p.label,
+            }
+            for p in schedule.pushes
+        ],
+        "loads": [{"load": lp.load, "onto": lp.onto, "at": lp.at, "ramp": lp.ramp} for lp in schedule.loads],
+    }
+
+
+def schedule_from_dict(d: dict) -> Schedule:
+    """The Schedule of a schedule_to_dict dict (missing 'pushes' or 'loads': none)."""
+    pushes = tuple(
+        Push(
+            p["body"],
+            tuple(float(v) for v in p["wrench"]),
+            Pulse(float(p["pulse"]["start"]), float(p["pulse"]["ramp"]), float(p["pulse"]["hold"])),
+            p["kind"],
+            None if p.get("point") is None else tuple(float(v) for v in p["point"]),
+            p.get("label", ""),
+        )
+        for p in d.get("pushes", ())
+    )
+    loads = tuple(
+        LoadPlacement(lp["load"], lp["onto"], float(lp["at"]), float(lp.get("ramp", 0.5))) for lp in d.get("loads", ())
+    )
+    h = d["handover"]
+    return Schedule(Handover(float(h["release"]), float(h.get("ramp", 0.5))), pushes=pushes, loads=loads)

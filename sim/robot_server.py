@@ -2,7 +2,7 @@
 
     python -m sim.robot_server SCENARIO [--duration S] [--mode lockstep|free]
         [--fault none|lossy|frozen|nan|kill] [--fault-at S] [--port P] [--port-file PATH]
-        [--out DIR] [--metrics-duration S]
+        [--out DIR] [--metrics-duration S] [--schedule PATH]
 
 It binds 127.0.0.1:P (0: a free port, written to --port-file), waits for the runtime's HELLO and
 then runs the scenario closed loop (`sim.runner.run`) with the runtime process as the controller
@@ -19,6 +19,8 @@ no more states are sent. Faults (from --fault-at): `lossy` drops 5 % of the stat
 commands, sends 2 % of the states after their successor and 1 % twice; `frozen` repeats the left
 F/T reading; `nan` puts a NaN into the right F/T's fz for one tick; `kill` prints a line
 "kill point" and waits (up to 30 s) to be killed. --mark-at prints a line "mark" (and goes on).
+--schedule PATH runs the scenario's controller settings with the schedule in that JSON file
+(sim.disturbances.schedule_to_dict; the soak's random schedules, sim/soak.py) instead of its own.
 
 --out DIR receives metrics.json (sim.metrics of the first --metrics-duration seconds),
 log.npz (the run's Log arrays), commands.npz (every command received) and server.json (what the
@@ -37,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim import metrics, runner, scenarios
+from sim import disturbances, metrics, runner, scenarios
 from sim import rt_protocol as proto
 from sim.controller import NJ, ControllerCommand, SensorReading
 
@@ -326,6 +328,9 @@ def slice_log(log: runner.Log, n: int) -> runner.Log:
 def serve(args: argparse.Namespace) -> int:
     scenario = scenarios.get(args.scenario)
     duration = scenario.duration if args.duration is None else args.duration
+    if args.schedule is not None:
+        schedule = disturbances.schedule_from_dict(json.loads(Path(args.schedule).read_text()))
+        scenario = scenarios.with_schedule(scenario, schedule, duration)
     sock = bind_loopback(args.port)
     port = sock.getsockname()[1]
     if args.port_file:
@@ -380,6 +385,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--cmd-timeout-ms", type=float, default=2000.0, help="lockstep: [ms] to wait for a command")
     p.add_argument("--out", type=Path, default=None, help="folder for metrics.json, log.npz, commands.npz")
     p.add_argument("--metrics-duration", type=float, default=None, help="[s] of the run the metrics cover")
+    p.add_argument("--schedule", type=Path, default=None, help="JSON schedule to run instead of the scenario's")
     args = p.parse_args(argv)
     return serve(args)
 

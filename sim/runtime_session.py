@@ -113,10 +113,12 @@ def run_session(
     signal_at: float | None = None,
     runtime: Path = RUNTIME,
     timeout: float = 300.0,
+    schedule: Path | None = None,
 ) -> Session:
     """Runs the runtime (duration_s = duration) against the server (server_duration, default
     duration + hold_s + 0.5 s, or + 1.5 s free running) and returns what both left in `folder`. signal_at [s]: SIGTERM
-    the runtime when the server's clock passes this time."""
+    the runtime when the server's clock passes this time. schedule: a JSON schedule file the server
+    runs instead of the scenario's (robot_server --schedule)."""
     if not Path(runtime).exists():
         raise SessionError(f"{runtime} not found: run `make runtime` first")
     folder = Path(folder)
@@ -145,6 +147,8 @@ def run_session(
     ]  # fmt: skip
     if signal_at is not None:
         server_cmd += ["--mark-at", repr(signal_at)]
+    if schedule is not None:
+        server_cmd += ["--schedule", str(schedule)]
     watch = fault == "kill" or signal_at is not None
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     server_out = open(folder / "server.out", "w")

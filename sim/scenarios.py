@@ -253,3 +253,17 @@ def get(name: str) -> Scenario:
         return SCENARIOS[name]
     except KeyError:
         raise UnknownScenarioError(f"unknown scenario {name!r}; choose from: {', '.join(SCENARIOS)}") from None
+
+
+def with_schedule(scenario: Scenario, schedule: Schedule, duration: float) -> Scenario:
+    """`scenario` (its controller settings) with another schedule and duration [s] (a soak's
+    random one, sim/soak.py); phases: the start phases, then 'schedule' from FIRST_EVENT on."""
+    return Scenario(
+        f"{scenario.name}+schedule",
+        f"{scenario.name} with a given schedule of {len(schedule.pushes)} pushes and {len(schedule.loads)} loads",
+        float(duration),
+        schedule,
+        _start_phases() + (Phase("schedule", FIRST_EVENT, float(duration)),),
+        scenario.figure,
+        scenario.controller,
+    )

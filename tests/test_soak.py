@@ -1,0 +1,108 @@
+"""sim/soak.py (issue 8): the random schedule, a short soak through the runtime and the robot
+server (20 s simulated, lock-step, fixed seed) that must pass, and a fault injected without being
+declared, whose hold the soak must flag as unexplained (so the pass is not vacuous)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from runtime_fixtures import build
+
+from sim import soak
+from sim.scenarios import ARM_PUSH_N, ARM_RAMP, BOX_PUSH_N, BOX_RAMP, FIRST_EVENT
+
+SEED = 3
+DURATION = 20.0  # [s] simulated
+
+
+def quiet(*_):
+    pass
+
+
+@pytest.fixture(scope="module")
+def short(tmp_path_factory):
+    d = tmp_path_factory.mktemp("soak")
+    report = soak.run_soak(d / "out", DURATION, SEED, work=d / "work", runtime=build(), echo=quiet)
+    return report, d
+
+
+def test_the_schedule_is_seeded_continuous_and_within_push_both_magnitudes():
+    (a,) = soak.plan(120.0, SEED)
+    (b,) = soak.plan(120.0, SEED)
+    (c,) = soak.plan(120.0, SEED + 1)
+    assert a.schedule == b.schedule and a.schedule != c.schedule
+    pushes = a.schedule.pushes
+    for kind, peak, ramp, holds in (
+        ("box", BOX_PUSH_N, BOX_RAMP, soak.BOX_HOLDS),
+        ("arm", ARM_PUSH_N, ARM_RAMP, soak.ARM_HOLDS),
+    ):
+        ps = [p for p in pushes if p.kind == kind]
+        assert len(ps) > 20, kind
+        for p in ps:
+            assert 0 < np.abs(p.wrench).max() <= peak and p.pulse.ramp >= ramp and p.pulse.hold <= holds[1], p
+            assert FIRST_EVENT <= p.pulse.start and p.pulse.end <= 120.0 - soak.QUIET_END, p
+        # one push of a kind at a time, with gaps, and on till the end
+        for p, q in zip(ps, ps[1:]):
+            assert q.pulse.start >= p.pulse.end + soak.GAPS[0] - 1e-9
+        assert ps[-1].pulse.end > 120.0 - soak.QUIET_END - soak.GAPS[1] - 2 * max(soak.ARM_RAMPS) - soak.ARM_HOLDS[1]
+    assert {p.label.split()[1][1] for p in pushes if p.kind == "box"} == {"x", "y", "z"}
+    assert {p.body for p in pushes if p.kind == "arm"} == set(soak.ARM_LINKS)
+    assert a.fault == soak.Fault("nan", 120.0)  # the one fault, at the end
+    (short,) = soak.plan(30.0, SEED)  # a shorter soak runs the start of the same schedule
+    for kind in ("box", "arm"):
+        head = [p for p in short.schedule.pushes if p.kind == kind]
+        assert head and head == [p for p in pushes if p.kind == kind][: len(head)]
+
+
+def test_fault_every_splits_the_soak_into_runs_each_ending_with_its_fault():
+    runs = soak.plan(50.0, SEED, fault_every=20.0)
+    assert [(r.offset, r.duration) for r in runs] == [(0.0, 20.0), (20.0, 20.0), (40.0, 10.0)]
+    assert [r.fault for r in runs] == [soak.Fault("nan", 20.0), soak.Fault("nan", 20.0), soak.Fault("nan", 10.0)]
+    runs = soak.plan(43.0, SEED, fault_every=20.0)  # a remainder shorter than MIN_RUN joins the run before
+    assert [(r.offset, r.duration) for r in runs] == [(0.0, 20.0), (20.0, 23.0)]
+    assert runs[0].schedule != runs[1].schedule
+    (r,) = soak.plan(30.0, SEED, hidden_fault_at=12.0)
+    assert r.fault == soak.Fault("nan", 12.0, declared=False)
+    with pytest.raises(ValueError):
+        soak.plan(30.0, SEED, fault_every=1.0)
+
+
+def test_a_short_soak_passes(short):
+    report, d = short
+    assert report["pass"], report["reasons"]
+    assert json.loads((d / "out" / "soak.json").read_text())["pass"]
+    # it did what a soak does: pushes of both kinds, every state answered, the fault answered at its tick
+    pushes = report["schedule"]["runs"][0]["pushes"]
+    assert {p["kind"] for p in pushes} == {"box", "arm"} and len(pushes) >= 6
+    assert report["ticks"]["control"] == report["ticks"]["expected"] == int(DURATION * 1000)
+    assert report["duration_s"] == DURATION
+    assert (report["holds"]["count"], report["holds"]["unexplained"]) == (1, 0)
+    (hold,) = report["holds"]["events"]
+    assert hold["reason"] == "sensor_not_finite" and hold["t_s"] == DURATION
+    assert hold["explained_by"] == f"injected nan at {DURATION:.3f} s"
+    assert [(f["at_s"], f["declared"], f["answered"]) for f in report["faults"]] == [(DURATION, True, True)]
+    box = report["box"]
+    assert not box["dropped"] and box["slip_max_mm"] < soak.SLIP_WARN_MM and not report["warnings"]
+    assert box["disp_box_push_max_mm"] > 1.0  # the box followed its pushes
+    lim = report["limits"]
+    assert lim["q_cmd_margin_rad"]["min"] > 0 and lim["q_cmd_outside"] == 0
+    assert report["timing"]["ctl_step"]["count"] == int(DURATION * 1000)
+    assert report["qp"]["fail_ticks"] is not None
+
+
+def test_an_undeclared_fault_is_an_unexplained_hold_and_fails_the_soak(tmp_path, capsys):
+    rc = soak.main(
+        ["--seconds", "8", "--seed", str(SEED), "--out", str(tmp_path / "out"), "--work", str(tmp_path / "work"),
+         "--runtime", str(build()), "--hidden-fault-at", "5"]
+    )  # fmt: skip
+    assert rc == 1
+    report = json.loads((tmp_path / "out" / "soak.json").read_text())
+    assert not report["pass"]
+    assert (report["holds"]["count"], report["holds"]["unexplained"]) == (1, 1)
+    (hold,) = report["holds"]["events"]
+    assert hold["reason"] == "sensor_not_finite" and hold["t_s"] == 5.0 and hold["explained_by"] is None
+    assert any(r.startswith("unexplained safe hold at 5.000 s") for r in report["reasons"])
+    assert any("ended at 5.000 s of its 8.000 s" in r for r in report["reasons"])
+    assert "FAIL" in capsys.readouterr().out
