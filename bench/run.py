@@ -162,12 +162,13 @@ def main() -> int:
     dims, violation = dense_qp_file(qp_path, patterns, n_in, dense)
     qexe = build_qpoases()
     q_out = BUILD / "qpoases.bin"
+    passes = -(-args.ticks // n_in)  # as many passes over the sequence as ctl_step made
     subprocess.run(
-        [str(qexe), str(dense), str(n_in), *[str(v) for name in QPS for v in dims[name]], str(q_out)], check=True
+        [str(qexe), str(dense), str(n_in), str(passes), *[str(v) for name in QPS for v in dims[name]], str(q_out)],
+        check=True,
     )
     qrec = np.fromfile(q_out, dtype=np.dtype([("ns", "<i8", 3), ("wsr", "<i4", 3)]))
     q_total = qrec["ns"].sum(axis=1)
-    ctl_first = total[:n_in]  # the same ticks qpOASES solved
 
     results = {
         "ctl_step_us": {**stats(total), "ticks": int(len(total))},
@@ -198,8 +199,9 @@ def main() -> int:
             "ticks": int(len(q_total)),
         },
         "ratio_ctl_step_to_qpoases": {
-            "median": float(np.median(ctl_first) / np.median(q_total)),
-            "p99": float(np.percentile(ctl_first, 99) / np.percentile(q_total, 99)),
+            "median": float(np.median(total) / np.median(q_total)),
+            "p99": float(np.percentile(total, 99) / np.percentile(q_total, 99)),
+            "p99.9": float(np.percentile(total, 99.9) / np.percentile(q_total, 99.9)),
         },
         "reference_step_us": reference_step_us(cf, g),
         "simulation": simulation_speed(),
@@ -242,8 +244,8 @@ def main() -> int:
           + ", ".join(f"{k} {v:.1e}" for k, v in acc["constraint_violation_max"].items()))  # fmt: skip
     r = results["ratio_ctl_step_to_qpoases"]
     q3 = results["qpoases_hotstart_us"]["three_qps"]
-    print(f"qpOASES, three QPs: median {q3['median']:.1f} us, p99 {q3['p99']:.1f} us; ratio ctl_step / qpOASES: "
-          f"median {r['median']:.2f}, p99 {r['p99']:.2f}")  # fmt: skip
+    print(f"qpOASES, three QPs: median {q3['median']:.1f} us, p99 {q3['p99']:.1f} us, p99.9 {q3['p99.9']:.1f} us; "
+          f"ratio ctl_step / qpOASES: median {r['median']:.2f}, p99 {r['p99']:.2f}, p99.9 {r['p99.9']:.2f}")  # fmt: skip
     sm = results["simulation"]
     print(
         f"simulation ({sm['scenario']}, {sm['simulated_s']:.0f} s with the C controller): "
