@@ -244,8 +244,8 @@ def main() -> int:
           + ", ".join(f"{k} {v:.1e}" for k, v in acc["constraint_violation_max"].items()))  # fmt: skip
     r = results["ratio_ctl_step_to_qpoases"]
     q3 = results["qpoases_hotstart_us"]["three_qps"]
-    print(f"qpOASES, three QPs: median {q3['median']:.1f} us, p99 {q3['p99']:.1f} us, p99.9 {q3['p99.9']:.1f} us; "
-          f"ratio ctl_step / qpOASES: median {r['median']:.2f}, p99 {r['p99']:.2f}, p99.9 {r['p99.9']:.2f}")  # fmt: skip
+    print(f"qpOASES, three QPs: median {q3['median']:.1f} us, p99 {q3['p99']:.1f} us, p99.9 {q3['p99.9']:.1f} us")
+    print(f"ratio ctl_step / qpOASES: median {r['median']:.2f}, p99 {r['p99']:.2f}, p99.9 {r['p99.9']:.2f}")
     sm = results["simulation"]
     print(
         f"simulation ({sm['scenario']}, {sm['simulated_s']:.0f} s with the C controller): "
