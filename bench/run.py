@@ -172,6 +172,11 @@ def main() -> int:
 
     results = {
         "ctl_step_us": {**stats(total), "ticks": int(len(total))},
+        "ratio_ctl_step_to_qpoases": {
+            "median": float(np.median(total) / np.median(q_total)),
+            "p99": float(np.percentile(total, 99) / np.percentile(q_total, 99)),
+            "p99.9": float(np.percentile(total, 99.9) / np.percentile(q_total, 99.9)),
+        },
         "blocks_us": {name: stats(rec["ns"][:, 1 + k]) for k, name in enumerate(BLOCKS)},
         "osqp_iterations": {
             name: {
@@ -197,11 +202,6 @@ def main() -> int:
             **{name: stats(qrec["ns"][:, k]) for k, name in enumerate(QPS)},
             "three_qps": stats(q_total),
             "ticks": int(len(q_total)),
-        },
-        "ratio_ctl_step_to_qpoases": {
-            "median": float(np.median(total) / np.median(q_total)),
-            "p99": float(np.percentile(total, 99) / np.percentile(q_total, 99)),
-            "p99.9": float(np.percentile(total, 99.9) / np.percentile(q_total, 99.9)),
         },
         "reference_step_us": reference_step_us(cf, g),
         "simulation": simulation_speed(),
