@@ -98,6 +98,11 @@ def ft_payload(model: mujoco.MjModel, site: str) -> Payload:
     return Payload(float(model.body_subtreemass[root]), com)
 
 
+def _cross(a, b) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs ~40 us of argument handling per call)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 class FTCalibration:
     """Weight compensation of both F/T sensors (sensor + plate)."""
 
@@ -117,7 +122,7 @@ class FTCalibration:
             R = data.site_xmat[self.site[k]].reshape(3, 3)
             weight = self.payload[k].mass * (R.T @ g)
             out[k, :3] = -data.sensordata[fa : fa + 3] - weight
-            out[k, 3:] = -data.sensordata[ta : ta + 3] - np.cross(self.payload[k].com, weight)
+            out[k, 3:] = -data.sensordata[ta : ta + 3] - _cross(self.payload[k].com, weight)
         return out
 
 
