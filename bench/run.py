@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import shutil
 import subprocess
 import sysconfig
 import time
@@ -38,11 +39,20 @@ def stats(x_ns: np.ndarray) -> dict:
     }
 
 
+BENCH_OPT = "-O3 -DCTL_PROFILE -D_POSIX_C_SOURCE=200809L"  # the library's -O3, with the block timers
+
+
 def build_bench() -> Path:
     BUILD.mkdir(parents=True, exist_ok=True)
+    stamp = BUILD / "opt.txt"  # make does not see a change of flags: start over when they change
+    if not stamp.exists() or stamp.read_text() != BENCH_OPT:
+        for sub in ("ctl", "gen", "osqp"):
+            shutil.rmtree(BUILD / sub, ignore_errors=True)
+        (BUILD / "libctl.a").unlink(missing_ok=True)
+        stamp.write_text(BENCH_OPT)
     subprocess.run(
         ["make", "-s", "-C", str(ROOT / "runtime_c"), "-j2", f"GEN={GEN}", f"OSQP={OSQP}", f"OUT={BUILD}",
-         "OPT=-O2 -DCTL_PROFILE -D_POSIX_C_SOURCE=200809L", f"{BUILD}/libctl.a"],
+         f"OPT={BENCH_OPT}", f"{BUILD}/libctl.a"],
         check=True,
     )  # fmt: skip
     exe = BUILD / "bench_ctl"

@@ -5,7 +5,7 @@ CC      ?= cc
 GEN     ?= ../generated/walkerx
 OSQP    ?= ../build/osqp
 OUT     ?= ../build/runtime
-OPT     ?= -O2
+OPT     ?= -O3  # measured: ctl_step median 10.8 us vs 12.1 us at -O2 (make bench), no fast-math
 WARN    := -Wall -Wextra -Werror
 CFLAGS  += -std=c99 $(OPT) -fPIC $(WARN)
 INC     := -I. -I$(GEN) -I$(OSQP)/inc/public -I$(OSQP)/inc/private

@@ -102,7 +102,7 @@ def compile_objects(src: Path, obj: Path, names: list[str], cc: str, third_party
     obj.mkdir(parents=True, exist_ok=True)
     newest_header = max(p.stat().st_mtime for p in src.glob("*.h"))
     inc = ["-I", str(src), "-I", str(fmi_headers())]
-    base = [cc, "-std=c99", "-O2", "-fPIC", "-fvisibility=hidden", *WARN]
+    base = [cc, "-std=c99", "-O3", "-fPIC", "-fvisibility=hidden", *WARN]
 
     def one(fname: str) -> None:
         o = obj / (fname + ".o")

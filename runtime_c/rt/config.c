@@ -217,7 +217,7 @@ int rt_config_set(RtConfig* c, const char* key_in, const char* value_in, char* e
         else return fail(err, n, "%s: '%s' is neither deadline nor lockstep", key, value);
         return 0;
       case F_INT: {
-        double v;
+        double v = 0.0; /* parse_numbers sets it on success (-O3 cannot see that) */
         if (parse_numbers(value, &v, 1, key, err, n) < 0) return -1;
         if (v != floor(v)) return fail(err, n, "%s: '%s' is not an integer", key, value);
         if (v < f->lo || v > f->hi) return fail(err, n, "%s: %s is outside [%g, %g]", key, value, f->lo, f->hi);
