@@ -236,12 +236,15 @@ static void fill_output(CtlOutput* out) {
 /* The first parameter that is NaN or outside its allowed range (the spec's), or -1; also a
    joint admittance damping with dt B_j / Lambda_j >= 2, where the discrete (14) diverges (as
    ControllerSpec.validate checks it). */
+int ctl_param_in_range(int k, double v) {
+  const double lo = ctl_param_lo[k];
+  return v <= ctl_param_hi[k] && (ctl_param_lo_open[k] ? v > lo : v >= lo) && is_finite(v);
+}
+
 static int bad_param(const double* p) {
   int k;
-  for (k = 0; k < CTL_NP; ++k) {
-    const double v = p[k], lo = ctl_param_lo[k];
-    if (!(v <= ctl_param_hi[k] && (ctl_param_lo_open[k] ? v > lo : v >= lo) && is_finite(v))) return k;
-  }
+  for (k = 0; k < CTL_NP; ++k)
+    if (!ctl_param_in_range(k, p[k])) return k;
   for (k = 0; k < CTL_N; ++k)
     if (!(CTL_DT * p[CTL_P_B_J + k] < 2.0 * p[CTL_P_LAMBDA_J + k])) return CTL_P_B_J + k;
   return -1;

@@ -103,6 +103,9 @@ void ctl_release(CtlState* state);
    last command; it never writes a q_cmd outside the joint limits. */
 int ctl_step(CtlState* state, const CtlParams* params, const CtlInput* in, CtlOutput* out);
 const char* ctl_status_message(int status);
+/* 1 when parameter k (offset CTL_P_*) may take the value v: finite and within the spec's range
+   (ctl_param_lo/hi), the test ctl_step applies to every parameter each tick. */
+int ctl_param_in_range(int k, double v);
 /* sizeof(CtlState), for bindings that allocate it (CtlState is large: keep it off small stacks). */
 unsigned long ctl_state_size(void);
 const char* ctl_qp_status_message(int qp_status);

@@ -152,7 +152,7 @@ static int assign(double* dst, int size, int index, const char* key, const char*
 }
 
 /* A parameter block (or one element): parsed, then each value checked against the spec's range
-   (ctl_param_lo/hi, as ctl_step checks them); a bad value leaves the block as it was. */
+   (ctl_param_in_range, ctl_step's own test); a bad value leaves the block as it was. */
 static int set_param(RtConfig* c, const CtlParamInfo* p, int index, const char* key, const char* text, char* err,
                      size_t n) {
   double keep[CTL_NP];
@@ -162,11 +162,11 @@ static int set_param(RtConfig* c, const CtlParamInfo* p, int index, const char* 
   if (assign(dst, p->size, index, key, text, -BIG, BIG, err, n) != 0) return -1;
   for (k = 0; k < p->size; ++k) {
     const int o = p->offset + k;
-    const double v = dst[k], lo = ctl_param_lo[o], hi = ctl_param_hi[o];
-    if (!(v <= hi && (ctl_param_lo_open[o] ? v > lo : v >= lo))) {
+    if (!ctl_param_in_range(o, dst[k])) {
+      const double v = dst[k];
       memcpy(dst, keep, sizeof(double) * (size_t)p->size);
       return fail(err, n, "%s[%d]: %.17g is outside %s%g, %g] [%s]", p->name, k, v, ctl_param_lo_open[o] ? "(" : "[",
-                  lo, hi, p->unit);
+                  ctl_param_lo[o], ctl_param_hi[o], p->unit);
     }
   }
   return 0;
