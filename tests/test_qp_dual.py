@@ -17,29 +17,37 @@ N_MAX, M_MAX = 14, 37  # the compiled maxima (the WalkerX QPs' largest n and m)
 D = ctypes.POINTER(ctypes.c_double)
 
 
-@pytest.fixture(scope="module")
-def qpd():
-    lib = ctypes.CDLL(str(LIB))
-    lib.qpd_work_size.restype = ctypes.c_ulong
-    lib.qpd_solve.restype = ctypes.c_int
-    lib.qpd_kkt_error.restype = ctypes.c_double
-    work = ctypes.create_string_buffer(lib.qpd_work_size())
+class Qpd:
+    """qpd_solve and qpd_kkt_error of the built library (P column-major, A row-major)."""
 
-    def arr(a):
-        a = np.ascontiguousarray(a, dtype=float)
-        return a, a.ctypes.data_as(D)
+    def __init__(self):
+        self.lib = lib = ctypes.CDLL(str(LIB))
+        lib.qpd_work_size.restype = ctypes.c_ulong
+        lib.qpd_solve.restype = ctypes.c_int
+        lib.qpd_kkt_error.restype = ctypes.c_double
+        self.work = ctypes.create_string_buffer(lib.qpd_work_size())
 
-    def solve(P, q, A, l, u):
+    @staticmethod
+    def _ptrs(*arrays):
+        keep = [np.ascontiguousarray(a, dtype=float) for a in arrays]
+        return keep, [a.ctypes.data_as(D) for a in keep]
+
+    def kkt_error(self, P, q, A, l, u, x, y) -> float:
+        _, ptrs = self._ptrs(P.T, q, A, l, u, x, y)
+        return self.lib.qpd_kkt_error(len(q), len(l), *ptrs)
+
+    def __call__(self, P, q, A, l, u):
         n, m = len(q), len(l)
-        keep = [arr(P.T), arr(q), arr(A), arr(l), arr(u)]  # P column-major, A row-major
         x, y = np.zeros(n), np.zeros(max(m, 1))
         it = ctypes.c_int()
-        st = lib.qpd_solve(work, n, m, *[p for _, p in keep], x.ctypes.data_as(D), y.ctypes.data_as(D),
-                           ctypes.byref(it))  # fmt: skip
-        kkt = lib.qpd_kkt_error(n, m, *[p for _, p in keep], x.ctypes.data_as(D), y.ctypes.data_as(D))
-        return st, x, y[:m], it.value, kkt
+        _, ptrs = self._ptrs(P.T, q, A, l, u)
+        st = self.lib.qpd_solve(self.work, n, m, *ptrs, x.ctypes.data_as(D), y.ctypes.data_as(D), ctypes.byref(it))
+        return st, x, y[:m], it.value, self.kkt_error(P, q, A, l, u, x, y[:m])
 
-    return solve
+
+@pytest.fixture(scope="module")
+def qpd():
+    return Qpd()
 
 
 def qpoases(P, q, A, l, u):
@@ -121,13 +129,9 @@ def test_kkt_error_sees_a_wrong_answer(qpd):
     P, q, A, l, u = random_qp(rng, 12, 37, 6)
     st, x, y, _, kkt = qpd(P, q, A, l, u)
     assert st == SOLVED and kkt < 1e-8
-    lib = ctypes.CDLL(str(LIB))
-    lib.qpd_kkt_error.restype = ctypes.c_double
-    args = [np.ascontiguousarray(v, dtype=float) for v in (P.T, q, A, l, u)]
 
     def err(xv, yv):
-        ptrs = [a.ctypes.data_as(D) for a in (*args, np.ascontiguousarray(xv), np.ascontiguousarray(yv))]
-        return lib.qpd_kkt_error(12, 37, *ptrs)
+        return qpd.kkt_error(P, q, A, l, u, xv, yv)
 
     assert err(x + 1e-5, y) > 1e-7
     y_bad = y.copy()

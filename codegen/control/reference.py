@@ -166,12 +166,12 @@ class ReferenceController:
                 status = max(status, STATUS["LEVEL2_FAILED"])
                 z = np.zeros(2)
         y, x_next = (np.array(v).ravel() for v in f.command(u, p, c2, dq1, z))
-        q_cmd = f.y.unpack(y)["q_cmd"].ravel()
+        ys = f.y.unpack(y)
+        q_cmd = ys["q_cmd"].ravel()
         if not (np.all(np.isfinite(y)) and np.all((q_cmd >= f.q_min) & (q_cmd <= f.q_max))):
             info["status"] = STATUS["OUTPUT_NOT_FINITE"]
             return self.hold_output(u, x), x.copy(), info
         info["status"] = status
-        ys = f.y.unpack(y)
         info["priority_violation"] = float(ys["priority_violation"][0])
         info["W_r_target"] = float(ys["internal_force_target"][0])
         info["tau_ext_hat"] = ys["tau_ext_hat"]

@@ -156,9 +156,13 @@ class ControllerSpec:
                 R = np.array(getattr(self, name), dtype=float)
             except (TypeError, ValueError):
                 R = np.full((1,), np.nan)
-            if R.shape != (3, 3) or not np.all(np.isfinite(R)) or not np.abs(R @ R.T - np.eye(3)).max() <= 1e-9:
-                raise SpecError(f"{name}: must be a 3x3 rotation matrix (orthonormal, det +1)")
-            if not np.linalg.det(R) > 0:
+            rotation = (
+                R.shape == (3, 3)
+                and np.all(np.isfinite(R))
+                and np.abs(R @ R.T - np.eye(3)).max() <= 1e-9
+                and np.linalg.det(R) > 0
+            )
+            if not rotation:
                 raise SpecError(f"{name}: must be a 3x3 rotation matrix (orthonormal, det +1)")
 
     def to_json(self) -> str:
