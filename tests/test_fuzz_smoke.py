@@ -16,13 +16,12 @@ OUT = ROOT / "build" / "fuzz"
 OSQP = ROOT / "build" / "osqp"
 RUNS = {"ctl_step": 3000, "packet": 20000}  # fixed-seed mutations after the corpus (about 20 s in all)
 
-pytestmark = pytest.mark.skipif(shutil.which("clang") is None, reason="clang (libFuzzer) not installed")
-
 
 @pytest.fixture(scope="module")
 def harnesses() -> Path:
-    if not (OSQP / "VERSION").exists():
-        pytest.skip("build/osqp missing: run make lib first")
+    # fail, not skip: the harnesses are part of the suite (make setup installs clang)
+    assert shutil.which("clang"), "clang (libFuzzer) not installed: run make setup or install clang"
+    assert (OSQP / "VERSION").exists(), "build/osqp missing: run make lib first"
     subprocess.run(["make", "-s", "-C", str(FUZZ), "-j2", "all", "selftest"], check=True, capture_output=True)
     return OUT
 
