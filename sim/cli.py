@@ -2,7 +2,10 @@
 
 python -m sim list
 python -m sim run SCENARIO [--controller NAME] [--json PATH] [--plot PATH]
-                           [--duration S] [--seed N] [--noise] [--quiet]
+                           [--duration S] [--seed N] [--noise [none|typical|NAME]] [--quiet]
+                           [--mu MU] [--box-mass KG] [--push-scale S] [--push-direction X,Y,Z]
+                           [--arm-push-scale S] [--latency-ms N] [--set NAME=VALUE ...]
+python -m sim sweep CAMPAIGN [--workers N] [--ray [ADDRESS]] [--out DIR] [--resume] [--quiet]
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ import json
 from pathlib import Path
 
 from sim import controllers, scenarios
+from sim.sensors import NOISE_SETS
 
 PROGRESS_FROM = 2.0  # [s] simulated: runs at least this long show a progress bar
 
@@ -20,7 +24,7 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m sim", description="MuJoCo closed-loop scenarios of the clamping controller"
     )
-    sub = p.add_subparsers(dest="command", required=True, metavar="{list,run}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{list,run,sweep}")
     sub.add_parser("list", help="list the scenarios and controllers")
     r = sub.add_parser("run", help="run one scenario closed loop")
     r.add_argument(
@@ -39,8 +43,39 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--plot", type=Path, metavar="PATH", help="write the scenario's figure (PNG) here")
     r.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
     r.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the sensor noise and bias (default: 0)")
-    r.add_argument("--noise", action="store_true", help="add typical sensor noise and bias (seeded by --seed)")
+    r.add_argument(
+        "--noise",
+        nargs="?",
+        const="typical",
+        default="none",
+        choices=list(NOISE_SETS),
+        help="sensor noise and bias set, seeded by --seed (alone: typical; default: none)",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    v = r.add_argument_group("variant (the true world and the controller's tunables; recorded in the JSON)")
+    v.add_argument("--mu", type=float, metavar="MU", help="true pad friction in MuJoCo (the controller keeps its mu)")
+    v.add_argument("--box-mass", type=float, metavar="KG", help="the box's own mass [kg] (inertia scaled with it)")
+    v.add_argument("--push-scale", type=float, default=1.0, metavar="S", help="scale every box push (default 1)")
+    v.add_argument("--push-direction", metavar="X,Y,Z", help="every box push along this direction (base axes)")
+    v.add_argument("--arm-push-scale", type=float, default=1.0, metavar="S", help="scale every arm push (default 1)")
+    v.add_argument("--latency-ms", type=int, default=0, metavar="N", help="sensor-to-command latency [ticks = ms]")
+    v.add_argument(
+        "--set", action="append", default=[], metavar="NAME=VALUE", help="a controller parameter by its spec name"
+    )
+    w = sub.add_parser("sweep", help="run a campaign of variants and write its table and plots")
+    w.add_argument("campaign", metavar="CAMPAIGN", help="a campaign name (campaigns/NAME.toml) or a TOML file")
+    w.add_argument("--workers", type=int, metavar="N", help="worker processes (default: the CPU count)")
+    w.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="on Ray (local, or the cluster at ADDRESS)",
+    )
+    w.add_argument("--out", type=Path, metavar="DIR", help="results folder (default: results/CAMPAIGN)")
+    w.add_argument("--resume", action="store_true", help="keep the rows in DIR and run only the missing runs")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
 
@@ -53,24 +88,50 @@ def _list() -> int:
     return 0
 
 
+def _variant(args: argparse.Namespace, parser: argparse.ArgumentParser):
+    """The Variant the options describe; a bad value is a usage error naming it and its range."""
+    from sim.paper_controller import spec_for
+    from sim.variant import Variant, VariantError, parse_params
+
+    try:
+        direction = None
+        if args.push_direction is not None:
+            try:
+                direction = tuple(float(x) for x in args.push_direction.split(","))
+            except ValueError:
+                raise VariantError(f"push_direction: {args.push_direction!r} is not X,Y,Z") from None
+        params = parse_params(args.set, spec_for(scenarios.get(args.scenario))) if args.set else ()
+        return Variant(
+            mu=args.mu,
+            box_mass=args.box_mass,
+            push_scale=args.push_scale,
+            push_direction=direction,
+            arm_push_scale=args.arm_push_scale,
+            noise=args.noise,
+            latency_ms=args.latency_ms,
+            params=params,
+            seed=args.seed,
+        )
+    except VariantError as exc:
+        parser.error(f"variant: {exc}")
+
+
 def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from sim import metrics, plots, runner
+    from sim import experiment, metrics, plots
     from sim.progress import ProgressBar
-    from sim.sensors import NO_NOISE, TYPICAL_NOISE
 
     scenario = scenarios.get(args.scenario)
     if args.duration is not None and not args.duration > 0:
         parser.error(f"argument --duration: must be > 0 s, got {args.duration}")
     if args.plot is not None and args.plot.suffix.lower() != ".png":
         parser.error(f"argument --plot: the figure is a PNG, give a path ending in .png (got {args.plot})")
+    variant = _variant(args, parser)
     duration = scenario.duration if args.duration is None else args.duration
-    controller = controllers.make(args.controller, scenario)
     bar = None
     if not args.quiet and duration >= PROGRESS_FROM:
         bar = ProgressBar(f"{scenario.name} ({args.controller}, {duration:g} s)")
-    noise = TYPICAL_NOISE if args.noise else NO_NOISE
-    log = runner.run(scenario, controller, duration, seed=args.seed, noise=noise, progress=bar)
-    result = metrics.compute(log, scenario)
+    run = experiment.run(args.scenario, args.controller, variant, duration, progress=bar)
+    result, log, scenario = run.metrics, run.log, run.scenario
     print(metrics.summary(result))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
@@ -86,4 +147,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command == "list":
         return _list()
+    if args.command == "sweep":
+        from sim import sweep
+
+        return sweep.main(args, parser)
     return _run(args, parser)

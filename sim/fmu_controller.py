@@ -68,6 +68,8 @@ class FmuController:
             raise FmuControllerError(f"{path} is an FMI {self.md.fmiVersion} FMU, not FMI {fmi}")
         self.messages: list[str] = []
         self.step_times: list[float] = []
+        self.spec = spec
+        self.spec_hash = self.md.guid if fmi == 2 else self.md.instantiationToken  # the spec hash it was built from
         byname = {v.name: v for v in self.md.modelVariables}
         p = param_layout(spec)
         self.param_vrs, self.params = [], p.pack_numeric(param_values(spec))

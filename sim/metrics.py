@@ -17,6 +17,10 @@ from sim.scenarios import Scenario
 J6 = 5  # left_j6 in controller order
 DROP_DISTANCE = 0.10  # [m] box centre this far from the plates' midpoint: no longer between them
 CONTACT_LOST = 0.02  # [s] no contact on either pad this long: released
+LOST_SLIP = 0.020  # [m] a total contact loss with this much slip is a drop, even if the plates catch it
+STARTUP = 0.2  # [s] the observer's start-up transient: tau_l_hat's error is reported apart before this
+SETTLE = 1.0  # [s] after a box push or a load step the box is still settling: not arm-caused motion
+LOAD_SETTLE = 0.5  # [s] the start of a load phase (its load's hand ramp) is left out of its mean squeeze
 KEYS = (
     "scenario",
     "controller",
@@ -34,6 +38,7 @@ KEYS = (
     "tau_l_applied_peak_nm",
     "tau_l_hat_peak_box_push_nm",
     "tau_l_hat_error_peak_nm",
+    "tau_l_hat_error_startup_nm",
     "q6_max_rad",
     "q6_limit_rad",
     "q_limit_violation_rad",
@@ -42,6 +47,13 @@ KEYS = (
     "status_nonzero_ticks",
     "status_messages",
     "step_time_us",
+    "box_offset_final_mm",
+    "contact_lost_ms",
+    "plate_gap_min_mm",
+    "object_lost_true_t",
+    "object_lost_detected_ms",
+    "object_lost_reported_t",
+    "squeeze_mean_n",
 )
 
 
@@ -77,20 +89,82 @@ def _disp_mm(box_pos: np.ndarray, pushing: np.ndarray, other: np.ndarray) -> flo
     return None if worst is None else float(worst)
 
 
-def dropped_at(log: Log, release: float) -> float | None:
-    """Time [s] the box left the plates after its release at `release` [s] (None: it never
-    did): no contact on either pad for CONTACT_LOST s, or its centre DROP_DISTANCE from where it
-    sat between the plates at the release."""
-    after = log.t >= release
-    lost = (log.grip_contacts.min(axis=1) == 0) & after
-    far = (np.linalg.norm(log.box_rel - log.box_rel[np.argmax(after)], axis=1) > DROP_DISTANCE) & after
-    dt = log.t[1] - log.t[0] if log.t.size > 1 else 1e-3
+def loss(log: Log, release: float, held_from: float) -> tuple[float | None, float | None]:
+    """(dropped_at, lost_at) [s] after the box's release at `release` [s]; (None, None) if it
+    stayed in the grasp. Dropped when a plate has no pad in contact for CONTACT_LOST s (lost:
+    when that began), when the box centre is DROP_DISTANCE from where it sat between the plates
+    at the release (lost: when its slip last passed LOST_SLIP on the way), or when no pad of
+    either plate touches it and its slip since `held_from` exceeds LOST_SLIP (lost: when the
+    total loss began; dropped: when both have happened). The earliest of these counts."""
+    t = log.t
+    after = t >= release
+    if not after.any():
+        return None, None
+    dt = t[1] - t[0] if t.size > 1 else 1e-3
+    events = []  # (dropped index, lost index)
+    one_lost = (log.grip_contacts.min(axis=1) == 0) & after
     need = max(1, int(round(CONTACT_LOST / dt)))
-    for a, b in _windows(lost):
-        if b - a >= need:
-            far[a + need - 1] = True
-    idx = np.flatnonzero(far)
-    return float(log.t[idx[0]]) if idx.size else None
+    events += [(a + need - 1, a) for a, b in _windows(one_lost) if b - a >= need]
+    rel = np.linalg.norm(log.box_rel - log.box_rel[np.argmax(after)], axis=1)
+    far = np.flatnonzero((rel > DROP_DISTANCE) & after)
+    if far.size:
+        below = np.flatnonzero(rel[: far[0]] <= LOST_SLIP)
+        events.append((far[0], below[-1] + 1 if below.size else far[0]))
+    all_lost = np.flatnonzero((log.grip_contacts.max(axis=1) == 0) & after)
+    k0 = int(np.argmax(t >= held_from)) if (t >= held_from).any() else int(np.argmax(after))
+    slipped = np.flatnonzero(np.linalg.norm(log.box_rel[k0:] - log.box_rel[k0], axis=1) > LOST_SLIP) + k0
+    if all_lost.size and slipped.size:
+        events.append((max(all_lost[0], slipped[0]), all_lost[0]))
+    if not events:
+        return None, None
+    drop, lost = min(events)
+    return float(t[drop]), float(t[lost])
+
+
+def dropped_at(log: Log, release: float) -> float | None:
+    """Time [s] the box left the plates after its release (see `loss`); None: it never did."""
+    return loss(log, release, release)[0]
+
+
+def _disturbance_masks(log: Log, scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(box_settling, load_step) bool masks: a box push acts or ended less than SETTLE ago; a
+    load is being set down or placed less than SETTLE ago."""
+    t = log.t
+    box_settling = log.box_push.copy()
+    for _, b in _windows(log.box_push):
+        box_settling[b : b + int(np.searchsorted(t[b:], t[b - 1] + SETTLE))] = True
+    load_step = np.zeros(t.size, dtype=bool)
+    for lp in scenario.schedule.loads:
+        load_step |= (t >= lp.at) & (t < lp.at + lp.ramp + SETTLE)
+    return box_settling, load_step
+
+
+def _first_disturbance(scenario: Scenario) -> float:
+    """When the first push or load begins [s] (the handover's end if none)."""
+    s = scenario.schedule
+    starts = [p.pulse.start for p in s.pushes] + [lp.at for lp in s.loads]
+    return min(starts) if starts else s.handover.end
+
+
+def _box_offset_mm(log: Log, scenario: Scenario) -> float | None:
+    """|box position at the end - before the first disturbance| [mm], less the designed sag of
+    the loads placed (their weight over the object admittance's K_a,z: the paper's (8) has no
+    feed-forward of it)."""
+    t = log.t
+    before = np.flatnonzero(t < _first_disturbance(scenario))
+    if not before.size:
+        return None
+    offset = log.box_pos[-1] - log.box_pos[before[-1]]
+    if log.object_stiffness is not None:
+        added = sum(log.load_masses.get(lp.load, 0.0) for lp in scenario.schedule.loads if lp.at <= t[-1])
+        offset[2] += added * log.gravity / log.object_stiffness[2]
+    return float(np.linalg.norm(offset) * 1e3)
+
+
+def _load_phases(scenario: Scenario, end: float) -> list[tuple[float, float]]:
+    """[start, end) of each load phase (the phases named box_*), or the whole hold if none."""
+    phases = [(p.start, p.end) for p in scenario.phases if p.name.startswith("box_")]
+    return phases or [(scenario.schedule.handover.end, end)]
 
 
 def compute(log: Log, scenario: Scenario) -> dict:
@@ -103,7 +177,7 @@ def compute(log: Log, scenario: Scenario) -> dict:
         box_slip, box_slip_final = float(slip.max()), float(slip[-1])
     else:
         box_slip = box_slip_final = None
-    drop = dropped_at(log, scenario.schedule.handover.release)
+    drop, lost = loss(log, scenario.schedule.handover.release, scenario.schedule.handover.end)
 
     phases = {}
     for ph in scenario.phases:
@@ -120,6 +194,17 @@ def compute(log: Log, scenario: Scenario) -> dict:
         }
 
     box_only = log.box_push & ~log.arm_push
+    box_settling, load_step = _disturbance_masks(log, scenario)
+    startup = t < STARTUP
+    after_release = t >= scenario.schedule.handover.release
+    dt_ms = (t[1] - t[0] if t.size > 1 else 1e-3) * 1e3
+    reported = _reported(log)
+    squeeze = log.grip_force.mean(axis=1)
+    squeeze_means = []
+    for a, b in _load_phases(scenario, float(t[-1]) if t.size else 0.0):
+        sel = (t >= min(a + LOAD_SETTLE, b)) & (t < b)
+        if sel.any():
+            squeeze_means.append(_mean(squeeze[sel]))
     lo, hi = log.q_limits[:, 0], log.q_limits[:, 1]
     violation = np.maximum(log.q - hi, lo - log.q).max() if t.size else 0.0
     step_us = log.step_time * 1e6
@@ -135,12 +220,13 @@ def compute(log: Log, scenario: Scenario) -> dict:
         "box_dropped": drop is not None,
         "box_dropped_at_s": drop,
         "internal_force_n": phases,
-        "box_disp_arm_push_mm": _disp_mm(log.box_pos, log.arm_push, log.box_push),
-        "box_disp_box_push_mm": _disp_mm(log.box_pos, log.box_push, log.arm_push),
+        "box_disp_arm_push_mm": _disp_mm(log.box_pos, log.arm_push, box_settling | load_step),
+        "box_disp_box_push_mm": _disp_mm(log.box_pos, log.box_push, log.arm_push | load_step),
         "tau_l_hat_peak_nm": _peak(log.tau_l_hat),
         "tau_l_applied_peak_nm": _peak(log.tau_l_true),
         "tau_l_hat_peak_box_push_nm": _peak(log.tau_l_hat[box_only]) if box_only.any() else None,
-        "tau_l_hat_error_peak_nm": _peak(log.tau_l_hat - log.tau_l_true),
+        "tau_l_hat_error_peak_nm": _peak((log.tau_l_hat - log.tau_l_true)[~startup]),
+        "tau_l_hat_error_startup_nm": _peak((log.tau_l_hat - log.tau_l_true)[startup]),
         "q6_max_rad": float(log.q[:, J6].max()),
         "q6_limit_rad": float(hi[J6]),
         "q_limit_violation_rad": float(max(violation, 0.0)),
@@ -153,7 +239,32 @@ def compute(log: Log, scenario: Scenario) -> dict:
             "p99": float(np.percentile(step_us, 99)),
             "max": float(step_us.max()),
         },
+        "box_offset_final_mm": _box_offset_mm(log, scenario),
+        "contact_lost_ms": float(((log.grip_contacts.min(axis=1) == 0) & after_release).sum() * dt_ms),
+        "plate_gap_min_mm": float(log.plate_gap.min() * 1e3) if t.size else None,
+        "object_lost_true_t": lost,
+        "object_lost_detected_ms": _detection_ms(t, reported, lost),
+        "object_lost_reported_t": float(t[reported[0]]) if reported.size else None,
+        "squeeze_mean_n": squeeze_means,
     }
+
+
+def _reported(log: Log) -> np.ndarray:
+    """Tick indices where the controller reports the object lost (status OBJECT_LOST); none if
+    the controller has no such status."""
+    from codegen.control.status import STATUS
+
+    code = STATUS.get("OBJECT_LOST")
+    return np.flatnonzero(log.status == code) if code is not None else np.zeros(0, dtype=int)
+
+
+def _detection_ms(t: np.ndarray, reported: np.ndarray, lost: float | None) -> float | None:
+    """Delay [ms] from the true loss to the controller's first report of it (a report up to
+    CONTACT_LOST before the loss counts, as 0 or less); None if it never reports it."""
+    if lost is None:
+        return None
+    after = reported[t[reported] >= lost - CONTACT_LOST]
+    return float((t[after[0]] - lost) * 1e3) if after.size else None
 
 
 def summary(metrics: dict) -> str:

@@ -21,20 +21,16 @@ from sim.controller import ControllerCommand, SensorReading
 def spec_for(scenario):
     s = scenario.controller
     changes = {} if s.K_j is None else {"K_j": (s.K_j,) * len(controller_spec().K_j)}
-    return controller_spec(
-        internal_force_mode=s.internal_force,
-        constant_internal_force=s.internal_force_n,
-        mu=s.mu,
-        lam=s.lam,
-        **changes,
-    )
+    changes.update(internal_force_mode=s.internal_force, constant_internal_force=s.internal_force_n, mu=s.mu, lam=s.lam)
+    changes.update(dict(s.params))
+    return controller_spec(**changes)
 
 
 class _Backend:
     """Shared glue: SensorReading -> flat input, flat output -> ControllerCommand."""
 
-    def __init__(self, functions):
-        self.f = functions
+    def __init__(self, spec, functions):
+        self.spec, self.f = spec, functions
         self.step_times: list[float] = []
 
     def _u(self, r: SensorReading) -> np.ndarray:
@@ -58,7 +54,8 @@ class ReferenceBackend(_Backend):
     name = "reference"
 
     def __init__(self, spec):
-        super().__init__(build(spec, load(spec.robot)))
+        super().__init__(spec, build(spec, load(spec.robot)))
+        self.spec_hash = controller_spec().hash()  # what `make generate` builds from
         self.ctl = ReferenceController(self.f)
         self.x = self.ctl.initial_state()
         self.last_info: dict = {}
@@ -81,8 +78,9 @@ class CBackend(_Backend):
     def __init__(self, spec):
         from sim.ctl_library import CtlLibrary
 
-        super().__init__(build(spec, load(spec.robot)))
+        super().__init__(spec, build(spec, load(spec.robot)))
         self.lib = CtlLibrary()
+        self.spec_hash = self.lib.manifest["spec_hash"]
         if self.lib.manifest["dimensions"]["np"] != self.f.p.size:
             raise RuntimeError("generated/ does not match the spec's parameter layout: run make generate lib")
         self.ctl = self.lib.controller(self.f.p.pack_numeric(param_values(spec)))

@@ -8,6 +8,7 @@ ctrl = q_cmd while the schedule applies its forces before every physics step.
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -19,6 +20,7 @@ from sim.disturbances import LOADS, Disturbances
 from sim.plant import Plant
 from sim.scenarios import Scenario
 from sim.sensors import NO_NOISE, SensorNoise, Sensors
+from sim.variant import Variant
 
 
 @dataclass
@@ -33,7 +35,9 @@ class Log:
     box_pos (n, 3) box centre [m] (world); box_rel (n, 3) box centre minus the midpoint of the
     two contact sites [m]; grip_force (n, 2) true normal force of each pad on the box [N];
     load_pos (n, 2, 3) [m]; box_push, arm_push (n,) bool: a push of that kind is acting;
-    saturated (n,) bool: some servo is at its force limit.
+    saturated (n,) bool: some servo is at its force limit; plate_gap (n,) [m]: distance
+    between the two contact sites. object_stiffness: the controller's K_a (6,) if it has one
+    (the metrics remove the loads' designed sag with it); latency_ms: the loop's added latency.
     """
 
     scenario: str
@@ -43,6 +47,10 @@ class Log:
     q_limits: np.ndarray  # (14, 2) [rad]
     arrays: dict[str, np.ndarray] = field(default_factory=dict)
     status_messages: list[str] = field(default_factory=list)
+    object_stiffness: tuple | None = None
+    latency_ms: int = 0
+    load_masses: dict = field(default_factory=dict)  # name -> [kg]
+    gravity: float = 9.81  # [m/s^2]
 
     def __getattr__(self, name: str) -> np.ndarray:
         try:
@@ -79,14 +87,19 @@ def run(
     seed: int = 0,
     noise: SensorNoise = NO_NOISE,
     progress: Callable[[float], None] | None = None,
+    variant: Variant | None = None,
 ) -> Log:
     """Run `scenario` closed loop against `controller` for `duration` [s] (default: the
-    scenario's); noise: sensor noise and bias drawn from `seed`. Returns the Log."""
+    scenario's); noise: sensor noise and bias drawn from `seed`; variant: its true pad friction
+    and box mass are set in the scene and its latency added to the loop (its schedule and
+    controller changes are the scenario's: scenarios.with_variant). Returns the Log."""
     duration = scenario.duration if duration is None else float(duration)
     if not duration > 0:
         raise ValueError(f"duration must be > 0 s, got {duration}")
     plant = Plant()
     m, d = plant.model, plant.data
+    variant = Variant() if variant is None else variant
+    variant.apply_to_model(m)
     sensors = Sensors(m, noise, seed, plant.control_dt)
     dist = Disturbances(m, scenario.schedule)
     n = int(round(duration / plant.control_dt))
@@ -120,6 +133,7 @@ def run(
         "box_push": np.zeros(n, dtype=bool),
         "arm_push": np.zeros(n, dtype=bool),
         "saturated": np.zeros(n, dtype=bool),
+        "plate_gap": np.zeros(n),
     }
     log = Log(
         scenario.name,
@@ -128,6 +142,10 @@ def run(
         noise != NO_NOISE,
         m.jnt_range[[m.actuator_trnid[a][0] for a in plant.actuators]].copy(),
         A,
+        object_stiffness=getattr(getattr(controller, "spec", None), "K_a", None),
+        latency_ms=variant.latency_ms,
+        load_masses={name: float(m.body_mass[b]) for name, b in zip(LOADS, loads)},
+        gravity=float(-m.opt.gravity[2]),
     )
 
     plant.reset()
@@ -135,6 +153,8 @@ def run(
     sensors.reset_noise()
     reading = sensors.read(d, 0.0)
     controller.reset(reading)
+    # Commands on their way to the servos: the one applied this tick was computed latency_ms ago.
+    in_flight = deque([d.ctrl[plant.actuators].copy()] * variant.latency_ms)
     every = max(1, n // 200)
     for k in range(n):
         t = plant.t
@@ -162,13 +182,15 @@ def run(
         A["tau_l_true"][k] = dist.arm_torque(d, t)
         A["box_pos"][k] = d.site_xpos[box_site]
         A["box_rel"][k] = d.site_xpos[box_site] - 0.5 * (d.site_xpos[sites[0]] + d.site_xpos[sites[1]])
+        A["plate_gap"][k] = np.linalg.norm(d.site_xpos[sites[0]] - d.site_xpos[sites[1]])
         A["grip_force"][k], A["grip_contacts"][k] = grip_normal_forces(m, d, pads, box_geom)
         A["load_pos"][k] = d.xpos[loads]
         A["box_push"][k], A["arm_push"][k] = dist.active(t, "box"), dist.active(t, "arm")
         f = d.actuator_force[plant.actuators]
         A["saturated"][k] = bool(np.any((f <= frc_lo + 1e-9) | (f >= frc_hi - 1e-9)))
 
-        plant.tick(cmd.q_cmd, dist.apply)
+        in_flight.append(cmd.q_cmd)
+        plant.tick(in_flight.popleft(), dist.apply)
         if progress is not None and (k % every == 0 or k == n - 1):
             progress((k + 1) / n)
     return log

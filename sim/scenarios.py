@@ -1,4 +1,5 @@
-"""The six acceptance scenarios of DESIGN.md, with their schedules and durations.
+"""The six acceptance scenarios of DESIGN.md, with their schedules and durations, and three more
+that campaigns use (both arms pulled at once, pushes during the load steps).
 
 Every scenario starts the same way (the initial grasp): the plates start on the box faces
 with no squeeze and the box on its hand-over weld; the controller builds up its squeeze over
@@ -13,10 +14,14 @@ settles until `FIRST_EVENT`, before any load or disturbance comes.
 | push-arm | 20 N pulls up and down on the forearms and upper arms (box still, tau_l_hat large) |
 | push-both | box pushes and arm pulls at the same time |
 | joint-limit | 80 N outward pull on the left elbow along the self-motion that raises left_j6 (K_j 2 N m/rad) |
+| push-arms-same | 20 N pulls on both forearms at once, up together, then down together |
+| push-arms-opposite | 20 N pulls on both forearms at once, left up with right down, then the reverse |
+| loads-push | the optimized loads, each set down during a 5 N downward push on the box |
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from sim.disturbances import Handover, LoadPlacement, Pulse, Push, Schedule
@@ -41,6 +46,7 @@ class ControllerSettings:
     mu, lam: the friction coefficients the controller assumes (safe values; the true ones in the
     scene are 0.2 and 0.0133 m). squeeze_s: time over which the squeeze is to build up [s].
     K_j: the joint-admittance stiffness (14) for every joint [N m/rad]; None keeps the spec's.
+    params: ((spec field name, value), ...) set last, over everything above (a variant's --set).
     """
 
     internal_force: str = "optimized"
@@ -49,6 +55,7 @@ class ControllerSettings:
     lam: float = 0.01
     squeeze_s: float = SQUEEZE
     K_j: float | None = None
+    params: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -197,6 +204,39 @@ def _push_both() -> Scenario:
     )
 
 
+def _pull_both_arms(name: str, opposite: bool) -> Scenario:
+    # Both forearms (link 5) pulled at once: up together then down together, or in opposite
+    # directions (left up with right down, then the reverse): the arms then try to shear the box.
+    pulses = _pulses(FIRST_EVENT, 2, ARM_RAMP, 0.6, 0.5)
+    pushes = []
+    for pulse, sign in zip(pulses, (1.0, -1.0)):
+        for body, s in (("left_link5", sign), ("right_link5", -sign if opposite else sign)):
+            label = f"{body.split('_')[0]} forearm {'up' if s > 0 else 'down'}"
+            pushes.append(Push(body, (0.0, 0.0, s * ARM_PUSH_N, 0.0, 0.0, 0.0), pulse, "arm", label=label))
+    phases = _start_phases() + (Phase("arm_pushes", pulses[0].start, pulses[-1].end),)
+    how = "in opposite directions" if opposite else "in the same direction"
+    return Scenario(
+        name,
+        f"20 N pulls on both forearms at once, {how}, up then down (box barely moves)",
+        pulses[-1].end + 1.0,
+        Schedule(HANDOVER, pushes=tuple(pushes)),
+        phases,
+        "fig5",
+    )
+
+
+def _loads_push() -> Scenario:
+    # The optimized scenario's loads, each set down while a 5 N downward push on the box starts:
+    # the squeeze must rise for the weight and the push at once.
+    s = _loads("loads-push", "", ControllerSettings(internal_force="optimized"))
+    pushes = _box_pushes([Pulse(at, BOX_RAMP, 0.5) for at in (LOAD_800_AT, LOAD_200_AT)], "-z -z")
+    return dataclasses.replace(
+        s,
+        description="the optimized loads, each set down during a 5 N downward box push",
+        schedule=dataclasses.replace(s.schedule, pushes=tuple(pushes)),
+    )
+
+
 JOINT_LIMIT_PUSH_N = 80.0  # [N]
 JOINT_LIMIT_DIRECTION = (0.194, 0.782, 0.593)  # world axes: mostly out (+y) and up (see _joint_limit)
 JOINT_LIMIT_K_J = 2.0  # [N m/rad] joint-admittance stiffness of this scenario (default spec: 10)
@@ -243,6 +283,9 @@ SCENARIOS: dict[str, Scenario] = {
         _push_arm(),
         _push_both(),
         _joint_limit(),
+        _pull_both_arms("push-arms-same", opposite=False),
+        _pull_both_arms("push-arms-opposite", opposite=True),
+        _loads_push(),
     )
 }
 
@@ -267,3 +310,10 @@ def with_schedule(scenario: Scenario, schedule: Schedule, duration: float) -> Sc
         scenario.figure,
         scenario.controller,
     )
+
+
+def with_variant(scenario: Scenario, variant) -> Scenario:
+    """`scenario` with a Variant's pushes (scaled, redirected) and controller parameters; the
+    world's changes (friction, box mass, latency) are the runner's (runner.run(variant=...))."""
+    settings = dataclasses.replace(scenario.controller, params=scenario.controller.params + variant.params)
+    return dataclasses.replace(scenario, schedule=variant.schedule(scenario.schedule), controller=settings)

@@ -64,6 +64,15 @@ TYPICAL_NOISE = SensorNoise(
 )
 
 
+def scaled(noise: SensorNoise, factor: float) -> SensorNoise:
+    """Every noise and bias standard deviation times `factor` (the encoder resolution kept)."""
+    return SensorNoise(**{k: v if k == "q_resolution" else v * factor for k, v in noise.__dict__.items()})
+
+
+# The named sets a variant chooses from (`--noise NAME`; `--noise` alone is typical).
+NOISE_SETS = {"none": NO_NOISE, "typical": TYPICAL_NOISE, "typical-3x": scaled(TYPICAL_NOISE, 3.0)}
+
+
 @dataclass(frozen=True)
 class Payload:
     """What an F/T sensor carries: mass [kg] and centre of mass [m] in sensor-site axes."""

@@ -42,6 +42,7 @@ def _log(scenario, n=9000, dt=0.001) -> Log:
         "box_push": np.zeros(n, dtype=bool),
         "arm_push": np.zeros(n, dtype=bool),
         "saturated": np.zeros(n, dtype=bool),
+        "plate_gap": np.full(n, 0.28),
     }
     limits = np.tile([-1.0, 1.0], (14, 1))
     limits[5] = [-0.8, 0.8]
@@ -80,7 +81,7 @@ def test_phases_pushes_torques_and_limits():
     log.grip_force[:, :] = [30.0, 32.0]
     log.arm_push[2000:3000] = True
     log.box_push[2500:2800] = True
-    log.box_pos[2000:3000, 0] = np.linspace(0, 0.010, 1000)  # 10 mm over the arm push
+    log.box_pos[2000:3000, 0] = np.linspace(0, 0.010, 1000)  # 10 mm over the arm push, 5 mm before the box push
     log.tau_l_true[2000:3000, 2] = 3.0
     log.tau_l_hat[2000:3000, 2] = 2.5
     log.box_push[5000:5300] = True  # a box push alone
@@ -94,10 +95,11 @@ def test_phases_pushes_torques_and_limits():
     log.step_time[:] = np.linspace(1e-6, 100e-6, log.t.size)
     m = metrics.compute(log, s)
     assert m["internal_force_n"]["settle"] == {"measured": 31.0, "controller": 19.0, "target": 20.0}
-    assert m["box_disp_arm_push_mm"] == pytest.approx(10.0, abs=0.1)  # up to the end of the arm-only part
+    assert m["box_disp_arm_push_mm"] == pytest.approx(5.0, abs=0.02)  # the box push and its settling left out
     assert m["box_disp_box_push_mm"] == pytest.approx(3.0, abs=0.02)  # the first box push is never alone
     assert m["tau_l_hat_peak_nm"] == 2.5 and m["tau_l_applied_peak_nm"] == 3.0
     assert m["tau_l_hat_peak_box_push_nm"] == 0.4 and m["tau_l_hat_error_peak_nm"] == 0.5
+    assert m["tau_l_hat_error_startup_nm"] == 0.0
     assert m["q6_max_rad"] == 0.81 and m["q6_limit_rad"] == 0.8
     assert m["q_limit_violation_rad"] == pytest.approx(0.05)
     assert m["qp_failures"] == 2
@@ -138,3 +140,88 @@ def test_keys_are_the_documented_ones():
     ):
         assert key in m
     assert set(m["step_time_us"]) == {"median", "p99", "max"}
+
+
+def test_tau_l_hat_error_leaves_the_startup_transient_apart():
+    s = scenarios.get("push-arm")
+    log = _log(s)
+    log.tau_l_hat[15, 3] = 0.834  # the observer's start-up
+    log.tau_l_hat[4000, 3] = 0.3
+    m = metrics.compute(log, s)
+    assert m["tau_l_hat_error_startup_nm"] == 0.834 and m["tau_l_hat_error_peak_nm"] == 0.3
+
+
+def test_arm_push_displacement_ignores_the_box_returning_from_its_own_push_and_load_steps():
+    s = scenarios.get("optimized")  # loads at 3 s and 6 s
+    log = _log(s)
+    log.arm_push[2500:8000] = True
+    log.box_push[2600:2900] = True
+    log.box_pos[2600:2900, 2] = 0.006  # the box push moves it 6 mm
+    log.box_pos[2900:3300, 2] = np.linspace(0.006, 0.0, 400)  # and it returns after the push
+    log.box_pos[3300:, 2] = -0.012  # the load's sag
+    log.box_pos[7000:8000, 1] = 0.002  # 2 mm caused by the arm pull alone
+    m = metrics.compute(log, s)
+    assert m["box_disp_arm_push_mm"] == pytest.approx(math.hypot(2.0, 12.0), abs=1e-6)
+    log.box_pos[7000:8000, 1] = 0.0
+    assert metrics.compute(log, s)["box_disp_arm_push_mm"] == pytest.approx(12.0, abs=1e-6)  # the sag after the step
+
+
+def test_final_offset_removes_the_designed_sag_of_the_loads():
+    s = scenarios.get("optimized")
+    log = _log(s)
+    log.object_stiffness = (800.0, 800.0, 800.0, 40.0, 40.0, 40.0)
+    log.load_masses = {"load_800g": 0.8, "load_200g": 0.2}
+    sag = 1.0 * 9.81 / 800.0
+    log.box_pos[3000:, 2] = -sag  # exactly the designed sag: no offset
+    assert metrics.compute(log, s)["box_offset_final_mm"] == pytest.approx(0.0, abs=1e-9)
+    log.box_pos[-1] = [0.003, 0.0, -sag - 0.004]  # 3 mm aside, 4 mm lower than designed
+    assert metrics.compute(log, s)["box_offset_final_mm"] == pytest.approx(5.0)
+    log.object_stiffness = None  # a backend without an object admittance: nothing removed
+    assert metrics.compute(log, s)["box_offset_final_mm"] == pytest.approx(math.hypot(3.0, 4.0 + sag * 1e3))
+
+
+def test_contact_loss_gap_and_squeeze_per_load_phase():
+    s = scenarios.get("optimized")
+    log = _log(s)
+    log.grip_contacts[500:600, 0] = 0  # before the release: not counted
+    log.grip_contacts[4000:4012, 1] = 0  # 12 ms without the right plate: counted, no drop
+    log.plate_gap[:] = 0.28
+    log.plate_gap[4005] = 0.2712
+    log.grip_force[:3000] = 13.0
+    log.grip_force[3000:3500] = 20.0  # the load's ramp: left out of the mean
+    log.grip_force[3500:6000] = 39.0
+    log.grip_force[6000:] = 46.0
+    m = metrics.compute(log, s)
+    assert m["contact_lost_ms"] == pytest.approx(12.0) and m["box_dropped"] is False
+    assert m["plate_gap_min_mm"] == pytest.approx(271.2)
+    assert m["squeeze_mean_n"] == pytest.approx([13.0, 39.0, 46.0])
+    assert m["object_lost_true_t"] is None and m["object_lost_detected_ms"] is None
+
+
+def test_a_total_contact_loss_with_slip_is_a_drop_and_its_onset_the_true_loss():
+    s = scenarios.get("push-both")
+    log = _log(s, n=8500)
+    log.grip_contacts[4000:4005] = 0  # 5 ms with no pad touching either plate
+    log.box_rel[4000:, 2] = -np.minimum(np.arange(4500) * 1e-4, 0.027)  # 27 mm of slip, then caught
+    m = metrics.compute(log, s)
+    assert m["box_dropped"] is True and m["object_lost_true_t"] == pytest.approx(4.0)
+    assert m["box_dropped_at_s"] == pytest.approx(4.201)  # when the slip passed 20 mm
+    log.box_rel[4000:, 2] = -np.minimum(np.arange(4500) * 1e-4, 0.015)  # 15 mm: held
+    assert metrics.compute(log, s)["box_dropped"] is False
+
+
+def test_detection_delay_counts_from_the_true_loss(monkeypatch):
+    from codegen.control import status
+
+    s = scenarios.get("optimized")
+    log = _log(s)
+    log.grip_contacts[5000:, :] = 0  # lost for good at 5 s
+    assert metrics.compute(log, s)["object_lost_detected_ms"] is None  # never reported
+    monkeypatch.setitem(status.STATUS, "OBJECT_LOST", 99)
+    log.status[5030:] = 99
+    m = metrics.compute(log, s)
+    assert m["object_lost_true_t"] == pytest.approx(5.0) and m["object_lost_detected_ms"] == pytest.approx(30.0)
+    assert m["object_lost_reported_t"] == pytest.approx(5.03)
+    log.status[2000:2001] = 99  # a false alarm long before: visible, not a detection
+    m = metrics.compute(log, s)
+    assert m["object_lost_reported_t"] == pytest.approx(2.0) and m["object_lost_detected_ms"] == pytest.approx(30.0)

@@ -1,4 +1,4 @@
-"""sim/scenarios.py: the six named scenarios and their schedules."""
+"""sim/scenarios.py: the six named scenarios of the paper, the campaigns' three, their schedules."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from sim import scenarios
 from sim.scenarios import FIRST_EVENT, SQUEEZE, UnknownScenarioError
 
 NAMES = ["constant-12n", "optimized", "push-box", "push-arm", "push-both", "joint-limit"]
+NAMES += ["push-arms-same", "push-arms-opposite", "loads-push"]
 
 
 def test_names_are_fixed():
@@ -76,3 +77,19 @@ def test_joint_limit_push_drives_the_self_motion_that_raises_left_j6():
     tau = Disturbances(m, s.schedule).arm_torque(d, push.pulse.start + push.pulse.ramp + 1.0)
     assert n @ tau[:7] > 4.0  # [N m] along the self-motion
     assert np.all(tau[7:] == 0.0)
+
+
+def test_both_arms_pulled_at_once_in_the_same_or_opposite_directions():
+    for name, opposite in (("push-arms-same", False), ("push-arms-opposite", True)):
+        pushes = scenarios.get(name).schedule.pushes
+        assert len(pushes) == 4 and {p.body for p in pushes} == {"left_link5", "right_link5"}
+        for a, b in zip(pushes[0::2], pushes[1::2]):
+            assert a.pulse == b.pulse  # at once
+            assert a.wrench[2] == (-b.wrench[2] if opposite else b.wrench[2]) and abs(a.wrench[2]) == 20.0
+
+
+def test_loads_push_sets_each_load_down_during_a_downward_push():
+    s = scenarios.get("loads-push")
+    assert [lp.at for lp in s.schedule.loads] == [lp.at for lp in scenarios.get("optimized").schedule.loads]
+    for lp, p in zip(s.schedule.loads, s.schedule.pushes):
+        assert p.kind == "box" and p.pulse.start == lp.at and p.wrench[2] == -5.0
