@@ -248,6 +248,8 @@ def parse(d: dict, default_name: str = "campaign") -> Campaign:
             draws = [{k: _draw(rng, k, how) for k, how in g.get("random", {}).items()} for _ in range(int(g["draws"]))]
             variants = [{**v, **r} for v in variants for r in draws]
         duration = g.get("duration")
+        if duration is not None and not (isinstance(duration, (int, float)) and 0 < duration <= 3600):
+            raise CampaignError(f"group {gname}: duration {duration!r} must be in (0, 3600] s")
         k = 0
         for scenario in g["scenarios"]:
             for ctl in ctls:

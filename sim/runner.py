@@ -36,7 +36,8 @@ class Log:
     two contact sites [m]; grip_force (n, 2) true normal force of each pad on the box [N];
     load_pos (n, 2, 3) [m]; box_push, arm_push (n,) bool: a push of that kind is acting;
     saturated (n,) bool: some servo is at its force limit; plate_gap (n,) [m]: distance
-    between the two contact sites. object_stiffness: the controller's K_a (6,) if it has one
+    between the two contact sites; q_servo (n, 14) [rad]: the command the servos received this
+    tick (q_cmd of latency_ms ticks before). object_stiffness: the controller's K_a (6,) if it has one
     (the metrics remove the loads' designed sag with it); latency_ms: the loop's added latency.
     """
 
@@ -134,6 +135,7 @@ def run(
         "arm_push": np.zeros(n, dtype=bool),
         "saturated": np.zeros(n, dtype=bool),
         "plate_gap": np.zeros(n),
+        "q_servo": np.zeros((n, NJ)),
     }
     log = Log(
         scenario.name,
@@ -190,7 +192,8 @@ def run(
         A["saturated"][k] = bool(np.any((f <= frc_lo + 1e-9) | (f >= frc_hi - 1e-9)))
 
         in_flight.append(cmd.q_cmd)
-        plant.tick(in_flight.popleft(), dist.apply)
+        A["q_servo"][k] = in_flight.popleft()
+        plant.tick(A["q_servo"][k], dist.apply)
         if progress is not None and (k % every == 0 or k == n - 1):
             progress((k + 1) / n)
     return log

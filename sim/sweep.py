@@ -197,7 +197,8 @@ def sweep(
     resume: bool = False,
     progress: bool = True,
 ) -> tuple[list[dict], bool]:
-    """Run the campaign's missing runs; -> (all rows in campaign order, completed: not interrupted)."""
+    """Run the campaign's missing runs, then plot them all; -> (all rows in campaign order,
+    completed: not interrupted)."""
     from sim import workers as engines
     from sim.progress import runs_bar
 
@@ -229,6 +230,10 @@ def sweep(
     ordered = _ordered(campaign, rows)
     if ordered:
         store.write_table(ordered)
+    if completed:
+        from sim import envelope_plots
+
+        envelope_plots.plot(campaign, ordered, out)
     return ordered, completed
 
 
@@ -284,7 +289,6 @@ def _fmt(v) -> str:
 
 def main(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from sim import campaign as campaigns
-    from sim import envelope_plots
 
     try:
         c = campaigns.load(args.campaign)
@@ -303,6 +307,6 @@ def main(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if not completed:
         print(f"interrupted: {len(rows)} of {len(c.runs)} runs have rows; `--resume` runs the rest")
         return 130
-    for p in envelope_plots.plot(c, rows, out):
+    for p in sorted(Path(out).glob("envelope-*.png")):
         print(f"wrote {p}")
     return 0

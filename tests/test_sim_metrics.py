@@ -43,6 +43,7 @@ def _log(scenario, n=9000, dt=0.001) -> Log:
         "arm_push": np.zeros(n, dtype=bool),
         "saturated": np.zeros(n, dtype=bool),
         "plate_gap": np.full(n, 0.28),
+        "q_servo": z(14),
     }
     limits = np.tile([-1.0, 1.0], (14, 1))
     limits[5] = [-0.8, 0.8]
