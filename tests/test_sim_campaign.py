@@ -18,14 +18,15 @@ def _c(**group):
 def test_grid_is_every_combination_with_fixed_fields():
     c = parse(_c(grid={"mu": [0.2, 0.3], "noise": ["none", "typical"]}, fixed={"latency_ms": 2}))
     assert len(c.runs) == 4
-    assert {(r.variant.mu, r.variant.noise) for r in c.runs} == {(0.2, "none"), (0.2, "typical"), (0.3, "none"), (0.3, "typical")}
+    pairs = {(r.variant.mu, r.variant.noise) for r in c.runs}
+    assert pairs == {(0.2, "none"), (0.2, "typical"), (0.3, "none"), (0.3, "typical")}
     assert all(r.variant.latency_ms == 2 for r in c.runs)
     assert [r.run_id for r in c.runs] == ["g-0000", "g-0001", "g-0002", "g-0003"]
 
 
 def test_draws_are_seeded_and_the_expansion_deterministic():
-    g = {"draws": 5, "draw_seed": 3, "random": {"push_scale": {"uniform": [0, 2]}, "push_direction": {"choice": "grid26"},
-                                             "seed": {"integers": [0, 9]}}}  # fmt: skip
+    random = {"push_scale": {"uniform": [0, 2]}, "push_direction": {"choice": "grid26"}, "seed": {"integers": [0, 9]}}
+    g = {"draws": 5, "draw_seed": 3, "random": random}
     a, b = parse(_c(**g)), parse(_c(**g))
     assert [r.key for r in a.runs] == [r.key for r in b.runs]
     assert len({r.key for r in a.runs}) == 5
@@ -48,7 +49,8 @@ def test_rules_pass_fail_and_null():
     assert set(rules) == {"box_slip_mm", "box_dropped"}  # the campaign's and the group's
     assert rules["box_slip_mm"].passes({"box_slip_mm": 2.9}) and not rules["box_slip_mm"].passes({"box_slip_mm": 3.1})
     assert not rules["box_slip_mm"].passes({"box_slip_mm": None})  # a metric a run cannot show fails
-    assert rules["box_dropped"].passes({"box_dropped": False}) and not rules["box_dropped"].passes({"box_dropped": True})
+    dropped = rules["box_dropped"]
+    assert dropped.passes({"box_dropped": False}) and not dropped.passes({"box_dropped": True})
     own = parse(_c(rules={"plate_gap_min_mm": ">= 270"}, inherit_rules=False, grid={"mu": [0.2]}))
     assert [r.metric for r in own.runs[0].rules] == ["plate_gap_min_mm"]
 

@@ -148,7 +148,7 @@ def test_killed_worker_and_a_run_over_its_time_limit_become_error_rows(tmp_path)
 
 def test_interrupted_driver_keeps_finished_rows_and_resume_runs_the_rest(tmp_path):
     out = tmp_path / "out"
-    path = _campaign(tmp_path, LONG.split("[[group]]\nname = \"slow\"")[0], "long")
+    path = _campaign(tmp_path, LONG.split('[[group]]\nname = "slow"')[0], "long")
     proc = _start([str(path), "--workers", "1", "--out", str(out)])
     _wait_rows(out, 1, proc)
     workers = _workers_of(proc.pid)
