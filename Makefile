@@ -11,7 +11,7 @@ GEN    := generated/walkerx
 OSQP   := build/osqp
 LIB    := build/runtime/libctl.so
 
-.PHONY: help setup demo test bench soak models check-models generate check-generated lib fmu runtime bundle exporter fuzz lint format clean
+.PHONY: help setup demo test bench soak envelope-quick envelope models check-models generate check-generated lib fmu runtime bundle exporter fuzz lint format clean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -24,7 +24,7 @@ $(STAMP): pyproject.toml
 	  echo "setup: clang not found and not installable here; the clang build test will fail (install clang)"
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
-	$(VENV)/bin/pip install -q -e ".[dev]"
+	$(VENV)/bin/pip install -q -e ".[dev,ray]"
 	touch $(STAMP)
 
 ## demo             model summary; generate (if stale) and build the C; run optimized and push-both with it
@@ -45,6 +45,16 @@ bench: setup lib
 ## soak             10 min of push-both with a random seeded schedule through ctl_runtime and the robot server -> results/soak.json
 soak: setup lib runtime
 	$(PY) -m sim.soak --minutes 10 --out results
+
+## envelope-quick   the 28-run campaign campaigns/envelope-quick.toml on 2 workers (a few minutes) -> results/envelope-quick/
+envelope-quick: setup lib
+	rm -rf results/envelope-quick
+	$(PY) -m sim sweep envelope-quick --workers 2 --out results/envelope-quick
+
+## envelope         the 500-run envelope campaign (campaigns/envelope.toml) on 2 workers -> results/envelope/; RESUME=1 keeps its rows
+envelope: setup lib
+	$(if $(RESUME),,rm -rf results/envelope)
+	$(PY) -m sim sweep envelope --workers 2 --out results/envelope $(if $(RESUME),--resume)
 
 ## models           rewrite models/walkerx/walkerx.urdf and walkerx_scene.xml from their source
 models: setup
