@@ -15,6 +15,8 @@ from sim.scenarios import Scenario
 from sim.sensors import NOISE_SETS
 from sim.variant import Variant
 
+RECORD_KEYS = ("variant", "spec_hash")  # what a run's metrics JSON has beyond metrics.KEYS
+
 
 @dataclass
 class Result:

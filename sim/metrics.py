@@ -93,7 +93,7 @@ def loss(log: Log, release: float, held_from: float) -> tuple[float | None, floa
     """(dropped_at, lost_at) [s] after the box's release at `release` [s]; (None, None) if it
     stayed in the grasp. Dropped when a plate has no pad in contact for CONTACT_LOST s (lost:
     when that began), when the box centre is DROP_DISTANCE from where it sat between the plates
-    at the release (lost: when its slip last passed LOST_SLIP on the way), or when no pad of
+    at the release (lost then: it slid out while still touching), or when no pad of
     either plate touches it and its slip since `held_from` exceeds LOST_SLIP (lost: when the
     total loss began; dropped: when both have happened). The earliest of these counts."""
     t = log.t
@@ -108,8 +108,7 @@ def loss(log: Log, release: float, held_from: float) -> tuple[float | None, floa
     rel = np.linalg.norm(log.box_rel - log.box_rel[np.argmax(after)], axis=1)
     far = np.flatnonzero((rel > DROP_DISTANCE) & after)
     if far.size:
-        below = np.flatnonzero(rel[: far[0]] <= LOST_SLIP)
-        events.append((far[0], below[-1] + 1 if below.size else far[0]))
+        events.append((far[0], far[0]))
     all_lost = np.flatnonzero((log.grip_contacts.max(axis=1) == 0) & after)
     k0 = int(np.argmax(t >= held_from)) if (t >= held_from).any() else int(np.argmax(after))
     slipped = np.flatnonzero(np.linalg.norm(log.box_rel[k0:] - log.box_rel[k0], axis=1) > LOST_SLIP) + k0

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from sim import cli, metrics, scenarios
+from sim import cli, experiment, metrics, scenarios
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -70,7 +70,8 @@ def test_run_writes_json_and_plot(tmp_path):
     assert out.returncode == 0, out.stderr
     assert "box slip" in out.stdout and "100%" in out.stderr  # summary on stdout, progress bar on stderr
     m = json.loads((tmp_path / "m.json").read_text())
-    assert set(m) == set(metrics.KEYS)
+    assert set(m) == set(metrics.KEYS) | set(experiment.RECORD_KEYS)
+    assert m["variant"]["noise"] == "typical" and m["variant"]["seed"] == 4
     assert m["scenario"] == "push-arm" and m["controller"] == "hold" and m["seed"] == 4 and m["noise"] is True
     assert m["duration_s"] == pytest.approx(2.2)
     assert m["box_disp_arm_push_mm"] is not None and m["tau_l_applied_peak_nm"] > 1.0

@@ -72,8 +72,9 @@ def test_drop_by_contact_loss_or_distance():
     m = metrics.compute(log, s)
     assert m["box_dropped"] is True and m["box_dropped_at_s"] == pytest.approx(5.019)
     log = _log(s)
-    log.box_rel[3000:, 2] = -0.2
-    assert metrics.compute(log, s)["box_dropped_at_s"] == pytest.approx(3.0)
+    log.box_rel[3000:, 2] = -np.minimum(np.arange(6000) * 1e-3, 0.2)  # slides out, touching all the way
+    m = metrics.compute(log, s)
+    assert m["box_dropped_at_s"] == pytest.approx(3.101) and m["object_lost_true_t"] == pytest.approx(3.101)
 
 
 def test_phases_pushes_torques_and_limits():
