@@ -15,8 +15,9 @@ MAX_CATEGORIES = 10  # an axis with more distinct values is binned
 AXES = ("mu", "box_mass", "box_push_peak_n", "arm_push_peak_n", "noise", "latency_ms", "scenario")
 
 
-def _levels(values: list) -> tuple[list, list[str]]:
-    """Per row its level index, and the level labels: the distinct values, or 8 bins."""
+def levels(values: list) -> tuple[list, list[str]]:
+    """Per row its level index, and the level labels: the distinct values, or 8 equal bins of a
+    numeric axis with more than MAX_CATEGORIES values."""
     numeric = [v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)]
     distinct = sorted({v for v in values if v is not None}, key=lambda x: (isinstance(x, str), x))
     if len(numeric) == len(values) and len(distinct) > MAX_CATEGORIES:
@@ -29,8 +30,8 @@ def _levels(values: list) -> tuple[list, list[str]]:
 
 
 def heatmap(rows: list[dict], x: str, y: str, path: Path, title: str) -> Path:
-    xi, xl = _levels([r.get(x) for r in rows])
-    yi, yl = _levels([r.get(y) for r in rows])
+    xi, xl = levels([r.get(x) for r in rows])
+    yi, yl = levels([r.get(y) for r in rows])
     ok, n = np.zeros((len(yl), len(xl))), np.zeros((len(yl), len(xl)))
     for r, a, b in zip(rows, xi, yi):
         if a is not None and b is not None:
@@ -59,7 +60,7 @@ def axes_rates(rows: list[dict], path: Path, title: str) -> Path:
     varied = [a for a in AXES if len({str(r.get(a)) for r in rows}) > 1]
     fig, axs = plt.subplots(max(1, len(varied)), 1, figsize=(8, 1.8 * max(1, len(varied))), squeeze=False)
     for ax, a in zip(axs[:, 0], varied):
-        idx, labels = _levels([r.get(a) for r in rows])
+        idx, labels = levels([r.get(a) for r in rows])
         ok, n = np.zeros(len(labels)), np.zeros(len(labels))
         for r, k in zip(rows, idx):
             if k is not None:

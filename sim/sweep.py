@@ -5,6 +5,7 @@ every finished row.
     DIR/runs/RUN_ID.json   one row per finished run, written as the run ends
     DIR/results.parquet    all rows (rewritten after each run), one column per field
     DIR/envelope-*.png     success rate over the campaign's heatmap axes, slip and squeeze
+    DIR/summary.txt        the report: pass rate per group and along each axis, the worst runs
 
 A row: campaign, run_id, run_key, group, scenario, controller, every variant field (params as
 `param.NAME`), box_push_peak_n and arm_push_peak_n (the largest push force of the run), every
@@ -251,14 +252,17 @@ def report(campaign: Campaign, rows: list[dict]) -> str:
     for g in groups:
         sel = [r for r in rows if r["group"] == g]
         lines.append(f"  group {g}: {sum(r['pass'] for r in sel)}/{len(sel)}")
-    for axis in ("scenario", "mu", "box_mass", "box_push_peak_n", "arm_push_peak_n", "noise", "latency_ms"):
-        values = sorted({_key(r.get(axis)) for r in rows}, key=str)
-        if len(values) < 2:
+    from sim.envelope_plots import AXES, levels
+
+    for axis in AXES:
+        idx, labels = levels([r.get(axis) for r in rows])
+        if len(labels) < 2:
             continue
         parts = []
-        for v in values:
-            sel = [r for r in rows if _key(r.get(axis)) == v]
-            parts.append(f"{v}: {sum(r['pass'] for r in sel)}/{len(sel)}")
+        for k, label in enumerate(labels):
+            sel = [r for r, i in zip(rows, idx) if i == k]
+            if sel:
+                parts.append(f"{label}: {sum(r['pass'] for r in sel)}/{len(sel)}")
         lines.append(f"  by {axis}: " + ", ".join(parts))
     failed = [r for r in rows if not r["pass"]]
     failed.sort(key=lambda r: (r.get("error") is None, -(r.get("box_slip_mm") or 0.0)))  # errors, then most slip
@@ -273,14 +277,6 @@ def report(campaign: Campaign, rows: list[dict]) -> str:
             f" dropped {r.get('box_dropped')}; fails {why}"
         )
     return "\n".join(lines)
-
-
-def _key(v):
-    if isinstance(v, float):
-        return round(v, 3)
-    if isinstance(v, list):
-        return tuple(round(x, 3) for x in v)
-    return v
 
 
 def _fmt(v) -> str:
@@ -302,8 +298,10 @@ def main(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     except SweepError as exc:
         print(f"sim sweep: {exc}")
         return 2
-    print(report(c, rows))
-    print(f"wrote {out / 'results.parquet'} ({len(rows)} rows)")
+    text = report(c, rows)
+    print(text)
+    (Path(out) / "summary.txt").write_text(text + "\n")
+    print(f"wrote {out / 'results.parquet'} ({len(rows)} rows), {out / 'summary.txt'}")
     if not completed:
         print(f"interrupted: {len(rows)} of {len(c.runs)} runs have rows; `--resume` runs the rest")
         return 130

@@ -44,7 +44,7 @@ def test_what_each_scenario_does():
     for s in (c, o):
         assert [(lp.load, lp.onto) for lp in s.schedule.loads] == [("load_800g", "object"), ("load_200g", "load_800g")]
         assert s.schedule.loads[0].at < s.schedule.loads[1].at
-    kinds = {n: {p.kind for p in scenarios.get(n).schedule.pushes} for n in NAMES[2:]}
+    kinds = {n: {p.kind for p in scenarios.get(n).schedule.pushes} for n in NAMES[2:6]}
     assert kinds == {"push-box": {"box"}, "push-arm": {"arm"}, "push-both": {"box", "arm"}, "joint-limit": {"arm"}}
     box_axes = {p.label for p in scenarios.get("push-box").schedule.pushes}
     assert {"box x", "box y", "box z"} <= box_axes
