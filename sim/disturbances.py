@@ -16,6 +16,12 @@
   sits (through contacts on the top face, its COM above the box), it tips and slides with the
   box, it can fall off with it, and the controller cannot tell it from the box except through
   the wrenches it measures, as on the robot.
+
+  While parked, a load is out of collision and held by gravity compensation (`body_gravcomp`
+  1), so it costs the solver nothing; `_place` restores its collision and gravity before it
+  sets the load down. Parked, it touches nothing that reaches the box or the arms (MuJoCo
+  solves each constraint island on its own): their motion is the same as with the load
+  resting on the floor.
 """
 
 from __future__ import annotations
@@ -130,7 +136,11 @@ def _box_half_height(model: mujoco.MjModel, body: int) -> float:
 
 
 class Disturbances:
-    """Applies a `Schedule` to MuJoCo data; call `apply(data, t)` before every physics step."""
+    """Applies a `Schedule` to MuJoCo data; call `apply(data, t)` before every physics step.
+
+    It parks the loads in `model` (out of collision, gravity compensated) until their placement:
+    one Disturbances per model.
+    """
 
     def __init__(self, model: mujoco.MjModel, schedule: Schedule):
         self.model, self.schedule = model, schedule
@@ -140,6 +150,8 @@ class Disturbances:
         self.push_body = [model.body(p.body).id for p in schedule.pushes]
         self.arm_dofs = np.array([model.jnt_dofadr[model.joint(n).id] for n in JOINTS])
         self.load_body = {name: model.body(name).id for name in LOADS}
+        self.load_geoms = {name: np.flatnonzero(model.geom_bodyid == b) for name, b in self.load_body.items()}
+        self.unparked = (model.geom_contype.copy(), model.geom_conaffinity.copy(), model.body_gravcomp.copy())
         for lp in schedule.loads:
             if lp.load not in self.load_body or lp.onto not in ("object", *LOADS) or lp.onto == lp.load:
                 raise ValueError(f"cannot place {lp.load!r} onto {lp.onto!r}")
@@ -148,6 +160,16 @@ class Disturbances:
     def reset(self) -> None:
         self.placed: set[str] = set()
         self.released = False
+        for name in LOADS:
+            self._park(name, True)
+
+    def _park(self, load: str, parked: bool) -> None:
+        """Take `load` out of collision and hold it by gravity compensation, or restore both."""
+        m, g, b = self.model, self.load_geoms[load], self.load_body[load]
+        contype, conaffinity, gravcomp = self.unparked
+        m.geom_contype[g] = 0 if parked else contype[g]
+        m.geom_conaffinity[g] = 0 if parked else conaffinity[g]
+        m.body_gravcomp[b] = 1.0 if parked else gravcomp[b]
 
     def push_wrench(self, data: mujoco.MjData, k: int, t: float) -> np.ndarray:
         """(6,) the wrench of push k at time t reduced to its body's COM, world axes."""
@@ -186,6 +208,7 @@ class Disturbances:
     def _place(self, data: mujoco.MjData, lp: LoadPlacement) -> None:
         """Put the load on the top face of its support: aligned with it, touching, moving with it."""
         m = self.model
+        self._park(lp.load, False)
         load = self.load_body[lp.load]
         support = self.box if lp.onto == "object" else self.load_body[lp.onto]
         R = data.xmat[support].reshape(3, 3)
