@@ -98,32 +98,35 @@ def ft_payload(model: mujoco.MjModel, site: str) -> Payload:
     return Payload(float(model.body_subtreemass[root]), com)
 
 
-def _cross(a, b) -> np.ndarray:
-    """a x b of two 3-vectors (np.cross costs ~40 us of argument handling per call)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 class FTCalibration:
     """Weight compensation of both F/T sensors (sensor + plate)."""
 
     def __init__(self, model: mujoco.MjModel):
         self.model = model
         self.payload = [ft_payload(model, s) for s in FT_SENSORS]
-        self.site = [model.site(s).id for s in FT_SENSORS]
-        self.adr = [(model.sensor(f"{s}_force").adr[0], model.sensor(f"{s}_torque").adr[0]) for s in FT_SENSORS]
+        self.site = np.array([model.site(s).id for s in FT_SENSORS])
+        force = [model.sensor(f"{s}_force").adr[0] for s in FT_SENSORS]
+        torque = [model.sensor(f"{s}_torque").adr[0] for s in FT_SENSORS]
+        # (2, 6) sensordata addresses of each sensor's [force, torque]
+        self.adr = np.array([[*range(f, f + 3), *range(t, t + 3)] for f, t in zip(force, torque)])
+        self.mass_com = [(p.mass, *p.com.tolist()) for p in self.payload]
 
     def wrench(self, data: mujoco.MjData) -> np.ndarray:
         """(2, 6) environment wrench on each end effector [N, N m], sensor axes, at the sensor
-        origin, weight compensated; noise free."""
-        out = np.zeros((2, 6))
-        g = self.model.opt.gravity
-        for k in range(2):
-            fa, ta = self.adr[k]
-            R = data.site_xmat[self.site[k]].reshape(3, 3)
-            weight = self.payload[k].mass * (R.T @ g)
-            out[k, :3] = -data.sensordata[fa : fa + 3] - weight
-            out[k, 3:] = -data.sensordata[ta : ta + 3] - _cross(self.payload[k].com, weight)
-        return out
+        origin, weight compensated; noise free. In Python floats: a few dozen products cost less
+        than the numpy calls on 3-vectors would."""
+        g0, g1, g2 = self.model.opt.gravity.tolist()
+        rows = []
+        for R, raw, (m, c0, c1, c2) in zip(
+            data.site_xmat[self.site].tolist(), data.sensordata[self.adr].tolist(), self.mass_com
+        ):
+            w0 = m * (R[0] * g0 + R[3] * g1 + R[6] * g2)  # weight = m R^T g
+            w1 = m * (R[1] * g0 + R[4] * g1 + R[7] * g2)
+            w2 = m * (R[2] * g0 + R[5] * g1 + R[8] * g2)
+            fx, fy, fz, mx, my, mz = raw
+            moment = (c1 * w2 - c2 * w1, c2 * w0 - c0 * w2, c0 * w1 - c1 * w0)  # c x weight
+            rows.append([-fx - w0, -fy - w1, -fz - w2, -mx - moment[0], -my - moment[1], -mz - moment[2]])
+        return np.array(rows)
 
 
 class Sensors:
@@ -154,30 +157,40 @@ class Sensors:
         self.bias_wrench = bias_w
         self.q_prev: np.ndarray | None = None
 
-    # Noise-free values, for the logs and the metrics.
+    # Noise-free values, for the logs and the metrics (fancy indexing makes copies).
     def true_q(self, data: mujoco.MjData) -> np.ndarray:
-        return data.sensordata[self.q_adr].copy()
+        return data.sensordata[self.q_adr]
 
     def true_dq(self, data: mujoco.MjData) -> np.ndarray:
-        return data.sensordata[self.dq_adr].copy()
+        return data.sensordata[self.dq_adr]
 
     def true_tau(self, data: mujoco.MjData) -> np.ndarray:
-        return data.sensordata[self.tau_adr].copy()
-
-    def _white(self, std: float, shape) -> np.ndarray:
-        return self.rng.normal(0.0, std, shape) if std > 0 else np.zeros(shape)
+        return data.sensordata[self.tau_adr]
 
     def read(self, data: mujoco.MjData, t: float) -> SensorReading:
         """The reading at controller time t [s]. The first call after reset_noise() reports
-        the exact joint velocities (the robot starts at rest); later calls difference q."""
-        n = self.noise
-        q = self.true_q(data) + self.bias_q + self._white(n.q_std, NJ)
+        the exact joint velocities (the robot starts at rest); later calls difference q.
+        Zero biases and noise are not added (the result is the same, without the work)."""
+        n, rng = self.noise, self.rng
+        q = self.true_q(data)
+        if n.q_bias_std > 0:
+            q += self.bias_q
+        if n.q_std > 0:
+            q += rng.normal(0.0, n.q_std, NJ)
         if n.q_resolution > 0:
             q = np.round(q / n.q_resolution) * n.q_resolution
         dq = self.true_dq(data) if self.q_prev is None else (q - self.q_prev) / self.dt
         self.q_prev = q
-        tau = self.true_tau(data) + self.bias_tau + self._white(n.tau_std, NJ)
-        wrench = self.calibration.wrench(data) + self.bias_wrench
-        wrench[:, :3] += self._white(n.force_std, (2, 3))
-        wrench[:, 3:] += self._white(n.torque_std, (2, 3))
+        tau = self.true_tau(data)
+        if n.tau_bias_std > 0:
+            tau += self.bias_tau
+        if n.tau_std > 0:
+            tau += rng.normal(0.0, n.tau_std, NJ)
+        wrench = self.calibration.wrench(data)
+        if n.force_bias_std > 0 or n.torque_bias_std > 0:
+            wrench += self.bias_wrench
+        if n.force_std > 0:
+            wrench[:, :3] += rng.normal(0.0, n.force_std, (2, 3))
+        if n.torque_std > 0:
+            wrench[:, 3:] += rng.normal(0.0, n.torque_std, (2, 3))
         return SensorReading(t=float(t), q=q, dq=dq, tau=tau, wrench=wrench)
