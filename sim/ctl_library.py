@@ -82,6 +82,13 @@ class CController:
         self.params = lib.Params()
         self.params.values[:] = np.asarray(params, float)
         self.inp, self.out = lib.Input(), lib.Output()
+        # numpy views on the structs' arrays: one copy per array instead of one per element
+        inp, out = self.inp, self.out
+        self._inputs = [np.ctypeslib.as_array(a) for a in (inp.q, inp.dq, inp.tau, inp.wrench)]
+        self.y, self.q_cmd, self.dq_cmd, self.tau_l_hat = (
+            np.ctypeslib.as_array(a) for a in (out.y, out.q_cmd, out.dq_cmd, out.tau_l_hat)
+        )
+        self._step_args = (self.state, ctypes.byref(self.params), ctypes.byref(self.inp), ctypes.byref(self.out))
         rc = lib.lib.ctl_init(self.state, ctypes.byref(self.params))
         if rc == -1:
             raise CtlError("ctl_init: another controller in this process holds the OSQP workspaces")
@@ -111,13 +118,22 @@ class CController:
         except Exception:
             pass
 
+    def compute(self, q, dq, tau, wrench, t: float = 0.0) -> int:
+        """One ctl_step; returns its status. The output stays in `self.out` (numpy views on it:
+        self.y, self.q_cmd, self.dq_cmd, self.tau_l_hat) until the next step."""
+        self.inp.t = t
+        v_q, v_dq, v_tau, v_wrench = self._inputs
+        v_q[:], v_dq[:], v_tau[:], v_wrench[:] = q, dq, tau, np.reshape(wrench, (2, 6))
+        return self.lib.lib.ctl_step(*self._step_args)
+
     def step(self, q, dq, tau, wrench, t: float = 0.0) -> dict:
-        inp, out = self.inp, self.out
-        inp.t = t
-        inp.q[:], inp.dq[:], inp.tau[:] = (np.asarray(v, float) for v in (q, dq, tau))
-        w = np.asarray(wrench, float).reshape(2, 6)
-        inp.wrench[0][:], inp.wrench[1][:] = w[0], w[1]
-        self.lib.lib.ctl_step(self.state, ctypes.byref(self.params), ctypes.byref(inp), ctypes.byref(out))
+        """One ctl_step; its output as a dict of copies."""
+        self.compute(q, dq, tau, wrench, t)
+        return self.result()
+
+    def result(self) -> dict:
+        """The last step's output, a dict of copies."""
+        out = self.out
         return {
             "y": np.array(out.y),
             "q_cmd": np.array(out.q_cmd),

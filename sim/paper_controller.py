@@ -86,19 +86,32 @@ class CBackend(_Backend):
         if self.lib.manifest["dimensions"]["np"] != self.f.p.size:
             raise RuntimeError("generated/ does not match the spec's parameter layout: run make generate lib")
         self.ctl = self.lib.controller(self.f.p.pack_numeric(param_values(spec)))
-        self.last: dict = {}
+
+    @property
+    def last(self) -> dict:
+        """The last step's output (CController.result)."""
+        return self.ctl.result()
 
     def reset(self, reading: SensorReading) -> None:
         self.ctl.reset()
 
     def step(self, reading: SensorReading) -> ControllerCommand:
-        w = np.asarray(reading.wrench)
+        c = self.ctl
         t0 = time.perf_counter()
-        out = self.ctl.step(reading.q, reading.dq, reading.tau, w, reading.t)
+        status = c.compute(reading.q, reading.dq, reading.tau, reading.wrench, reading.t)
         self.step_times.append(time.perf_counter() - t0)
-        self.last = out
-        failures = sum(1 for s in out["qp_status"] if s not in (0, 4))
-        return self._command(out["y"], out["status"], failures)
+        out = c.out
+        # The C output carries y's blocks as its own fields (fill_output), no unpacking needed.
+        return ControllerCommand(
+            q_cmd=c.q_cmd.copy(),
+            dq_cmd=c.dq_cmd.copy(),
+            internal_force_target=out.internal_force_target,
+            internal_force=out.internal_force,
+            tau_l_hat=c.tau_l_hat.copy(),
+            status=status,
+            status_message=message(status),
+            qp_failures=sum(1 for s in out.qp_status if s not in (0, 4)),
+        )
 
     def close(self) -> None:
         self.ctl.close()
