@@ -61,8 +61,14 @@ class Pulse:
         y = self.end - t
         return 0.5 - 0.5 * math.cos(math.pi * y / self.ramp)
 
-    def active(self, t: float) -> bool:
-        return self.start < t < self.end
+    def active(self, t):
+        """start < t < end, for a time [s] or an array of them."""
+        return (self.start < t) & (t < self.end)
+
+
+def _cross(a, b) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs ~40 us of argument handling per call)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def fade_out(t: float, start: float, ramp: float) -> float:
@@ -148,6 +154,9 @@ class Disturbances:
         self.box = model.body("object").id
         self.g = float(-model.opt.gravity[2])
         self.push_body = [model.body(p.body).id for p in schedule.pushes]
+        self.push_wrenches = [np.array(p.wrench, dtype=float) for p in schedule.pushes]
+        self.windows = [(p.pulse.start, p.pulse.end) for p in schedule.pushes]  # Pulse.active's bounds
+        self.arm_pushes = [k for k, p in enumerate(schedule.pushes) if p.kind == "arm"]
         self.arm_dofs = np.array([model.jnt_dofadr[model.joint(n).id] for n in JOINTS])
         self.load_body = {name: model.body(name).id for name in LOADS}
         self.load_geoms = {name: np.flatnonzero(model.geom_bodyid == b) for name, b in self.load_body.items()}
@@ -175,35 +184,38 @@ class Disturbances:
         """(6,) the wrench of push k at time t reduced to its body's COM, world axes."""
         p = self.schedule.pushes[k]
         s = p.pulse(t)
-        w = np.zeros(6)
         if s == 0.0:
-            return w
-        w[:] = s * np.asarray(p.wrench, dtype=float)
+            return np.zeros(6)
+        w = s * self.push_wrenches[k]
         if p.point is not None:
             b = self.push_body[k]
             R = data.xmat[b].reshape(3, 3)
             r = data.xpos[b] + R @ np.asarray(p.point) - data.xipos[b]
-            w[3:] += np.cross(r, w[:3])
+            w[3:] += _cross(r, w[:3])
         return w
 
     def apply(self, data: mujoco.MjData, t: float) -> None:
         """Set data.xfrc_applied (and the weld, the loads' placement) for time t [s]."""
-        data.xfrc_applied[:] = 0.0
+        xfrc = data.xfrc_applied
+        xfrc[:] = 0.0
         h = self.schedule.handover
         if not self.released and t >= h.release:
             data.eq_active[self.support] = 0
             self.released = True
-        data.xfrc_applied[self.box, 2] += (
-            self.model.body_subtreemass[self.box] * self.g * fade_out(t, h.release, h.ramp)
-        )
+        s = fade_out(t, h.release, h.ramp)
+        if s:  # (the zero forces of the other instants need not be added)
+            xfrc[self.box, 2] += self.model.body_subtreemass[self.box] * self.g * s
         for lp in self.schedule.loads:
             b = self.load_body[lp.load]
             if lp.load not in self.placed and t >= lp.at:
                 self._place(data, lp)
                 self.placed.add(lp.load)
-            data.xfrc_applied[b, 2] += self.model.body_mass[b] * self.g * fade_out(t, lp.at, lp.ramp)
-        for k, _ in enumerate(self.schedule.pushes):
-            data.xfrc_applied[self.push_body[k]] += self.push_wrench(data, k, t)
+            s = fade_out(t, lp.at, lp.ramp)
+            if s:
+                xfrc[b, 2] += self.model.body_mass[b] * self.g * s
+        for k, (start, end) in enumerate(self.windows):
+            if start < t < end:
+                xfrc[self.push_body[k]] += self.push_wrench(data, k, t)
 
     def _place(self, data: mujoco.MjData, lp: LoadPlacement) -> None:
         """Put the load on the top face of its support: aligned with it, touching, moving with it."""
@@ -230,19 +242,23 @@ class Disturbances:
     def arm_torque(self, data: mujoco.MjData, t: float) -> np.ndarray:
         """(14,) the true external joint torques from the arm pushes at time t [N m]:
         tau_l = sum_k J_k^T W_k (the quantity the controller's tau_l_hat estimates)."""
+        acting = [k for k in self.arm_pushes if self.windows[k][0] < t < self.windows[k][1]]
+        if not acting:
+            return np.zeros(len(JOINTS))
         qfrc = np.zeros(self.model.nv)
-        for k, p in enumerate(self.schedule.pushes):
-            if p.kind != "arm":
-                continue
-            w = self.push_wrench(data, k, t)
-            if np.any(w):
-                b = self.push_body[k]
-                mujoco.mj_applyFT(self.model, data, w[:3].copy(), w[3:].copy(), data.xipos[b].copy(), b, qfrc)
+        for k in acting:
+            w, b = self.push_wrench(data, k, t), self.push_body[k]
+            mujoco.mj_applyFT(self.model, data, w[:3], w[3:], data.xipos[b], b, qfrc)
         return qfrc[self.arm_dofs]
 
-    def active(self, t: float, kind: str) -> bool:
-        """Is any push of this kind ('box' or 'arm') acting at time t?"""
-        return any(p.kind == kind and p.pulse.active(t) for p in self.schedule.pushes)
+    def active(self, t, kind: str):
+        """Is any push of this kind ('box' or 'arm') acting at time t [s]? For an array of
+        times, a bool array."""
+        on = np.zeros(np.shape(t), dtype=bool)
+        for p in self.schedule.pushes:
+            if p.kind == kind:
+                on |= p.pulse.active(t)
+        return on
 
 
 def schedule_to_dict(schedule: Schedule) -> dict:

@@ -75,14 +75,15 @@ class Plant:
         """One controller period with servo command q_cmd (14,) [rad]; before_step(data, t) runs
         before each physics step at its time t [s]."""
         q_cmd = np.asarray(q_cmd, dtype=float)
-        if q_cmd.shape != (len(JOINTS),) or not np.all(np.isfinite(q_cmd)):
+        if q_cmd.shape != (len(JOINTS),) or not np.isfinite(q_cmd).all():
             raise ValueError(f"q_cmd must be 14 finite joint positions, got {q_cmd!r}")
-        self.data.ctrl[self.actuators] = q_cmd
-        t0 = self.t
+        m, d = self.model, self.data
+        d.ctrl[self.actuators] = q_cmd
+        t0, h = self.t, m.opt.timestep
         for k in range(self.n_sub):
             if before_step is not None:
-                before_step(self.data, t0 + k * self.model.opt.timestep)
-            mujoco.mj_step(self.model, self.data)
+                before_step(d, t0 + k * h)
+            mujoco.mj_step(m, d)
         self.ticks += 1
 
     def box_supported(self) -> bool:

@@ -57,19 +57,31 @@ def plate_pads(model: mujoco.MjModel) -> tuple[frozenset[int], frozenset[int]]:
     return tuple(frozenset(i for i, n in enumerate(names) if n.startswith(f"{side}_pad")) for side in ("left", "right"))
 
 
-def grip_normal_forces(model: mujoco.MjModel, data: mujoco.MjData, pads, box_geom: int):
-    """(2,) normal force [N] of the left and right plate on the box (summed over each plate's
-    pads), (2,) number of contacts; pads: the two sets of pad geom ids (plate_pads)."""
-    f, n = np.zeros(2), np.zeros(2, dtype=int)
-    r = np.zeros(6)
-    for i in range(data.ncon):
-        c = data.contact[i]
-        for k, plate in enumerate(pads):
-            if (c.geom1 in plate and c.geom2 == box_geom) or (c.geom2 in plate and c.geom1 == box_geom):
-                mujoco.mj_contactForce(model, data, i, r)
-                f[k] += r[0]
-                n[k] += 1
-    return f, n
+class GripForces:
+    """True normal force of each plate on the box, from the contacts (elliptic cones: a
+    contact's normal force is the first of its efc_force rows, as mj_contactForce reads it).
+
+    `GripForces(model)(data)` -> (2,) normal force [N] of the left and right plate on the box
+    (summed over each plate's pads), (2,) number of contacts.
+    """
+
+    def __init__(self, model: mujoco.MjModel):
+        if model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
+            raise ValueError("GripForces reads elliptic cones' contact forces")
+        box = model.geom("object_geom").id
+        self.plate = np.full((model.ngeom, model.ngeom), -1)  # [geom1, geom2] -> 0, 1: a left, right pad and the box
+        for k, pads in enumerate(plate_pads(model)):
+            for g in pads:
+                self.plate[g, box] = self.plate[box, g] = k
+
+    def __call__(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        c = data.contact
+        plate = self.plate[c.geom1, c.geom2]
+        on = plate >= 0
+        plate, adr = plate[on], c.efc_address[on]
+        normal = np.where(adr >= 0, data.efc_force[adr], 0.0)
+        # bincount adds in contact order, as a loop would
+        return np.bincount(plate, normal, minlength=2), np.bincount(plate, minlength=2)
 
 
 def run(
@@ -90,46 +102,25 @@ def run(
     sensors = Sensors(m, noise, seed, plant.control_dt)
     dist = Disturbances(m, scenario.schedule)
     n = int(round(duration / plant.control_dt))
-    pads = plate_pads(m)
-    box_geom = m.geom("object_geom").id
-    sites = (m.site("left_contact").id, m.site("right_contact").id)
-    box_site = m.site("object").id
+    grip = GripForces(m)
+    sites = [m.site(name).id for name in ("object", "left_contact", "right_contact")]
     loads = [m.body(name).id for name in LOADS]
     frc_lo, frc_hi = m.actuator_forcerange[plant.actuators].T
-
-    A = {
-        "t": np.zeros(n),
-        "q": np.zeros((n, NJ)),
-        "q_meas": np.zeros((n, NJ)),
-        "dq_meas": np.zeros((n, NJ)),
-        "tau_meas": np.zeros((n, NJ)),
-        "wrench": np.zeros((n, 2, 6)),
-        "q_cmd": np.zeros((n, NJ)),
-        "internal_force_target": np.zeros(n),
-        "internal_force": np.zeros(n),
-        "tau_l_hat": np.zeros((n, NJ)),
-        "tau_l_true": np.zeros((n, NJ)),
-        "status": np.zeros(n, dtype=int),
-        "qp_failures": np.zeros(n, dtype=int),
-        "step_time": np.zeros(n),
-        "box_pos": np.zeros((n, 3)),
-        "box_rel": np.zeros((n, 3)),
-        "grip_force": np.zeros((n, 2)),
-        "grip_contacts": np.zeros((n, 2), dtype=int),
-        "load_pos": np.zeros((n, len(loads), 3)),
-        "box_push": np.zeros(n, dtype=bool),
-        "arm_push": np.zeros(n, dtype=bool),
-        "saturated": np.zeros(n, dtype=bool),
-    }
+    arm_pushes = any(p.kind == "arm" for p in scenario.schedule.pushes)
     log = Log(
         scenario.name,
         getattr(controller, "name", type(controller).__name__),
         seed,
         noise != NO_NOISE,
         m.jnt_range[[m.actuator_trnid[a][0] for a in plant.actuators]].copy(),
-        A,
     )
 
+    # Per tick: the readings, the commands and raw copies of the state; the Log's arrays are made
+    # of them after the loop (one numpy call per tick and quantity is what costs here). The
+    # command's arrays are copied at once: a backend may reuse them.
+    readings, commands, step_time, tau_l_true, grips = [], [], [], [], []
+    true_q, site_pos, body_pos, actuator_force = [], [], [], []
+    q_cmd, tau_l_hat = np.zeros((n, NJ)), np.zeros((n, NJ))
     plant.reset()
     dist.reset()
     sensors.reset_noise()
@@ -142,33 +133,48 @@ def run(
             reading = sensors.read(d, t)
         t0 = time.perf_counter()
         cmd = controller.step(reading)
-        A["step_time"][k] = time.perf_counter() - t0
-
-        A["t"][k] = t
-        A["q"][k] = sensors.true_q(d)
-        A["q_meas"][k], A["dq_meas"][k], A["tau_meas"][k], A["wrench"][k] = (
-            reading.q,
-            reading.dq,
-            reading.tau,
-            reading.wrench,
-        )
-        A["q_cmd"][k] = cmd.q_cmd
-        A["internal_force_target"][k] = cmd.internal_force_target
-        A["internal_force"][k] = cmd.internal_force
-        A["tau_l_hat"][k] = cmd.tau_l_hat
-        A["status"][k], A["qp_failures"][k] = cmd.status, cmd.qp_failures
+        step_time.append(time.perf_counter() - t0)
+        readings.append(reading)
+        commands.append(cmd)
+        q_cmd[k], tau_l_hat[k] = cmd.q_cmd, cmd.tau_l_hat
         if cmd.status != 0 and (not log.status_messages or log.status_messages[-1] != cmd.status_message):
             log.status_messages.append(f"t={t:.3f} s: {cmd.status_message}")
-        A["tau_l_true"][k] = dist.arm_torque(d, t)
-        A["box_pos"][k] = d.site_xpos[box_site]
-        A["box_rel"][k] = d.site_xpos[box_site] - 0.5 * (d.site_xpos[sites[0]] + d.site_xpos[sites[1]])
-        A["grip_force"][k], A["grip_contacts"][k] = grip_normal_forces(m, d, pads, box_geom)
-        A["load_pos"][k] = d.xpos[loads]
-        A["box_push"][k], A["arm_push"][k] = dist.active(t, "box"), dist.active(t, "arm")
-        f = d.actuator_force[plant.actuators]
-        A["saturated"][k] = bool(np.any((f <= frc_lo + 1e-9) | (f >= frc_hi - 1e-9)))
+        if arm_pushes:
+            tau_l_true.append(dist.arm_torque(d, t))
+        true_q.append(sensors.true_q(d))
+        site_pos.append(d.site_xpos.copy())
+        body_pos.append(d.xpos.copy())
+        actuator_force.append(d.actuator_force.copy())
+        grips.append(grip(d))
 
         plant.tick(cmd.q_cmd, dist.apply)
         if progress is not None and (k % every == 0 or k == n - 1):
             progress((k + 1) / n)
+
+    t = np.arange(n) * plant.control_dt  # = plant.t of each tick
+    site_pos, f = np.array(site_pos)[:, sites], np.array(actuator_force)[:, plant.actuators]
+    log.arrays.update(
+        t=t,
+        q=np.array(true_q),
+        q_meas=np.array([r.q for r in readings]),
+        dq_meas=np.array([r.dq for r in readings]),
+        tau_meas=np.array([r.tau for r in readings]),
+        wrench=np.array([r.wrench for r in readings]),
+        q_cmd=q_cmd,
+        internal_force_target=np.array([c.internal_force_target for c in commands], dtype=float),
+        internal_force=np.array([c.internal_force for c in commands], dtype=float),
+        tau_l_hat=tau_l_hat,
+        tau_l_true=np.array(tau_l_true) if arm_pushes else np.zeros((n, NJ)),
+        status=np.array([c.status for c in commands], dtype=int),
+        qp_failures=np.array([c.qp_failures for c in commands], dtype=int),
+        step_time=np.array(step_time),
+        box_pos=site_pos[:, 0],
+        box_rel=site_pos[:, 0] - 0.5 * (site_pos[:, 1] + site_pos[:, 2]),
+        grip_force=np.array([f for f, _ in grips]),
+        grip_contacts=np.array([c for _, c in grips], dtype=int),
+        load_pos=np.array(body_pos)[:, loads],
+        box_push=dist.active(t, "box"),
+        arm_push=dist.active(t, "arm"),
+        saturated=np.any((f <= frc_lo + 1e-9) | (f >= frc_hi - 1e-9), axis=1),
+    )
     return log
