@@ -133,9 +133,10 @@ def reference_step_us(cf, g, n=1000) -> dict:
     return stats(np.array(times))
 
 
-def simulation_speed(name: str = "optimized") -> dict:
-    """Wall time per simulated second of a whole scenario with the generated C (MuJoCo at
-    0.5 ms, the controller at 1 ms, sensors, disturbances and logging included)."""
+def _run_wall_s(name: str) -> tuple[float, float]:
+    """(simulated, wall) seconds of one whole closed-loop run of scenario `name` with the generated
+    C (MuJoCo at 0.5 ms, the controller at 1 ms, sensors, disturbances and logging included; the
+    controller's setup excluded)."""
     from sim import controllers, runner, scenarios
 
     sc = scenarios.get(name)
@@ -143,9 +144,21 @@ def simulation_speed(name: str = "optimized") -> dict:
     t0 = time.perf_counter()
     runner.run(sc, ctl, duration=sc.duration)
     wall = time.perf_counter() - t0
-    ctl.close()
-    return {"scenario": name, "simulated_s": sc.duration, "wall_s": wall, "wall_s_per_sim_s": wall / sc.duration,
-            "faster_than_real_time": sc.duration / wall}  # fmt: skip
+    ctl.close()  # one controller per process holds the OSQP workspaces
+    return sc.duration, wall
+
+
+def simulation_speed(name: str = "optimized") -> dict:
+    """Wall time per simulated second of one whole run of `name` with the generated C."""
+    sim_s, wall = _run_wall_s(name)
+    return {"scenario": name, "simulated_s": sim_s, "wall_s": wall, "wall_s_per_sim_s": wall / sim_s,
+            "faster_than_real_time": sim_s / wall}  # fmt: skip
+
+
+def sim_realtime_factor(name: str = "optimized", runs: int = 3) -> dict:
+    """Simulated seconds per wall second of `runs` whole runs of `name` with the generated C."""
+    factors = [sim_s / wall for sim_s, wall in (_run_wall_s(name) for _ in range(runs))]
+    return {"median": float(np.median(factors)), "runs": factors, "scenario": name}
 
 
 def main() -> int:
@@ -215,6 +228,7 @@ def main() -> int:
         },
         "reference_step_us": reference_step_us(cf, g),
         "simulation": simulation_speed(),
+        "sim_realtime_factor": sim_realtime_factor(),
         "qp_sizes": {
             name: {
                 "n": dims[name][0],
@@ -261,6 +275,8 @@ def main() -> int:
         f"simulation ({sm['scenario']}, {sm['simulated_s']:.0f} s with the C controller): "
         f"{sm['wall_s_per_sim_s']:.3f} s wall per simulated s, {sm['faster_than_real_time']:.1f}x real time"
     )
+    rf = results["sim_realtime_factor"]
+    print(f"realtime factor ({rf['scenario']}, median of {len(rf['runs'])} runs): {rf['median']:.1f}x")
     rs = results["reference_step_us"]
     print(f"Python reference step: median {rs['median']:.0f} us, p99 {rs['p99']:.0f} us")
     print(f"wrote {out}")
