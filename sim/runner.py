@@ -59,7 +59,7 @@ def plate_pads(model: mujoco.MjModel) -> tuple[frozenset[int], frozenset[int]]:
 
 class GripForces:
     """True normal force of each plate on the box, from the contacts (elliptic cones: a
-    contact's normal force is the first of its efc_force rows, as mj_contactForce reads it).
+    contact's normal force is the first of its efc_force rows, what mj_contactForce reads).
 
     `GripForces(model)(data)` -> (2,) normal force [N] of the left and right plate on the box
     (summed over each plate's pads), (2,) number of contacts.
@@ -69,19 +69,22 @@ class GripForces:
         if model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
             raise ValueError("GripForces reads elliptic cones' contact forces")
         box = model.geom("object_geom").id
-        self.plate = np.full((model.ngeom, model.ngeom), -1)  # [geom1, geom2] -> 0, 1: a left, right pad and the box
+        # plate[geom1][geom2]: 0 or 1 for a left or right pad and the box, else -1
+        self.plate = [[-1] * model.ngeom for _ in range(model.ngeom)]
         for k, pads in enumerate(plate_pads(model)):
             for g in pads:
-                self.plate[g, box] = self.plate[box, g] = k
+                self.plate[g][box] = self.plate[box][g] = k
 
     def __call__(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        c = data.contact
-        plate = self.plate[c.geom1, c.geom2]
-        on = plate >= 0
-        plate, adr = plate[on], c.efc_address[on]
-        normal = np.where(adr >= 0, data.efc_force[adr], 0.0)
-        # bincount adds in contact order, as a loop would
-        return np.bincount(plate, normal, minlength=2), np.bincount(plate, minlength=2)
+        c, efc_force = data.contact, data.efc_force
+        force, count = [0.0, 0.0], [0, 0]
+        for g1, g2, adr in zip(c.geom1.tolist(), c.geom2.tolist(), c.efc_address.tolist()):
+            k = self.plate[g1][g2]
+            if k >= 0:
+                count[k] += 1
+                if adr >= 0:  # -1: no constraint rows (mj_contactForce gives 0)
+                    force[k] += efc_force[adr]
+        return np.array(force), np.array(count)
 
 
 def run(

@@ -110,12 +110,13 @@ class FTCalibration:
         # (2, 6) sensordata addresses of each sensor's [force, torque]
         self.adr = np.array([[*range(f, f + 3), *range(t, t + 3)] for f, t in zip(force, torque)])
         self.mass_com = [(p.mass, *p.com.tolist()) for p in self.payload]
+        self.gravity = model.opt.gravity.tolist()
 
     def wrench(self, data: mujoco.MjData) -> np.ndarray:
         """(2, 6) environment wrench on each end effector [N, N m], sensor axes, at the sensor
         origin, weight compensated; noise free. In Python floats: a few dozen products cost less
         than the numpy calls on 3-vectors would."""
-        g0, g1, g2 = self.model.opt.gravity.tolist()
+        g0, g1, g2 = self.gravity
         rows = []
         for R, raw, (m, c0, c1, c2) in zip(
             data.site_xmat[self.site].tolist(), data.sensordata[self.adr].tolist(), self.mass_com
