@@ -161,6 +161,22 @@ def sim_realtime_factor(name: str = "optimized", runs: int = 3) -> dict:
     return {"median": float(np.median(factors)), "runs": factors, "scenario": name}
 
 
+def campaign_throughput(name: str = "envelope-quick", workers: int = 2) -> dict:
+    """Runs per minute of the campaign `name` on `workers` local worker processes (python -m sim
+    sweep, fresh results folder, spawning the workers included)."""
+    import tempfile
+
+    from sim import campaign, sweep
+
+    c = campaign.load(name)
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        rows, _ = sweep.sweep(c, Path(out), workers=workers, progress=False)
+        wall = time.perf_counter() - t0
+    return {"campaign": name, "runs": len(rows), "workers": workers, "wall_s": wall,
+            "runs_per_minute": 60.0 * len(rows) / wall, "errors": sum(1 for r in rows if r.get("error"))}  # fmt: skip
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=100_000)
@@ -229,6 +245,7 @@ def main() -> int:
         "reference_step_us": reference_step_us(cf, g),
         "simulation": simulation_speed(),
         "sim_realtime_factor": sim_realtime_factor(),
+        "campaign_throughput": campaign_throughput(),
         "qp_sizes": {
             name: {
                 "n": dims[name][0],
@@ -277,6 +294,8 @@ def main() -> int:
     )
     rf = results["sim_realtime_factor"]
     print(f"realtime factor ({rf['scenario']}, median of {len(rf['runs'])} runs): {rf['median']:.1f}x")
+    ct = results["campaign_throughput"]
+    print(f"campaign {ct['campaign']}: {ct['runs']} runs, {ct['workers']} workers, {ct['runs_per_minute']:.1f}/min")
     rs = results["reference_step_us"]
     print(f"Python reference step: median {rs['median']:.0f} us, p99 {rs['p99']:.0f} us")
     print(f"wrote {out}")
