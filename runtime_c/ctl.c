@@ -379,6 +379,9 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   memcpy(s->x, s->x_next, sizeof(s->x));
   s->ticks++;
   fill_output(out);
+  /* a lost object (latched in the state) is what the robot must know first, unless level 1
+     failed: that hold outranks it */
+  if (out->y[CTL_Y_OBJECT_LOST] > 0.5 && status != CTL_LEVEL1_FAILED) status = CTL_OBJECT_LOST;
   out->status = status;
   return status;
 }

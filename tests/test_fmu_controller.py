@@ -3,6 +3,7 @@ reaches the paper's push-both outcomes, and matches the `c` backend tick by tick
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -71,7 +72,8 @@ def test_fmu_is_a_registered_backend(fmus):
     ctl = controllers.make("fmu", scenarios.get("optimized"))
     try:
         assert isinstance(ctl, FmuController) and ctl.name == "fmu" and ctl.fmi == 2
-        assert len(ctl.output_vrs) == 97 and len(ctl.param_vrs) == 124
+        dims = json.loads((ROOT / "generated" / "walkerx" / "manifest.json").read_text())["dimensions"]
+        assert len(ctl.output_vrs) == dims["ny"] and len(ctl.param_vrs) == dims["np"]  # every output, every tunable
     finally:
         ctl.close()
 

@@ -36,6 +36,7 @@ SETTINGS = settings(
 BIG, TINY = 1e6, 1e-6
 # Statuses of a tick that ran (possibly with a QP fallback), not one that held.
 RAN = {STATUS[k] for k in ("OK", "FRICTION_QP_FAILED", "FRICTION_QP_INFEASIBLE", "LEVEL2_FAILED", "LEVEL1_FAILED")}
+RAN.add(STATUS["OBJECT_LOST"])  # a tick that ran and found the object gone (drawn loss parameters may say so)
 
 
 @pytest.fixture(scope="module")

@@ -188,6 +188,14 @@ def test_qp_failures_trip_after_qp_fail_cycles_and_level1_at_once():
     assert (s.state, s.reason, s.channel) == (HOLD, "controller_input", 7)
 
 
+def test_a_lost_object_holds_with_its_reason():
+    from codegen.control.status import STATUS
+
+    s = _running()
+    s.step(s.output(status=STATUS["OBJECT_LOST"]))
+    assert (s.state, s.reason) == (HOLD, "object_lost")
+
+
 def test_link_monitor_trips_when_too_many_states_are_missing_in_the_window():
     s = _running(link_window=100, link_loss_max=5)
     for k in range(300):  # one missing state every 25 cycles: at most 4 in any 100

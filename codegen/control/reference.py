@@ -171,6 +171,8 @@ class ReferenceController:
         if not (np.all(np.isfinite(y)) and np.all((q_cmd >= f.q_min) & (q_cmd <= f.q_max))):
             info["status"] = STATUS["OUTPUT_NOT_FINITE"]
             return self.hold_output(u, x), x.copy(), info
+        if ys["object_lost"][0] > 0.5 and status != STATUS["LEVEL1_FAILED"]:
+            status = STATUS["OBJECT_LOST"]  # as ctl.c: level 1's failure outranks it
         info["status"] = status
         info["priority_violation"] = float(ys["priority_violation"][0])
         info["W_r_target"] = float(ys["internal_force_target"][0])

@@ -36,6 +36,10 @@ def state_layout(n: int) -> Layout:
             Block("R_r_d", (3, 3), "1", "desired relative orientation (11)"),
             Block("q_d", (n, 1), "rad", "joint admittance equilibrium (14)"),
             Block("target", (1, 1), "N", "last W*_r,dx"),
+            Block("armed", (1, 1), "1", "1 once the squeeze reached grasp_arm_fraction of its target"),
+            Block("gap0", (1, 1), "m", "distance of the contact points when loss detection armed"),
+            Block("collapsed", (1, 1), "s", "how long the squeeze has been below loss_force_fraction of its target"),
+            Block("lost", (1, 1), "1", "1 once the object is lost (latched)"),
         ],
     )
 
@@ -55,6 +59,8 @@ def output_layout(n: int) -> Layout:
             Block("tau_ext_hat", (n, 1), "N m", "observer estimate (13)"),
             Block("tau_l_hat", (n, 1), "N m", "arm disturbance estimate (13)"),
             Block("priority_violation", (1, 1), "m/s | rad/s", "|J_c (dq_cmd - dq_1)|_inf"),
+            Block("object_lost", (1, 1), "1", "1: the object is lost (status OBJECT_LOST)"),
+            Block("plate_gap", (1, 1), "m", "distance between the two contact points"),
         ],
     )
 
@@ -65,7 +71,8 @@ TUNABLE_JOINT = ("K_obs", "Lambda_j", "B_j", "K_j", "viscous_friction", "coulomb
 TUNABLE_SCALARS = (
     "k_p", "k_i", "k_d", "pid_integral_limit", "rho", "mu", "lam", "delta_y", "delta_z",
     "normal_force_max", "internal_force_min", "regularisation", "constant_internal_force",
-    "max_command_lead", "coulomb_velocity",
+    "max_command_lead", "coulomb_velocity", "grasp_arm_fraction", "loss_force_fraction", "loss_dwell",
+    "loss_gap_margin",
 )  # fmt: skip
 
 

@@ -84,6 +84,16 @@ class ControllerSpec:
     )
     internal_force_min: float = _f(10.0, "N", 0, 10000, "least squeeze ever targeted, to keep contact")
     regularisation: float = _f(1e-4, "1", 0, 1, "weight of |W_c|^2 in the friction QP objective (9a)", lo_open=True)
+    # Grasp loss: armed once the squeeze reached grasp_arm_fraction of its target; then lost when
+    # it stays below loss_force_fraction of the target for loss_dwell, or the plates close
+    # loss_gap_margin nearer than they were when it armed. On a loss the squeeze goes to zero
+    # and the arms hold where they are (latched until reset).
+    grasp_arm_fraction: float = _f(0.8, "1", 0, 1, "squeeze / target at which loss detection arms", lo_open=True)
+    loss_force_fraction: float = _f(0.3, "1", 0, 1, "squeeze / target below which the grasp counts as collapsing")
+    loss_dwell: float = _f(0.01, "s", 0, 1, "how long a collapsed squeeze means the object is lost")
+    loss_gap_margin: float = _f(
+        0.005, "m", 0, 0.5, "plates this much nearer than at the grasp: the object is lost", lo_open=True
+    )
     internal_force_mode: str = "optimized"  # 'optimized' (QP (9)) or 'constant'
     constant_internal_force: float = _f(12.0, "N", 0, 10000, "W*_r,dx in 'constant' mode")
     # Joint limits used by (15), (16) and the command clamp, shrunk by a margin [rad].

@@ -25,6 +25,7 @@ import numpy as np
 
 from codegen.control import friction_qp, hqp
 from codegen.control.contact_wrench import contact_wrench
+from codegen.control.grasp_loss import grasp_loss
 from codegen.control.grasp_map import grasp_matrices, object_pose
 from codegen.control.input_check import input_bounds, input_check
 from codegen.control.internal_admittance import internal_admittance, internal_wrench_pid
@@ -107,6 +108,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             Block("tau_l", (n, 1)),
             Block("b_m", (n, 1)),
             Block("b_M", (n, 1)),
+            Block("gap", (1, 1)),
         ],
     )
     C2 = Layout(
@@ -124,6 +126,8 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             Block("W_c", (12, 1)),
             Block("tau_ext", (n, 1)),
             Block("tau_l", (n, 1)),
+            Block("lost_now", (1, 1)),
+            Block("gap", (1, 1)),
         ],
     )
 
@@ -164,6 +168,10 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         "R_r_d": keep(R_r, ix["R_r_d"]),
         "q_d": keep(q, ix["q_d"]),
         "target": keep(ip["internal_force_min"], ix["target"]),
+        "armed": keep(0.0, ix["armed"]),
+        "gap0": keep(0.0, ix["gap0"]),
+        "collapsed": keep(0.0, ix["collapsed"]),
+        "lost": keep(0.0, ix["lost"]),
     }
     tau_f = friction_torque(dq, ip["viscous_friction"], ip["coulomb_friction"], ip["coulomb_velocity"])
     r, s_new = momentum_observer(M, Cm, g, tau, tau_f, dq, s0, r0, ip["K_obs"], dt)
@@ -196,6 +204,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "tau_l": tau_l,
             "b_m": b_m,
             "b_M": b_M,
+            "gap": ca.norm_2(p2 - p1),
         }  # fmt: skip
     )
     sense = ca.Function("sense", [u, x, p], _dense_vectors([c1, *fqp]), ["u", "x", "p"], ["c1", *QP_OUT], {"cse": True})
@@ -210,11 +219,17 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         ip["constant_mode"] > 0.5, ip["constant_internal_force"], ca.if_else(ok > 0.5, optimized, xs["target"])
     )
     target = ca.fmin(target, ip["normal_force_max"])
+    # each plate's own normal force (contact x is the normal out of the object: pressing is f_x < 0)
+    pressing = ca.fmin(-k1["W_c"][0], -k1["W_c"][6])
+    grasp = grasp_loss(pressing, target, k1["gap"], xs, ip, dt)
+    held = 1 - grasp["lost"]  # on a loss: no squeeze, no relative or object motion (the arms hold)
+    target = held * target
     W_rd_star, pid_int = internal_wrench_pid(
         target, k1["W_r"], k1["xdot_r"], xs["pid_int"], dt, ip["k_p"], ip["k_i"], ip["k_d"], ip["pid_integral_limit"]
     )
-    xdot_r_c = internal_admittance(k1["W_r"], W_rd_star, k1["xt_r"], ip["K_r"], ip["B_r"])
-    xdot_a_c = object_admittance(k1["W_a"], k1["xt_a"], ip["K_a"], ip["B_a"])
+    W_rd_star, pid_int = held * W_rd_star, held * pid_int
+    xdot_r_c = held * internal_admittance(k1["W_r"], W_rd_star, k1["xt_r"], ip["K_r"], ip["B_r"])
+    xdot_a_c = held * object_admittance(k1["W_a"], k1["xt_a"], ip["K_a"], ip["B_a"])
     xdot_cmd = _blockdiag_rot(k1["R1"], k1["R2"]) @ (k1["Q"].T @ ca.vertcat(xdot_a_c, xdot_r_c))
     # Keep J_c's structural zeros (left contact rows do not depend on right joints, and so on).
     Js = _with_sparsity(k1["J_c"], J.sparsity())
@@ -223,6 +238,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     v_j = joint_admittance(k1["tau_l"], xs["v_j"], iu["q"], xs["q_d"], ip["Lambda_j"], ip["B_j"], ip["K_j"], dt)
     x2 = dict(xs)
     x2.update({"pid_int": pid_int, "v_j": v_j, "target": target})
+    x2.update({k: grasp[k] for k in ("armed", "gap0", "collapsed", "lost")})
     c2 = C2.pack(
         {
             "x": X.pack(x2),
@@ -237,6 +253,8 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "W_c": k1["W_c"],
             "tau_ext": k1["tau_ext"],
             "tau_l": k1["tau_l"],
+            "lost_now": grasp["lost"] * (1 - xs["lost"]),
+            "gap": k1["gap"],
         }  # fmt: skip
     )
     task = ca.Function(
@@ -273,7 +291,10 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     k2 = C2.unpack(c2s)
     xs = X.unpack(k2["x"])
     dqs = dq1 + _with_sparsity(k2["N"], _null_sparsity(n, len(rs.left_joints))) @ z
-    q_cmd = ca.fmin(ca.fmax(xs["q_ref"] + dt * dqs, q_min), q_max)
+    # The tick the object is lost the command restarts from the measured pose: the servos' lead
+    # under the squeeze (their deflection) would otherwise close the plates on each other.
+    q_base = ca.if_else(k2["lost_now"] > 0.5, ca.fmin(ca.fmax(U.unpack(u)["q"], q_min), q_max), xs["q_ref"])
+    q_cmd = ca.fmin(ca.fmax(q_base + dt * dqs, q_min), q_max)
     x3 = dict(xs)
     x3["q_ref"] = q_cmd
     J3 = _with_sparsity(k2["J_c"], J.sparsity())
@@ -292,6 +313,8 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "tau_ext_hat": k2["tau_ext"],
             "tau_l_hat": k2["tau_l"],
             "priority_violation": viol,
+            "object_lost": xs["lost"],
+            "plate_gap": k2["gap"],
         }  # fmt: skip
     )
     command = ca.Function(

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 # (name, message); the value is the index, a contract (logs, FMU outputs, the runtime's
 # packets): new codes are appended. Among the QP outcomes a tick reports the worst (later in the
-# list); the holds below them end the tick at once.
+# list); the holds below them end the tick at once. OBJECT_LOST (latched) is reported on a tick
+# whose QPs went well or only the friction QP or level 2 failed; a level-1 failure outranks it.
 CONTROLLER_STATUS = [
     ("OK", "ok"),
     ("FRICTION_QP_FAILED", "friction QP (9) did not converge: kept the last internal force target"),
@@ -20,6 +21,10 @@ CONTROLLER_STATUS = [
     ("NOT_INITIALIZED", "the state was not initialised by ctl_init (or was released): holding"),
     ("PARAM_OUT_OF_RANGE", "a parameter is NaN or outside its allowed range: holding the last command"),
     ("OUTPUT_NOT_FINITE", "the computed command is not finite: holding the last command"),
+    (
+        "OBJECT_LOST",
+        "object lost: the squeeze collapsed or the plates closed past the grasp; squeeze zero, arms holding",
+    ),
 ]
 STATUS = {name: k for k, (name, _) in enumerate(CONTROLLER_STATUS)}
 

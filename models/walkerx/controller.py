@@ -21,6 +21,13 @@ the simulation tests):
 - Joint admittance (14): Lambda 0.3 kg m^2, B 4 N m s/rad, K 10 N m/rad: natural frequency
   5.8 rad/s, damping ratio 0.37 on the null space, dt B/Lambda = 0.013 (far from 2).
 - rho = 1e-4: removes the singular directions' blow-up without biasing the task (1e-4 of J^T J).
+- Grasp loss (codegen/control/grasp_loss.py), the spec's defaults: armed at 80 % of the target,
+  lost after 10 ms with a plate below 30 % of it or the plates 5 mm nearer than at the grasp.
+  Measured (generated C, MuJoCo): with the box gone the plates' servo lead (their deflection
+  under the squeeze, about 6 mm each) closes them within 20 ms, so the command restarts from the
+  measured pose on the loss: true mu 0.10, 0.12 and a 3 kg box then leave the plates 274-277 mm
+  apart (box 280 mm; 1.7-14 mm before), where the paper's controller closed them on each other.
+  A sliding box chatters on the plates (single ticks without contact): 10 ms rides that out.
 """
 
 from __future__ import annotations

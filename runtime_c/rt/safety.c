@@ -167,6 +167,10 @@ void rt_safety_check_output(RtSafety* s, const CtlOutput* out) {
     rt_safety_trip(s, RT_REASON_LEVEL1_FAILED, -1, (double)out->status);
     return;
   }
+  if (out->status == CTL_OBJECT_LOST) { /* its command already holds the arms where they are */
+    rt_safety_trip(s, RT_REASON_OBJECT_LOST, -1, (double)out->status);
+    return;
+  }
   for (k = 0; k < CTL_N; ++k) {
     if (!finite(out->q_cmd[k])) {
       rt_safety_trip(s, RT_REASON_OUTPUT_NOT_FINITE, k, out->q_cmd[k]);
@@ -230,7 +234,7 @@ const char* rt_safety_reason_name(int r) {
   static const char* const names[RT_REASON_COUNT] = {
       "none", "sensor_not_finite", "sensor_out_of_range", "sensor_frozen", "controller_input", "level1_failed",
       "qp_failures", "no_fresh_state", "link_loss", "output_not_finite", "signal", "duration", "startup_timeout",
-      "controller_param"};
+      "controller_param", "object_lost"};
   return r >= 0 && r < RT_REASON_COUNT ? names[r] : "unknown";
 }
 
@@ -250,6 +254,7 @@ const char* rt_safety_reason_message(int r) {
       "end of the configured duration",
       "no robot state at start-up",
       "a controller parameter is outside its allowed range",
+      "the controller lost the object (squeeze collapsed or plates closed past the grasp)",
   };
   return r >= 0 && r < RT_REASON_COUNT ? msgs[r] : "unknown";
 }

@@ -42,6 +42,7 @@ typedef enum {
   RT_REASON_DURATION = 11,
   RT_REASON_STARTUP_TIMEOUT = 12,
   RT_REASON_CONTROLLER_PARAM = 13,  /* ctl_step's parameter check */
+  RT_REASON_OBJECT_LOST = 14,       /* ctl_step reports the object lost (latched in the controller) */
   RT_REASON_COUNT
 } RtReason;
 
