@@ -10,8 +10,10 @@ CTL    := models.walkerx.controller:controller_spec
 GEN    := generated/walkerx
 OSQP   := build/osqp
 LIB    := build/runtime/libctl.so
+PLANT_LOOP := build/sim/libplant_loop.so
+MUJOCO_DIR  = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/mujoco))
 
-.PHONY: help setup demo test bench soak envelope-quick envelope models check-models generate check-generated lib fmu runtime bundle exporter fuzz lint format clean
+.PHONY: help setup demo test bench soak envelope-quick envelope models check-models generate check-generated lib plant-loop fmu runtime bundle exporter fuzz lint format clean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -28,14 +30,14 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 ## demo             model summary; generate (if stale) and build the C; run optimized and push-both with it
-demo: setup models
+demo: setup models plant-loop
 	$(PY) -m codegen.robot.summary $(SPEC)
 	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN) --check >/dev/null 2>&1 || $(MAKE) generate
 	$(MAKE) lib
 	$(PY) -m sim.demo
 
 ## test             run the test suite (builds the C library first)
-test: setup lib runtime
+test: setup lib plant-loop runtime
 	$(PY) -m pytest -q
 
 ## bench            time ctl_step (100k ticks, per block) against qpOASES on the same QPs -> bench/results.json
@@ -78,6 +80,15 @@ $(OSQP)/VERSION: $(STAMP)
 	$(PY) -m codegen.emit.osqp_sources $(OSQP)
 $(LIB): $(OSQP)/VERSION $(wildcard runtime_c/*.c runtime_c/*.h $(GEN)/*.c $(GEN)/*.h)
 	$(MAKE) -C runtime_c -j2 GEN=../$(GEN) OSQP=../$(OSQP) OUT=../build/runtime
+
+## plant-loop       the sim's closed loop in C around MuJoCo's library from the wheel -> build/sim/libplant_loop.so
+plant-loop: $(PLANT_LOOP)
+$(PLANT_LOOP): sim/plant_loop/plant_loop.c
+	@test -n "$(MUJOCO_DIR)" || { echo "plant-loop: no mujoco wheel in $(VENV): run make setup"; exit 1; }
+	@mkdir -p $(dir $@)
+	$(CC) -std=c99 -D_POSIX_C_SOURCE=200809L -O2 -ffp-contract=off -Wall -Wextra -Werror -fPIC -shared \
+	  -I$(MUJOCO_DIR)/include -o $@ $< -L$(MUJOCO_DIR) -l:$(notdir $(wildcard $(MUJOCO_DIR)/libmujoco.so.*)) \
+	  -Wl,-rpath,$(abspath $(MUJOCO_DIR)) -lm
 
 ## fmu              FMI 2.0 and 3.0 Co-Simulation FMUs of the controller -> build/fmu/WalkerXController{,_fmi3}.fmu
 fmu: $(OSQP)/VERSION

@@ -200,22 +200,31 @@ class Disturbances:
         xfrc[:] = 0.0
         h = self.schedule.handover
         if not self.released and t >= h.release:
-            data.eq_active[self.support] = 0
-            self.released = True
+            self.release(data)
         s = fade_out(t, h.release, h.ramp)
         if s:  # (the zero forces of the other instants need not be added)
             xfrc[self.box, 2] += self.model.body_subtreemass[self.box] * self.g * s
         for lp in self.schedule.loads:
             b = self.load_body[lp.load]
             if lp.load not in self.placed and t >= lp.at:
-                self._place(data, lp)
-                self.placed.add(lp.load)
+                self.place(data, lp)
             s = fade_out(t, lp.at, lp.ramp)
             if s:
                 xfrc[b, 2] += self.model.body_mass[b] * self.g * s
         for k, (start, end) in enumerate(self.windows):
             if start < t < end:
                 xfrc[self.push_body[k]] += self.push_wrench(data, k, t)
+
+    # The discrete events (apply's; the C loop of sim/plant_loop calls them at the same instants).
+    def release(self, data: mujoco.MjData) -> None:
+        """Release the box's support weld."""
+        data.eq_active[self.support] = 0
+        self.released = True
+
+    def place(self, data: mujoco.MjData, lp: LoadPlacement) -> None:
+        """Set lp's load down on its support (once per load)."""
+        self._place(data, lp)
+        self.placed.add(lp.load)
 
     def _place(self, data: mujoco.MjData, lp: LoadPlacement) -> None:
         """Put the load on the top face of its support: aligned with it, touching, moving with it."""

@@ -7,6 +7,7 @@ ctrl = q_cmd while the schedule applies its forces before every physics step.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections import deque
 from collections.abc import Callable
@@ -15,12 +16,16 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from codegen.control.status import message
+from sim import plant_loop
 from sim.controller import NJ, Controller
 from sim.disturbances import LOADS, Disturbances
 from sim.plant import Plant
 from sim.scenarios import Scenario
 from sim.sensors import NO_NOISE, SensorNoise, Sensors
 from sim.variant import Variant
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -104,11 +109,16 @@ def run(
     noise: SensorNoise = NO_NOISE,
     progress: Callable[[float], None] | None = None,
     variant: Variant | None = None,
+    loop: str = "auto",
 ) -> Log:
     """Run `scenario` closed loop against `controller` for `duration` [s] (default: the
     scenario's); noise: sensor noise and bias drawn from `seed`; variant: its true pad friction
     and box mass are set in the scene and its latency added to the loop (its schedule and
-    controller changes are the scenario's: scenarios.with_variant). Returns the Log."""
+    controller changes are the scenario's: scenarios.with_variant). loop: 'auto' runs the ticks in
+    C (sim/plant_loop) when the controller is the C controller and build/sim/libplant_loop.so is
+    built, else in Python; 'python' and 'c' insist. Returns the Log."""
+    if loop not in ("auto", "python", "c"):
+        raise ValueError(f"loop must be 'auto', 'python' or 'c', got {loop!r}")
     duration = scenario.duration if duration is None else float(duration)
     if not duration > 0:
         raise ValueError(f"duration must be > 0 s, got {duration}")
@@ -136,20 +146,45 @@ def run(
         gravity=float(-m.opt.gravity[2]),
     )
 
+    plant.reset()
+    dist.reset()
+    sensors.reset_noise()
+    reading = sensors.read(d, 0.0)
+    controller.reset(reading)
+    every = max(1, n // 200)
+    reason = plant_loop.unavailable(controller) if loop != "python" else "loop='python'"
+    if reason is None:
+        progress_at = sorted(set(range(0, n, every)) | {n - 1})
+        raw: dict[str, np.ndarray] = {}
+        plant_loop.run_ticks(controller, plant, sensors, dist, grip, sites, loads, variant.latency_ms, n, raw,
+                             progress_at, progress)  # fmt: skip
+        for k in np.flatnonzero(raw["status"]):  # what the Python loop lists (CBackend's messages)
+            text = message(int(raw["status"][k]))
+            if not log.status_messages or log.status_messages[-1] != text:
+                log.status_messages.append(f"t={k * plant.control_dt:.3f} s: {text}")
+    elif loop == "c":
+        raise RuntimeError(f"the C loop cannot run this: {reason}")
+    else:
+        _log.debug("closed loop in Python: %s", reason)
+        raw = _python_loop(controller, plant, sensors, dist, grip, sites, loads, variant.latency_ms, n, reading,
+                           arm_pushes, every, progress, log.status_messages)  # fmt: skip
+    _assemble(log, raw, n, plant, dist, frc_lo, frc_hi, arm_pushes)
+    return log
+
+
+def _python_loop(controller, plant, sensors, dist, grip, sites, loads, latency, n, reading, arm_pushes, every,
+                 progress, messages: list[str]) -> dict[str, np.ndarray]:  # fmt: skip
+    """The reference loop: ticks 0..n-1 from the reset state, the first reading taken. Returns the
+    per-tick arrays _assemble makes the Log of (the C loop, sim/plant_loop, fills the same)."""
+    d = plant.data
     # Per tick: the readings, the commands and raw copies of the state; the Log's arrays are made
     # of them after the loop (one numpy call per tick and quantity is what costs here). The
     # command's arrays are copied at once: a backend may reuse them.
     readings, commands, step_time, tau_l_true, grips = [], [], [], [], []
     true_q, site_pos, body_pos, actuator_force = [], [], [], []
     q_cmd, tau_l_hat, q_servo = np.zeros((n, NJ)), np.zeros((n, NJ)), np.zeros((n, NJ))
-    plant.reset()
-    dist.reset()
-    sensors.reset_noise()
-    reading = sensors.read(d, 0.0)
-    controller.reset(reading)
     # Commands on their way to the servos: the one applied this tick was computed latency_ms ago.
-    in_flight = deque([d.ctrl[plant.actuators].copy()] * variant.latency_ms)
-    every = max(1, n // 200)
+    in_flight = deque([d.ctrl[plant.actuators].copy()] * latency)
     for k in range(n):
         t = plant.t
         if k > 0:
@@ -160,8 +195,8 @@ def run(
         readings.append(reading)
         commands.append(cmd)
         q_cmd[k], tau_l_hat[k] = cmd.q_cmd, cmd.tau_l_hat
-        if cmd.status != 0 and (not log.status_messages or log.status_messages[-1] != cmd.status_message):
-            log.status_messages.append(f"t={t:.3f} s: {cmd.status_message}")
+        if cmd.status != 0 and (not messages or messages[-1] != cmd.status_message):
+            messages.append(f"t={t:.3f} s: {cmd.status_message}")
         if arm_pushes:
             tau_l_true.append(dist.arm_torque(d, t))
         true_q.append(sensors.true_q(d))
@@ -176,10 +211,7 @@ def run(
         if progress is not None and (k % every == 0 or k == n - 1):
             progress((k + 1) / n)
 
-    t = np.arange(n) * plant.control_dt  # = plant.t of each tick
-    site_pos, f = np.array(site_pos)[:, sites], np.array(actuator_force)[:, plant.actuators]
-    log.arrays.update(
-        t=t,
+    return dict(
         q=np.array(true_q),
         q_meas=np.array([r.q for r in readings]),
         dq_meas=np.array([r.dq for r in readings]),
@@ -193,15 +225,42 @@ def run(
         status=np.array([c.status for c in commands], dtype=int),
         qp_failures=np.array([c.qp_failures for c in commands], dtype=int),
         step_time=np.array(step_time),
-        box_pos=site_pos[:, 0],
-        box_rel=site_pos[:, 0] - 0.5 * (site_pos[:, 1] + site_pos[:, 2]),
+        site_pos=np.array(site_pos)[:, sites],
+        load_pos=np.array(body_pos)[:, loads],
+        actuator_force=np.array(actuator_force)[:, plant.actuators],
         grip_force=np.array([f for f, _ in grips]),
         grip_contacts=np.array([c for _, c in grips], dtype=int),
-        load_pos=np.array(body_pos)[:, loads],
+        q_servo=q_servo,
+    )
+
+
+def _assemble(log: Log, raw: dict, n: int, plant: Plant, dist: Disturbances, frc_lo, frc_hi, arm_pushes) -> None:
+    """The Log's arrays from a loop's per-tick arrays."""
+    t = np.arange(n) * plant.control_dt  # = plant.t of each tick
+    site_pos, f = raw["site_pos"], raw["actuator_force"]
+    log.arrays.update(
+        t=t,
+        q=raw["q"],
+        q_meas=raw["q_meas"],
+        dq_meas=raw["dq_meas"],
+        tau_meas=raw["tau_meas"],
+        wrench=raw["wrench"],
+        q_cmd=raw["q_cmd"],
+        internal_force_target=raw["internal_force_target"],
+        internal_force=raw["internal_force"],
+        tau_l_hat=raw["tau_l_hat"],
+        tau_l_true=raw["tau_l_true"],
+        status=raw["status"].astype(int),
+        qp_failures=raw["qp_failures"].astype(int),
+        step_time=raw["step_time"],
+        box_pos=site_pos[:, 0],
+        box_rel=site_pos[:, 0] - 0.5 * (site_pos[:, 1] + site_pos[:, 2]),
+        grip_force=raw["grip_force"],
+        grip_contacts=raw["grip_contacts"].astype(int),
+        load_pos=raw["load_pos"],
         box_push=dist.active(t, "box"),
         arm_push=dist.active(t, "arm"),
         saturated=np.any((f <= frc_lo + 1e-9) | (f >= frc_hi - 1e-9), axis=1),
         plate_gap=np.linalg.norm(site_pos[:, 1] - site_pos[:, 2], axis=1),
-        q_servo=q_servo,
+        q_servo=raw["q_servo"],
     )
-    return log
