@@ -93,3 +93,16 @@ def test_missing_library_falls_back_to_the_python_loop(monkeypatch, tmp_path, ca
         ctl.close()
     hold = controllers.make("hold", sc)
     assert "not the C controller" in plant_loop.unavailable(hold)
+
+
+def test_progress_is_reported_at_the_same_ticks():
+    sc = scenarios.get("push-box")
+    seen = {}
+    for loop in ("python", "c"):
+        ctl = controllers.make("c", sc)
+        try:
+            seen[loop] = []
+            runner.run(sc, ctl, 0.45, progress=seen[loop].append, loop=loop)
+        finally:
+            ctl.close()
+    assert seen["c"] == seen["python"] and seen["c"][-1] == 1.0 and len(seen["c"]) > 100
