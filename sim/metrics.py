@@ -91,11 +91,12 @@ def _disp_mm(box_pos: np.ndarray, pushing: np.ndarray, other: np.ndarray) -> flo
 
 def loss(log: Log, release: float, held_from: float) -> tuple[float | None, float | None]:
     """(dropped_at, lost_at) [s] after the box's release at `release` [s]; (None, None) if it
-    stayed in the grasp. Dropped when a plate has no pad in contact for CONTACT_LOST s (lost:
-    when that began), when the box centre is DROP_DISTANCE from where it sat between the plates
-    at the release (lost then: it slid out while still touching), or when no pad of
-    either plate touches it and its slip since `held_from` exceeds LOST_SLIP (lost: when the
-    total loss began; dropped: when both have happened). The earliest of these counts."""
+    stayed in the grasp. Dropped when a plate has no pad in contact for CONTACT_LOST s, when the
+    box centre is DROP_DISTANCE from where it sat between the plates at the release, or when no
+    pad of either plate touches it and its slip since `held_from` exceeds LOST_SLIP (dropped: when
+    both have happened); the earliest of these counts. Lost: the tick after the plates last both
+    touched it, if they never do again by the end of the run; else the onset of that event
+    (when the contact loss began, or when the box was DROP_DISTANCE out)."""
     t = log.t
     after = t >= release
     if not after.any():
@@ -117,6 +118,12 @@ def loss(log: Log, release: float, held_from: float) -> tuple[float | None, floa
     if not events:
         return None, None
     drop, lost = min(events)
+    # A box that went for good left the grasp when the plates last held it between them (before
+    # that it may chatter on them for a while, sliding); one caught again, at the event's onset.
+    both = np.flatnonzero((log.grip_contacts.min(axis=1) > 0) & after)
+    last = both[-1] if both.size else int(np.argmax(after)) - 1
+    if last < t.size - 1:
+        lost = last + 1
     return float(t[drop]), float(t[lost])
 
 

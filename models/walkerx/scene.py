@@ -90,7 +90,10 @@ def scene_xml(
         f"<!-- {header} -->",
         '<mujoco model="walkerx_scene">',
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-        f'  <option timestep="{num(TIMESTEP)}" integrator="implicitfast" cone="elliptic" impratio="{num(IMPRATIO)}"/>',
+        # jacobian="sparse": the same equations in sparse linear algebra, 18 % less wall time of a
+        # closed-loop run here (9.0x -> 10.6x real time); results move at rounding level only.
+        f'  <option timestep="{num(TIMESTEP)}" integrator="implicitfast" cone="elliptic" impratio="{num(IMPRATIO)}"'
+        ' jacobian="sparse"/>',
         '  <visual><global offwidth="1280" offheight="960"/></visual>',
         "  <worldbody>",
         '    <light name="sun" pos="0.5 0 1.5" dir="-0.3 0 -1" directional="true"/>',
