@@ -324,7 +324,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   } else {
     const int st = solve(s, out, QP_FRICTION, s->fP, s->fq, s->fA, s->fl, s->fu, s->w_opt);
     out->qp_status[QP_FRICTION] = st;
-    ok = st == CTL_QP_STATUS_SOLVED ? 1.0 : 0.0;
+    ok = st == CTL_QP_STATUS_SOLVED ? 1.0 : (st == CTL_QP_STATUS_INFEASIBLE ? 2.0 : 0.0); /* as the task stage reads it */
     if (st == CTL_QP_STATUS_INFEASIBLE) status = worse(status, CTL_FRICTION_QP_INFEASIBLE);
     else if (st != CTL_QP_STATUS_SOLVED) status = worse(status, CTL_FRICTION_QP_FAILED);
   }

@@ -92,15 +92,15 @@ def test_bad_sensor_value_holds_and_says_which(ref, controller_functions, grasp_
     assert np.array_equal(x2, x)  # nothing integrates on a bad tick
 
 
-def test_infeasible_load_keeps_the_last_target(ref, controller_functions, grasp_q, squeeze_wrench):
+def test_infeasible_load_squeezes_with_normal_force_max(ref, controller_functions, grasp_q, squeeze_wrench):
     f = controller_functions
     x = ref.initial_state()
     y, x, info = ref.step(_u(f, grasp_q, wrench=squeeze_wrench(20.0, 1.0)), x)
-    last = f.y.unpack(y)["internal_force_target"][0]
+    assert f.y.unpack(y)["internal_force_target"][0] < f.spec.normal_force_max
     y, x, info = ref.step(_u(f, grasp_q, wrench=squeeze_wrench(20.0, 5.0)), x)  # 5 kg: beyond 2 mu f_max
     assert info["qp_status"]["friction"] == QP["INFEASIBLE"]
-    assert info["status"] == STATUS["FRICTION_QP_INFEASIBLE"]
-    assert f.y.unpack(y)["internal_force_target"][0] == last
+    assert info["status"] == STATUS["FRICTION_QP_INFEASIBLE"]  # a warning: the tick ran
+    assert f.y.unpack(y)["internal_force_target"][0] == f.spec.normal_force_max  # the most the plates give
 
 
 def test_constant_mode_targets_12_newton(walkerx, grasp_q, squeeze_wrench):

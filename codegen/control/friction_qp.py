@@ -15,7 +15,8 @@ the object, so a push on the object has f_x <= 0). In OSQP form
       +-m_y + delta_z / 2 f_x <= 0                        (9f) centre of pressure inside the plate
       +-m_z + delta_y / 2 f_x <= 0                        (9g)
 The answer W*_r,dx = e^T w*. An infeasible QP (more load than the safe cones can hold within
-f_max) is reported by the solver's status, never as a number.
+f_max) is reported by the solver's status, never as a number; the task stage then squeezes with
+f_max, the most friction the plates can give (status FRICTION_QP_INFEASIBLE, a warning).
 """
 
 from __future__ import annotations

@@ -141,7 +141,7 @@ class ReferenceController:
             w, qs, text = self.qp["friction"].solve(*fqp)
             info["qp"]["friction"] = {"data": fqp, "x": w, "text": text}
             info["qp_status"]["friction"] = qs
-            ok = 1.0 if qs == QP["SOLVED"] else 0.0
+            ok = 1.0 if qs == QP["SOLVED"] else (2.0 if qs == QP["INFEASIBLE"] else 0.0)
             if qs == QP["INFEASIBLE"]:
                 status = max(status, STATUS["FRICTION_QP_INFEASIBLE"])
             elif qs != QP["SOLVED"]:

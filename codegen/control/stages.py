@@ -4,7 +4,8 @@
     sense(u, x, p)          -> c1, friction QP data (9)       kinematics, F/T -> W_c, G, E-bar, Q,
                                                               observer (13), errors, bounds
     [solve QP (9)]          -> w*, ok
-    task(u, p, c1, w, ok)   -> c2, level-1 data (15)          W*_r,dx, PID (10), admittances (8),
+    task(u, p, c1, w, ok)   -> c2, level-1 data (15)          W*_r,dx (ok: 1 solved, 2 infeasible,
+                                                              0 failed), PID (10), admittances (8),
                                                               (11), (14)
     [solve QP (15)]         -> dq1
     nullspace(c2, dq1)      -> level-2 data (16), on the null space of J_c
@@ -215,9 +216,10 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     iu, ip, k1 = U.unpack(u), P.unpack(p), C1.unpack(c1s)
     xs = X.unpack(k1["x"])
     optimized = ca.fmax(ca.dot(k1["e"], w), ip["internal_force_min"])
-    target = ca.if_else(
-        ip["constant_mode"] > 0.5, ip["constant_internal_force"], ca.if_else(ok > 0.5, optimized, xs["target"])
-    )
+    # ok: 1 QP (9) solved; 2 infeasible (more load than the safe cones hold below normal_force_max):
+    # the best the plates can do is their most, normal_force_max; 0 failed otherwise: keep the last
+    from_qp = ca.if_else(ok > 1.5, ip["normal_force_max"], ca.if_else(ok > 0.5, optimized, xs["target"]))
+    target = ca.if_else(ip["constant_mode"] > 0.5, ip["constant_internal_force"], from_qp)
     target = ca.fmin(target, ip["normal_force_max"])
     # each plate's own normal force (contact x is the normal out of the object: pressing is f_x < 0)
     pressing = ca.fmin(-k1["W_c"][0], -k1["W_c"][6])

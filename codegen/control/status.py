@@ -12,7 +12,7 @@ CONTROLLER_STATUS = [
     ("FRICTION_QP_FAILED", "friction QP (9) did not converge: kept the last internal force target"),
     (
         "FRICTION_QP_INFEASIBLE",
-        "friction QP (9) infeasible: more load than the safe cones hold below normal_force_max; kept last target",
+        "friction QP (9) infeasible: more load than the safe cones hold below normal_force_max; squeezing with it",
     ),
     ("LEVEL2_FAILED", "level-2 QP (16) failed: commanded the level-1 solution"),
     ("LEVEL1_FAILED", "level-1 QP (15) failed: holding the last command"),

@@ -136,7 +136,7 @@ const int ctl_qp_level2_A_row[] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13}
 const char* const ctl_status_messages[CTL_STATUS_COUNT] = {
   "ok",
   "friction QP (9) did not converge: kept the last internal force target",
-  "friction QP (9) infeasible: more load than the safe cones hold below normal_force_max; kept last target",
+  "friction QP (9) infeasible: more load than the safe cones hold below normal_force_max; squeezing with it",
   "level-2 QP (16) failed: commanded the level-1 solution",
   "level-1 QP (15) failed: holding the last command",
   "a sensor value is outside its plausible range: holding the last command",
