@@ -228,6 +228,9 @@ def sweep(
         completed = False
     finally:
         bar.close()
+    # the folder is the truth: a Ctrl-C between writing a row and noting it must not lose it
+    keys = {r.key for r in campaign.runs}
+    rows = {row["run_key"]: row for row in store.rows() if row.get("run_key") in keys}
     ordered = _ordered(campaign, rows)
     if ordered:
         store.write_table(ordered)

@@ -112,15 +112,21 @@ def _workers_of(pid: int) -> list[int]:
     return out
 
 
+# Five whole push-box runs (about 1-2 s of wall time each): long enough that a worker is always
+# in the middle of one when the tests act.
 LONG = """
 name = "long"
 controllers = ["c"]
-timeout_s = 12
+timeout_s = 120
 [[group]]
 name = "g"
 scenarios = ["push-box"]
-duration = 3.0
 grid = { mu = [0.2, 0.3, 0.4, 0.5, 0.6] }
+"""
+SLOW = """
+name = "slow"
+controllers = ["c"]
+timeout_s = 5
 [[group]]
 name = "slow"
 scenarios = ["push-box"]
@@ -128,7 +134,7 @@ duration = 600.0
 """
 
 
-def test_killed_worker_and_a_run_over_its_time_limit_become_error_rows(tmp_path):
+def test_a_killed_worker_becomes_an_error_row_and_the_rest_run_on(tmp_path):
     out = tmp_path / "out"
     proc = _start([str(_campaign(tmp_path, LONG, "long")), "--workers", "2", "--out", str(out)])
     _wait_rows(out, 1, proc)
@@ -138,17 +144,25 @@ def test_killed_worker_and_a_run_over_its_time_limit_become_error_rows(tmp_path)
     text, _ = proc.communicate(timeout=600)
     assert proc.returncode == 0, text
     rows = {r["run_id"]: r for r in pq.read_table(out / "results.parquet").to_pylist()}
-    assert len(rows) == 6  # every run has its row
+    assert len(rows) == 5  # every run has its row
     died = [r for r in rows.values() if r["error"] and "worker died" in r["error"]]
     assert len(died) == 1 and died[0]["pass"] is False
-    assert "timed out" in rows["slow-0000"]["error"] and rows["slow-0000"]["wall_s"] >= 12
     ok = [r for r in rows.values() if r["error"] is None]
     assert len(ok) == 4 and all(r["box_slip_mm"] is not None for r in ok)
 
 
+def test_a_run_over_its_time_limit_becomes_an_error_row(tmp_path):
+    out = tmp_path / "out"
+    proc = _start([str(_campaign(tmp_path, SLOW, "slow")), "--workers", "1", "--out", str(out)])
+    text, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 0, text
+    (row,) = pq.read_table(out / "results.parquet").to_pylist()
+    assert "timed out" in row["error"] and row["wall_s"] >= 5 and row["pass"] is False
+
+
 def test_interrupted_driver_keeps_finished_rows_and_resume_runs_the_rest(tmp_path):
     out = tmp_path / "out"
-    path = _campaign(tmp_path, LONG.split('[[group]]\nname = "slow"')[0], "long")
+    path = _campaign(tmp_path, LONG, "long")
     proc = _start([str(path), "--workers", "1", "--out", str(out)])
     _wait_rows(out, 1, proc)
     workers = _workers_of(proc.pid)
