@@ -19,7 +19,7 @@ def _step(squeeze, target, gap, x):
     return {k: float(v) for k, v in out.items()}
 
 
-X0 = {"armed": 0.0, "gap0": 0.0, "collapsed": 0.0, "lost": 0.0}
+X0 = {"armed": 0.0, "gap0": 0.0, "level": 13.0, "collapsed": 0.0, "lost": 0.0}
 
 
 def test_no_loss_before_the_squeeze_has_built_up():
@@ -57,7 +57,7 @@ def test_the_controller_reports_the_loss_holds_and_keeps_the_plates_apart():
     from sim import experiment
     from sim.variant import Variant
 
-    r = experiment.run("optimized", "c", Variant(mu=0.10), 2.5)
+    r = experiment.run("optimized", "c", Variant(mu=0.10))
     m, log = r.metrics, r.log
     from codegen.control.status import STATUS
 
@@ -67,3 +67,10 @@ def test_the_controller_reports_the_loss_holds_and_keeps_the_plates_apart():
     assert np.all(log.internal_force_target[k:] == 0.0)  # no squeeze asked for
     assert m["plate_gap_min_mm"] >= 270.0  # the box is 280 mm wide: the plates never close on each other
     assert np.abs(log.q_cmd[k + 50 :] - log.q_cmd[k + 50]).max() < 0.02  # the arms hold
+
+
+def test_a_target_jumping_above_a_rising_squeeze_is_not_a_loss():
+    x = _step(13.0, 13.0, 0.28, dict(X0))
+    for k in range(50):  # the target jumps to 80 N (QP (9) infeasible); the squeeze follows it up
+        x = _step(13.0 + k, 80.0, 0.28, x)
+    assert x["lost"] == 0.0

@@ -65,7 +65,11 @@ def test_ticks_are_within_limits_and_keep_priority(ref, controller_functions, gr
         assert np.allclose(ys["q_cmd"], q_ref_before + f.spec.dt * ys["dq_cmd"], atol=1e-12)
         assert np.allclose(xs["q_ref"], ys["q_cmd"])
         x = x_new
-    # The squeeze target is the friction QP's answer: 0.4 kg at mu = 0.15.
+    # The squeeze target settles on the friction QP's answer, 0.4 kg at mu = 0.15, once its shaping
+    # (low-pass, lead, the held peak let down) has passed.
+    for _ in range(1500):
+        y, x, info = ref.step(_u(f, q, wrench=squeeze_wrench(5.0 + 19, 0.4)), x)
+    ys = f.y.unpack(y)
     assert ys["internal_force_target"][0] == pytest.approx(0.4 * 9.81 / (2 * 0.15), rel=1e-3)
     assert ys["internal_force"][0] == pytest.approx(24.0, rel=1e-4)  # contact normal ~ base y (q rounded)
 
@@ -97,10 +101,13 @@ def test_infeasible_load_squeezes_with_normal_force_max(ref, controller_function
     x = ref.initial_state()
     y, x, info = ref.step(_u(f, grasp_q, wrench=squeeze_wrench(20.0, 1.0)), x)
     assert f.y.unpack(y)["internal_force_target"][0] < f.spec.normal_force_max
+    before = f.x.unpack(x)["target_f"][0]
     y, x, info = ref.step(_u(f, grasp_q, wrench=squeeze_wrench(20.0, 5.0)), x)  # 5 kg: beyond 2 mu f_max
     assert info["qp_status"]["friction"] == QP["INFEASIBLE"]
     assert info["status"] == STATUS["FRICTION_QP_INFEASIBLE"]  # a warning: the tick ran
-    assert f.y.unpack(y)["internal_force_target"][0] == f.spec.normal_force_max  # the most the plates give
+    # the shaped target heads for normal_force_max, the most the plates give (its low-pass: one step)
+    a = f.spec.dt / f.spec.squeeze_filter_s
+    assert f.x.unpack(x)["target_f"][0] == pytest.approx(before + a * (f.spec.normal_force_max - before))
 
 
 def test_constant_mode_targets_12_newton(walkerx, grasp_q, squeeze_wrench):

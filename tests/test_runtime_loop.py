@@ -116,7 +116,8 @@ def test_deadline_mode_against_a_free_running_robot(tmp_path):
     assert s.runtime_rc == 0, s.runtime_stderr
     st = s.stats
     assert st["safety"]["reason"] == "duration"  # 1 s in run; states skipped when late
-    assert 0 < st["control_ticks"] <= 1000
+    # the first good state steps the controller in STARTUP, then 1 s of RUN periods (fewer if late)
+    assert 0 < st["control_ticks"] <= 1001
     assert st["rx"]["malformed"] == st["rx"]["lost"] == 0
     c = s.commands
     check_limits(c["q_cmd"], c["dq_cmd"], Q_MIN, Q_MAX, V_MAX, what="free-running")

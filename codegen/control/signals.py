@@ -36,8 +36,13 @@ def state_layout(n: int) -> Layout:
             Block("R_r_d", (3, 3), "1", "desired relative orientation (11)"),
             Block("q_d", (n, 1), "rad", "joint admittance equilibrium (14)"),
             Block("target", (1, 1), "N", "last W*_r,dx"),
+            Block("target_f", (1, 1), "N", "the QP's squeeze target, low-passed"),
+            Block("rate_f", (1, 1), "N/s", "its rate, low-passed"),
+            Block("target_peak", (1, 1), "N", "the shaped squeeze target held at its peak"),
+            Block("peak_age", (1, 1), "s", "time since the shaped target last rose to its peak"),
             Block("armed", (1, 1), "1", "1 once the squeeze reached grasp_arm_fraction of its target"),
             Block("gap0", (1, 1), "m", "distance of the contact points when loss detection armed"),
+            Block("level", (1, 1), "N", "the lesser plate normal force, low-passed (grasp loss)"),
             Block("collapsed", (1, 1), "s", "how long the squeeze has been below loss_force_fraction of its target"),
             Block("lost", (1, 1), "1", "1 once the object is lost (latched)"),
         ],
@@ -71,7 +76,8 @@ TUNABLE_JOINT = ("K_obs", "Lambda_j", "B_j", "K_j", "viscous_friction", "coulomb
 TUNABLE_SCALARS = (
     "k_p", "k_i", "k_d", "pid_integral_limit", "rho", "mu", "lam", "delta_y", "delta_z",
     "normal_force_max", "internal_force_min", "regularisation", "constant_internal_force",
-    "max_command_lead", "coulomb_velocity", "grasp_arm_fraction", "loss_force_fraction", "loss_dwell",
+    "max_command_lead", "coulomb_velocity", "squeeze_filter_s", "squeeze_lead_s", "squeeze_hold_s",
+    "squeeze_fall_rate", "grasp_arm_fraction", "loss_force_fraction", "loss_dwell",
     "loss_gap_margin",
 )  # fmt: skip
 

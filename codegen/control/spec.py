@@ -84,6 +84,15 @@ class ControllerSpec:
     )
     internal_force_min: float = _f(10.0, "N", 0, 10000, "least squeeze ever targeted, to keep contact")
     regularisation: float = _f(1e-4, "1", 0, 1, "weight of |W_c|^2 in the friction QP objective (9a)", lo_open=True)
+    # Squeeze shaping in 'optimized' mode: the QP's target, low-passed over squeeze_filter_s, is
+    # led by squeeze_lead_s times its rise (the force loop lags a rising load), and once it falls
+    # the highest value is held for squeeze_hold_s, then let down at squeeze_fall_rate.
+    squeeze_filter_s: float = _f(0.02, "s", 0, 1, "time constant of the squeeze target's low-pass", lo_open=True)
+    squeeze_lead_s: float = _f(0.05, "s", 0, 1, "lead on a rising squeeze target (its rate times this)")
+    squeeze_hold_s: float = _f(0.5, "s", 0, 10, "how long a falling squeeze target keeps its peak")
+    squeeze_fall_rate: float = _f(
+        20.0, "N/s", 0, 10000, "how fast the squeeze target may fall after the hold", lo_open=True
+    )
     # Grasp loss: armed once the squeeze reached grasp_arm_fraction of its target; then lost when
     # it stays below loss_force_fraction of the target for loss_dwell, or the plates close
     # loss_gap_margin nearer than they were when it armed. On a loss the squeeze goes to zero

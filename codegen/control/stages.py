@@ -36,6 +36,7 @@ from codegen.control.object_admittance import object_admittance, pose_error
 from codegen.control.observer import friction_torque, momentum_observer
 from codegen.control.signals import input_layout, output_layout, param_layout, state_layout
 from codegen.control.spec import ControllerSpec
+from codegen.control.squeeze_shaping import squeeze_shaping
 from codegen.robot.functions import RobotFunctions
 
 QP_NAMES = ("friction", "level1", "level2")
@@ -169,8 +170,13 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         "R_r_d": keep(R_r, ix["R_r_d"]),
         "q_d": keep(q, ix["q_d"]),
         "target": keep(ip["internal_force_min"], ix["target"]),
+        "target_f": keep(ip["internal_force_min"], ix["target_f"]),
+        "rate_f": keep(0.0, ix["rate_f"]),
+        "target_peak": keep(ip["internal_force_min"], ix["target_peak"]),
+        "peak_age": keep(0.0, ix["peak_age"]),
         "armed": keep(0.0, ix["armed"]),
         "gap0": keep(0.0, ix["gap0"]),
+        "level": keep(0.0, ix["level"]),
         "collapsed": keep(0.0, ix["collapsed"]),
         "lost": keep(0.0, ix["lost"]),
     }
@@ -218,8 +224,9 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     optimized = ca.fmax(ca.dot(k1["e"], w), ip["internal_force_min"])
     # ok: 1 QP (9) solved; 2 infeasible (more load than the safe cones hold below normal_force_max):
     # the best the plates can do is their most, normal_force_max; 0 failed otherwise: keep the last
-    from_qp = ca.if_else(ok > 1.5, ip["normal_force_max"], ca.if_else(ok > 0.5, optimized, xs["target"]))
-    target = ca.if_else(ip["constant_mode"] > 0.5, ip["constant_internal_force"], from_qp)
+    from_qp = ca.if_else(ok > 1.5, ip["normal_force_max"], ca.if_else(ok > 0.5, optimized, xs["target_f"]))
+    shaped = squeeze_shaping(ca.fmin(from_qp, ip["normal_force_max"]), xs, ip, dt)
+    target = ca.if_else(ip["constant_mode"] > 0.5, ip["constant_internal_force"], shaped["target"])
     target = ca.fmin(target, ip["normal_force_max"])
     # each plate's own normal force (contact x is the normal out of the object: pressing is f_x < 0)
     pressing = ca.fmin(-k1["W_c"][0], -k1["W_c"][6])
@@ -240,7 +247,8 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     v_j = joint_admittance(k1["tau_l"], xs["v_j"], iu["q"], xs["q_d"], ip["Lambda_j"], ip["B_j"], ip["K_j"], dt)
     x2 = dict(xs)
     x2.update({"pid_int": pid_int, "v_j": v_j, "target": target})
-    x2.update({k: grasp[k] for k in ("armed", "gap0", "collapsed", "lost")})
+    x2.update({k: grasp[k] for k in ("armed", "gap0", "level", "collapsed", "lost")})
+    x2.update({k: shaped[k] for k in ("target_f", "rate_f", "target_peak", "peak_age")})
     c2 = C2.pack(
         {
             "x": X.pack(x2),

@@ -21,6 +21,13 @@ the simulation tests):
 - Joint admittance (14): Lambda 0.3 kg m^2, B 4 N m s/rad, K 10 N m/rad: natural frequency
   5.8 rad/s, damping ratio 0.37 on the null space, dt B/Lambda = 0.013 (far from 2).
 - rho = 1e-4: removes the singular directions' blow-up without biasing the task (1e-4 of J^T J).
+- Squeeze shaping (codegen/control/squeeze_shaping.py), the spec's defaults: the QP's target
+  low-passed over 20 ms, led by 0.05 s times its rise, its peak held 0.5 s then let down at
+  20 N/s. Measured (generated C, MuJoCo, controller mu 0.15): true mu 0.155 now holds through the
+  1.4 kg of optimized (slip 0.44 mm; it dropped at 4.4 s), 10 N box pushes hold (push-box x2:
+  1.1 mm); a lead of 0.08 s held 0.155 at 0.06 mm but raised tau_l_hat during box pushes to 11 %
+  of push-arm's peak (0.05 s: 9.4 %); the mean squeeze of optimized's load phases stays within
+  2 % of m g / (2 mu), within 9 % with typical sensor noise.
 - Grasp loss (codegen/control/grasp_loss.py), the spec's defaults: armed at 80 % of the target,
   lost after 10 ms with a plate below 30 % of it or the plates 5 mm nearer than at the grasp.
   Measured (generated C, MuJoCo): with the box gone the plates' servo lead (their deflection

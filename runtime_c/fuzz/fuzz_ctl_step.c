@@ -97,7 +97,8 @@ static const SpecRange spec_ranges[] = {
     {"mu", 0, 2, 1}, {"lam", 0, 1, 0}, {"delta_y", 0, 1, 1}, {"delta_z", 0, 1, 1},
     {"normal_force_max", 0, 10000, 1}, {"internal_force_min", 0, 10000, 0}, {"regularisation", 0, 1, 1},
     {"constant_internal_force", 0, 10000, 0}, {"max_command_lead", 0, 1, 1}, {"coulomb_velocity", 0, 1, 1},
-    {"grasp_arm_fraction", 0, 1, 1}, {"loss_force_fraction", 0, 1, 0}, {"loss_dwell", 0, 1, 0},
+    {"squeeze_filter_s", 0, 1, 1}, {"squeeze_lead_s", 0, 1, 0}, {"squeeze_hold_s", 0, 10, 0},
+    {"squeeze_fall_rate", 0, 10000, 1}, {"grasp_arm_fraction", 0, 1, 1}, {"loss_force_fraction", 0, 1, 0}, {"loss_dwell", 0, 1, 0},
     {"loss_gap_margin", 0, 0.5, 1}, {"constant_mode", 0, 1, 0},
 };
 static double p_lo[CTL_NP], p_hi[CTL_NP];

@@ -1,0 +1,29 @@
+"""Shaping of the squeeze target W*_r,dx from QP (9): safe through transients, economical at rest.
+
+    target_f     the QP's target low-passed over squeeze_filter_s (sensor noise off the target)
+    rate_f       its rate, low-passed over the same time
+    want         target_f + squeeze_lead_s * max(0, rate_f): the force loop (10), (11) lags a
+                 rising load by about its 30 ms time constant, so the squeeze is led
+    target_peak  rises with `want` at once; once `want` falls it is held for squeeze_hold_s (the
+                 end of a load's rise, a push ramping off: the box is still settling), then let
+                 down at squeeze_fall_rate. It is the shaped target.
+At rest `want` equals the QP's target, so the steady squeeze stays m g / (2 mu).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+
+def squeeze_shaping(raw, x: dict, p: dict, dt: float) -> dict:
+    """The next target_f, rate_f, target_peak, peak_age [s] and the shaped target [N] from the
+    QP's target `raw` [N], the state x and the parameters p (casadi dicts)."""
+    a = dt / ca.fmax(p["squeeze_filter_s"], dt)
+    target_f = x["target_f"] + a * (raw - x["target_f"])
+    rate_f = x["rate_f"] + a * ((target_f - x["target_f"]) / dt - x["rate_f"])
+    want = target_f + p["squeeze_lead_s"] * ca.fmax(0.0, rate_f)
+    rising = want >= x["target_peak"]
+    age = ca.if_else(rising, 0.0, x["peak_age"] + dt)
+    let_down = ca.fmax(want, x["target_peak"] - p["squeeze_fall_rate"] * dt)
+    peak = ca.if_else(rising, want, ca.if_else(age > p["squeeze_hold_s"], let_down, x["target_peak"]))
+    return {"target_f": target_f, "rate_f": rate_f, "target_peak": peak, "peak_age": age, "target": peak}
