@@ -66,9 +66,15 @@ def run_local(runs: list[Run], campaign: Campaign, n: int, on_row: Callable[[dic
     pool = [_Worker(ctx) for _ in range(min(n, len(runs)))]
     try:
         while pending or any(w.run for w in pool):
-            for w in pool:
+            for k, w in enumerate(pool):
                 if w.run is None and pending:
-                    w.give(pending.pop(), campaign.name)
+                    run = pending.pop()
+                    try:
+                        w.give(run, campaign.name)
+                    except OSError:  # it died idle (killed between two runs): a new one takes the run
+                        w.stop(kill=True)
+                        pool[k] = w = _Worker(ctx)
+                        w.give(run, campaign.name)
             busy = [w for w in pool if w.run is not None]
             wait([w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout=POLL_S)
             for k, w in enumerate(pool):

@@ -134,12 +134,33 @@ duration = 600.0
 """
 
 
+# Two long runs first (each worker takes one and is busy with it for seconds), then three more.
+KILL = """
+name = "kill"
+controllers = ["c"]
+timeout_s = 120
+[[group]]
+name = "long"
+scenarios = ["push-box"]
+duration = 60.0
+grid = { mu = [0.2, 0.3] }
+[[group]]
+name = "g"
+scenarios = ["push-box"]
+grid = { mu = [0.4, 0.5, 0.6] }
+"""
+
+
 def test_a_killed_worker_becomes_an_error_row_and_the_rest_run_on(tmp_path):
     out = tmp_path / "out"
-    proc = _start([str(_campaign(tmp_path, LONG, "long")), "--workers", "2", "--out", str(out)])
-    _wait_rows(out, 1, proc)
+    proc = _start([str(_campaign(tmp_path, KILL, "kill")), "--workers", "2", "--out", str(out)])
+    t0 = time.monotonic()
+    while len(_workers_of(proc.pid)) < 2:
+        assert proc.poll() is None and time.monotonic() - t0 < 120
+        time.sleep(0.1)
+    time.sleep(2.0)  # both are in their long run now
     victims = _workers_of(proc.pid)
-    assert len(victims) == 2
+    assert len(victims) == 2 and not list((out / "runs").glob("*.json"))
     os.kill(victims[0], signal.SIGKILL)
     text, _ = proc.communicate(timeout=600)
     assert proc.returncode == 0, text
