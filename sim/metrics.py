@@ -127,11 +127,6 @@ def loss(log: Log, release: float, held_from: float) -> tuple[float | None, floa
     return float(t[drop]), float(t[lost])
 
 
-def dropped_at(log: Log, release: float) -> float | None:
-    """Time [s] the box left the plates after its release (see `loss`); None: it never did."""
-    return loss(log, release, release)[0]
-
-
 def _disturbance_masks(log: Log, scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     """(box_settling, load_step) bool masks: a box push acts or ended less than SETTLE ago; a
     load is being set down or placed less than SETTLE ago."""

@@ -143,6 +143,11 @@ class Store:
             return []
         return [json.loads(p.read_text()) for p in sorted(self.runs.glob("*.json"))]
 
+    def rows_of(self, campaign: Campaign) -> dict[str, dict]:
+        """The rows of the campaign's runs (by run key); rows of other runs are ignored."""
+        keys = {r.key for r in campaign.runs}
+        return {row["run_key"]: row for row in self.rows() if row.get("run_key") in keys}
+
     def start(self, campaign: Campaign, resume: bool) -> dict[str, dict]:
         """Prepare the folder; -> the finished rows (by run key) a resume keeps."""
         old = self.rows()
@@ -151,11 +156,9 @@ class Store:
                 f"{self.out} already holds {len(old)} rows: add --resume to run only the missing runs,"
                 " or give another --out"
             )
-        keys = {r.key for r in campaign.runs}
-        kept = {row["run_key"]: row for row in old if row.get("run_key") in keys}
         self.runs.mkdir(parents=True, exist_ok=True)
         _write_atomic(self.out / "campaign.json", json.dumps(campaign.as_run(), indent=1, default=_json_default))
-        return kept
+        return self.rows_of(campaign)
 
     def add(self, row: dict) -> None:
         _write_atomic(self.runs / f"{row['run_id']}.json", json.dumps(row, default=_json_default, allow_nan=True))
@@ -229,8 +232,7 @@ def sweep(
     finally:
         bar.close()
     # the folder is the truth: a Ctrl-C between writing a row and noting it must not lose it
-    keys = {r.key for r in campaign.runs}
-    rows = {row["run_key"]: row for row in store.rows() if row.get("run_key") in keys}
+    rows = store.rows_of(campaign)
     ordered = _ordered(campaign, rows)
     if ordered:
         store.write_table(ordered)

@@ -16,7 +16,7 @@ import casadi as ca
 
 
 def squeeze_shaping(raw, x: dict, p: dict, dt: float) -> dict:
-    """The next target_f, rate_f, target_peak, peak_age [s] and the shaped target [N] from the
+    """The next target_f, rate_f, target_peak (the shaped target) [N] and peak_age [s] from the
     QP's target `raw` [N], the state x and the parameters p (casadi dicts)."""
     a = dt / ca.fmax(p["squeeze_filter_s"], dt)
     target_f = x["target_f"] + a * (raw - x["target_f"])
@@ -26,4 +26,4 @@ def squeeze_shaping(raw, x: dict, p: dict, dt: float) -> dict:
     age = ca.if_else(rising, 0.0, x["peak_age"] + dt)
     let_down = ca.fmax(want, x["target_peak"] - p["squeeze_fall_rate"] * dt)
     peak = ca.if_else(rising, want, ca.if_else(age > p["squeeze_hold_s"], let_down, x["target_peak"]))
-    return {"target_f": target_f, "rate_f": rate_f, "target_peak": peak, "peak_age": age, "target": peak}
+    return {"target_f": target_f, "rate_f": rate_f, "target_peak": peak, "peak_age": age}

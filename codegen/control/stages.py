@@ -226,7 +226,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     # the best the plates can do is their most, normal_force_max; 0 failed otherwise: keep the last
     from_qp = ca.if_else(ok > 1.5, ip["normal_force_max"], ca.if_else(ok > 0.5, optimized, xs["target_f"]))
     shaped = squeeze_shaping(ca.fmin(from_qp, ip["normal_force_max"]), xs, ip, dt)
-    target = ca.if_else(ip["constant_mode"] > 0.5, ip["constant_internal_force"], shaped["target"])
+    target = ca.if_else(ip["constant_mode"] > 0.5, ip["constant_internal_force"], shaped["target_peak"])
     target = ca.fmin(target, ip["normal_force_max"])
     # each plate's own normal force (contact x is the normal out of the object: pressing is f_x < 0)
     pressing = ca.fmin(-k1["W_c"][0], -k1["W_c"][6])
