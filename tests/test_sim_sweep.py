@@ -21,7 +21,13 @@ from sim.variant import Variant
 
 ROOT = Path(__file__).resolve().parent.parent
 LIB = ROOT / "build" / "runtime" / "libctl.so"
-pytestmark = pytest.mark.skipif(not LIB.exists(), reason="needs build/runtime/libctl.so (make lib)")
+
+
+@pytest.fixture(autouse=True)
+def _built_controller():
+    # fail, not skip: `make test` builds the library first, so a missing one is a build defect
+    assert LIB.exists(), f"{LIB} missing: run make lib"
+
 
 # Four short runs of the generated C: one holds, one drops (true mu below the controller's).
 SMOKE = """
@@ -208,7 +214,8 @@ def _alive(pid: int) -> bool:
 
 
 def test_ray_gives_the_same_rows_as_the_worker_processes(tmp_path):
-    pytest.importorskip("ray", reason="Ray is the optional extra [ray]; setup installs it")
+    import ray  # noqa: F401  (the extra [ray]: make setup installs it, so a missing Ray fails here)
+
     c = campaign.load(str(_campaign(tmp_path)))
     local, _ = sweep.sweep(c, tmp_path / "local", workers=2, progress=False)
     ray_rows, completed = sweep.sweep(c, tmp_path / "ray", workers=2, ray_address="", progress=False)
