@@ -20,6 +20,7 @@ CONTACT_LOST = 0.02  # [s] no contact on either pad this long: released
 LOST_SLIP = 0.020  # [m] a total contact loss with this much slip is a drop, even if the plates catch it
 STARTUP = 0.2  # [s] the observer's start-up transient: tau_l_hat's error is reported apart before this
 SETTLE = 1.0  # [s] after a box push or a load step the box is still settling: not arm-caused motion
+RETURN = 1.0  # [s] after a box push the box is back where it was (box_return_mm)
 LOAD_SETTLE = 0.5  # [s] the start of a load phase (its load's hand ramp) is left out of its mean squeeze
 KEYS = (
     "scenario",
@@ -48,6 +49,7 @@ KEYS = (
     "status_messages",
     "step_time_us",
     "box_offset_final_mm",
+    "box_return_mm",
     "contact_lost_ms",
     "plate_gap_min_mm",
     "object_lost_true_t",
@@ -162,6 +164,25 @@ def _box_offset_mm(log: Log, scenario: Scenario) -> float | None:
     return float(np.linalg.norm(offset) * 1e3)
 
 
+def _box_return_mm(log: Log, scenario: Scenario) -> float | None:
+    """The largest |box position RETURN after a box push ends - just before it began| [mm], over
+    the box pushes followed by RETURN of quiet (no push or load placement; the run lasting); None
+    if there is none."""
+    t, sched = log.t, scenario.schedule
+    starts = [p.pulse.start for p in sched.pushes] + [lp.at for lp in sched.loads]
+    worst = None
+    for push in (p for p in sched.pushes if p.kind == "box"):
+        a, b = push.pulse.start, push.pulse.end + RETURN
+        quiet = not any(push.pulse.end < s <= b for s in starts)
+        dt = t[1] - t[0] if t.size > 1 else 1e-3
+        if not quiet or b > t[-1] + 1.5 * dt or a <= t[0]:  # the scenarios end RETURN after their last push
+            continue
+        before, after = np.searchsorted(t, a) - 1, min(np.searchsorted(t, b), t.size - 1)
+        d = float(np.linalg.norm(log.box_pos[after] - log.box_pos[before]) * 1e3)
+        worst = d if worst is None else max(worst, d)
+    return worst
+
+
 def _load_phases(scenario: Scenario, end: float) -> list[tuple[float, float]]:
     """[start, end) of each load phase (the phases named box_*), or the whole hold if none."""
     phases = [(p.start, p.end) for p in scenario.phases if p.name.startswith("box_")]
@@ -241,6 +262,7 @@ def compute(log: Log, scenario: Scenario) -> dict:
             "max": float(step_us.max()),
         },
         "box_offset_final_mm": _box_offset_mm(log, scenario),
+        "box_return_mm": _box_return_mm(log, scenario),
         "contact_lost_ms": float(((log.grip_contacts.min(axis=1) == 0) & after_release).sum() * dt_ms),
         "plate_gap_min_mm": float(log.plate_gap.min() * 1e3) if t.size else None,
         "object_lost_true_t": lost,

@@ -42,8 +42,9 @@ class Log:
     load_pos (n, 2, 3) [m]; box_push, arm_push (n,) bool: a push of that kind is acting;
     saturated (n,) bool: some servo is at its force limit; plate_gap (n,) [m]: distance
     between the two contact sites; q_servo (n, 14) [rad]: the command the servos received this
-    tick (q_cmd of latency_ms ticks before). object_stiffness: the controller's K_a (6,) if it has one
-    (the metrics remove the loads' designed sag with it); latency_ms: the loop's added latency.
+    tick (q_cmd of latency_ms ticks before). object_stiffness: the controller's K_a (6,) if it
+    lets the object sag under loads, no weight feed-forward (the metrics remove that designed sag
+    with it); latency_ms: the loop's added latency.
     """
 
     scenario: str
@@ -101,6 +102,13 @@ class GripForces:
         return np.array(force), np.array(count)
 
 
+def _sag_stiffness(spec) -> tuple | None:
+    """K_a of a controller that lets the object sag under added loads (its weight not fed forward)."""
+    if spec is None or getattr(spec, "weight_feedforward", 0):
+        return None
+    return spec.K_a
+
+
 def run(
     scenario: Scenario,
     controller: Controller,
@@ -140,7 +148,7 @@ def run(
         seed,
         noise != NO_NOISE,
         m.jnt_range[[m.actuator_trnid[a][0] for a in plant.actuators]].copy(),
-        object_stiffness=getattr(getattr(controller, "spec", None), "K_a", None),
+        object_stiffness=_sag_stiffness(getattr(controller, "spec", None)),
         latency_ms=variant.latency_ms,
         load_masses={name: float(m.body_mass[b]) for name, b in zip(LOADS, loads)},
         gravity=float(-m.opt.gravity[2]),

@@ -192,6 +192,10 @@ def _value(name: str, text: str, spec) -> float | tuple | str:
         return tuple(values)
     if len(values) != 1:
         raise VariantError(f"--set {name}: one value expected, got {len(values)}")
+    if next(f for f in dataclasses.fields(spec) if f.name == name).metadata.get("integer"):
+        if not values[0].is_integer():
+            raise VariantError(f"--set {name}={text!r}: an integer is expected")
+        return int(values[0])
     return values[0]
 
 

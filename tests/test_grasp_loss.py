@@ -66,7 +66,9 @@ def test_the_controller_reports_the_loss_holds_and_keeps_the_plates_apart():
     assert np.all(log.status[k:] == STATUS["OBJECT_LOST"])  # latched
     assert np.all(log.internal_force_target[k:] == 0.0)  # no squeeze asked for
     assert m["plate_gap_min_mm"] >= 270.0  # the box is 280 mm wide: the plates never close on each other
-    assert np.abs(log.q_cmd[k + 50 :] - log.q_cmd[k + 50]).max() < 0.02  # the arms hold
+    # the plates hold their gap; the joint admittance (14) stays in force, and with the load gone
+    # it lets the arms back towards their rest posture in the self-motion (about 0.1 rad here)
+    assert np.ptp(log.plate_gap[k + 50 :]) < 0.002
 
 
 def test_a_target_jumping_above_a_rising_squeeze_is_not_a_loss():

@@ -182,6 +182,18 @@ def test_final_offset_removes_the_designed_sag_of_the_loads():
     assert metrics.compute(log, s)["box_offset_final_mm"] == pytest.approx(math.hypot(3.0, 4.0 + sag * 1e3))
 
 
+def test_box_return_is_judged_after_the_pushes_followed_by_a_quiet_second():
+    s = scenarios.get("push-box")  # six pushes 0.3 s apart: only the last is followed by 1 s of quiet
+    log = _log(s, n=int(round(s.duration * 1000)))
+    last = s.schedule.pushes[-1].pulse
+    k = lambda t: int(round(t * 1000))  # noqa: E731
+    log.box_pos[k(s.schedule.pushes[0].pulse.start) :, 0] = 0.004  # earlier pushes leave 4 mm: not judged here
+    log.box_pos[k(last.start) : k(last.end), 1] = 0.010
+    log.box_pos[k(last.end) :, 1] = 0.0015  # 1.5 mm from where it was before the last push
+    assert metrics.compute(log, s)["box_return_mm"] == pytest.approx(1.5)
+    assert metrics.compute(log, scenarios.get("optimized"))["box_return_mm"] is None  # no box push
+
+
 def test_contact_loss_gap_and_squeeze_per_load_phase():
     s = scenarios.get("optimized")
     log = _log(s)

@@ -1,7 +1,8 @@
 """Internal-wrench PID, eq. (10), and internal admittance, eq. (11).
 
 (10)  W*_r,d = W_r,d + S_x (k_p f~ + k_i int f~ dt - k_d xdot_r,x),  f~ = W*_r,dx - W_r,x,
-      with W_r,d = S_x W*_r,dx (no internal tangential force or moment wanted), velocity
+      with W_r,d = E w* (QP (9)'s internal wrench, its squeeze W*_r,dx shaped; internal_wrench_full
+      = 0: S_x W*_r,dx, no internal tangential force or moment wanted), velocity
       feedback instead of the noisy wrench derivative, and the integral clamped so that
       |k_i int f~| <= pid_integral_limit (anti-windup).
 (11)  xdot_r,c = B_r^-1 (-(W_r - W*_r,d) - K_r x~_r).
@@ -16,13 +17,13 @@ from __future__ import annotations
 import casadi as ca
 
 
-def internal_wrench_pid(target, W_r, xdot_r, integral, dt, k_p, k_i, k_d, limit):
-    """Returns (W*_r,d (6), new integral [N s])."""
+def internal_wrench_pid(target, W_r, xdot_r, integral, dt, k_p, k_i, k_d, limit, rest):
+    """Returns (W*_r,d (6), new integral [N s]); `rest` (5) are W_r,d's other components."""
     err = target - W_r[0]
     bound = limit / ca.fmax(k_i, 1e-12)
     new_integral = ca.fmin(ca.fmax(integral + dt * err, -bound), bound)
     correction = k_p * err + k_i * new_integral - k_d * xdot_r[0]
-    W_rd_star = ca.vertcat(target + correction, ca.SX.zeros(5))
+    W_rd_star = ca.vertcat(target + correction, rest)
     return W_rd_star, new_integral
 
 

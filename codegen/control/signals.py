@@ -45,6 +45,15 @@ def state_layout(n: int) -> Layout:
             Block("level", (1, 1), "N", "the lesser plate normal force, low-passed (grasp loss)"),
             Block("collapsed", (1, 1), "s", "how long the squeeze has been below loss_force_fraction of its target"),
             Block("lost", (1, 1), "1", "1 once the object is lost (latched)"),
+            Block("weight_f", (1, 1), "N", "the vertical force on the plates, low-passed"),
+            Block("weight_anchor", (1, 1), "N", "its value when it last left weight_band"),
+            Block("weight_settled", (1, 1), "s", "time it has stayed within weight_band of the anchor"),
+            Block("weight_f0", (1, 1), "N", "the vertical force on the plates when the grasp armed"),
+            Block("weight_f0_set", (1, 1), "1", "1 once weight_f0 is taken"),
+            Block("weight_at_grasp", (1, 1), "1", "1 until the grasp's weight is known"),
+            Block("weight", (1, 1), "N", "the object's estimated weight"),
+            Block("need_f", (2, 1), "N", "what each plate's squeeze lacks for its measured load, low-passed"),
+            Block("W_r_d_rest", (5, 1), "N | N m", "W_r,d's shear and moments from QP (9), low-passed"),
         ],
     )
 
@@ -66,6 +75,7 @@ def output_layout(n: int) -> Layout:
             Block("priority_violation", (1, 1), "m/s | rad/s", "|J_c (dq_cmd - dq_1)|_inf"),
             Block("object_lost", (1, 1), "1", "1: the object is lost (status OBJECT_LOST)"),
             Block("plate_gap", (1, 1), "m", "distance between the two contact points"),
+            Block("object_weight", (1, 1), "N", "the object's estimated weight (fed forward in (8))"),
         ],
     )
 
@@ -78,7 +88,9 @@ TUNABLE_SCALARS = (
     "normal_force_max", "internal_force_min", "regularisation", "constant_internal_force",
     "max_command_lead", "coulomb_velocity", "squeeze_filter_s", "squeeze_lead_s", "squeeze_hold_s",
     "squeeze_fall_rate", "grasp_arm_fraction", "loss_force_fraction", "loss_dwell",
-    "loss_gap_margin",
+    "loss_gap_margin", "weight_feedforward", "weight_filter_s", "weight_band", "weight_min", "weight_grasp_s",
+    "weight_dwell_s", "weight_adopt_s", "internal_wrench_full",
+    "squeeze_for_measured",
 )  # fmt: skip
 
 

@@ -103,6 +103,22 @@ class ControllerSpec:
     loss_gap_margin: float = _f(
         0.005, "m", 0, 0.5, "plates this much nearer than at the grasp: the object is lost", lo_open=True
     )
+    internal_wrench_full: int = _f(
+        1, "1", 0, 1, "1: W_r,d = E w* (QP (9)'s load sharing), 0: S_x W*_r,dx (squeeze only)", integer=True
+    )
+    squeeze_for_measured: int = _f(
+        0, "1", 0, 1, "1: the squeeze also covers each plate's measured shear and torsion (grip_need.py)", integer=True
+    )
+    # Weight feed-forward for (8) (codegen/control/weight_feedforward.py): the vertical force the
+    # plates carry, low-passed, taken at the grasp and adopted after load changes once it has
+    # settled for weight_dwell_s; weight_feedforward = 0 is the paper's (8) (the object sags).
+    weight_feedforward: int = _f(1, "1", 0, 1, "1: the object's weight is fed forward in (8), 0: not", integer=True)
+    weight_filter_s: float = _f(0.05, "s", 0, 1, "time constant of the weight estimate's low-pass", lo_open=True)
+    weight_band: float = _f(0.5, "N", 0, 100, "how steady the vertical force stays while settled", lo_open=True)
+    weight_min: float = _f(1.5, "N", 0, 1000, "the least weight that counts as the object lifted at the grasp")
+    weight_grasp_s: float = _f(0.2, "s", 0, 10, "settled this long after the grasp: the weight is known")
+    weight_dwell_s: float = _f(1.0, "s", 0, 100, "settled this long after a change: a new load, not a push")
+    weight_adopt_s: float = _f(0.3, "s", 0, 100, "time constant of adopting a new load's weight", lo_open=True)
     internal_force_mode: str = "optimized"  # 'optimized' (QP (9)) or 'constant'
     constant_internal_force: float = _f(12.0, "N", 0, 10000, "W*_r,dx in 'constant' mode")
     # Joint limits used by (15), (16) and the command clamp, shrunk by a margin [rad].

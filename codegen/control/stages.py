@@ -28,6 +28,7 @@ from codegen.control import friction_qp, hqp
 from codegen.control.contact_wrench import contact_wrench
 from codegen.control.grasp_loss import grasp_loss
 from codegen.control.grasp_map import grasp_matrices, object_pose
+from codegen.control.grip_need import grip_need
 from codegen.control.input_check import input_bounds, input_check
 from codegen.control.internal_admittance import internal_admittance, internal_wrench_pid
 from codegen.control.joint_admittance import joint_admittance
@@ -37,6 +38,7 @@ from codegen.control.observer import friction_torque, momentum_observer
 from codegen.control.signals import input_layout, output_layout, param_layout, state_layout
 from codegen.control.spec import ControllerSpec
 from codegen.control.squeeze_shaping import squeeze_shaping
+from codegen.control.weight_feedforward import weight_feedforward
 from codegen.robot.functions import RobotFunctions
 
 QP_NAMES = ("friction", "level1", "level2")
@@ -105,7 +107,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             Block("xt_r", (6, 1)),
             Block("xdot_r", (6, 1)),
             Block("Q", (12, 12)),
-            Block("e", (12, 1)),
+            Block("E", (6, 12)),
             Block("tau_ext", (n, 1)),
             Block("tau_l", (n, 1)),
             Block("b_m", (n, 1)),
@@ -179,6 +181,15 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         "level": keep(0.0, ix["level"]),
         "collapsed": keep(0.0, ix["collapsed"]),
         "lost": keep(0.0, ix["lost"]),
+        "weight_f": keep(0.0, ix["weight_f"]),
+        "weight_anchor": keep(0.0, ix["weight_anchor"]),
+        "weight_settled": keep(0.0, ix["weight_settled"]),
+        "weight_f0": keep(0.0, ix["weight_f0"]),
+        "weight_f0_set": keep(0.0, ix["weight_f0_set"]),
+        "weight_at_grasp": keep(1.0, ix["weight_at_grasp"]),
+        "weight": keep(0.0, ix["weight"]),
+        "W_r_d_rest": keep(ca.SX.zeros(5), ix["W_r_d_rest"]),
+        "need_f": keep(ca.SX.zeros(2), ix["need_f"]),
     }
     tau_f = friction_torque(dq, ip["viscous_friction"], ip["coulomb_friction"], ip["coulomb_velocity"])
     r, s_new = momentum_observer(M, Cm, g, tau, tau_f, dq, s0, r0, ip["K_obs"], dt)
@@ -206,7 +217,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "xt_r": xt_r,
             "xdot_r": xdot[6:12],
             "Q": Q,
-            "e": E[0, :].T,
+            "E": E,
             "tau_ext": r,
             "tau_l": tau_l,
             "b_m": b_m,
@@ -221,10 +232,14 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     w, ok = ca.SX.sym("w", 12), ca.SX.sym("ok")
     iu, ip, k1 = U.unpack(u), P.unpack(p), C1.unpack(c1s)
     xs = X.unpack(k1["x"])
-    optimized = ca.fmax(ca.dot(k1["e"], w), ip["internal_force_min"])
+    Ew = k1["E"] @ w  # the internal wrench of QP (9)'s contact wrenches
+    optimized = ca.fmax(Ew[0], ip["internal_force_min"])
     # ok: 1 QP (9) solved; 2 infeasible (more load than the safe cones hold below normal_force_max):
     # the best the plates can do is their most, normal_force_max; 0 failed otherwise: keep the last
     from_qp = ca.if_else(ok > 1.5, ip["normal_force_max"], ca.if_else(ok > 0.5, optimized, xs["target_f"]))
+    need = grip_need(k1["W_c"], k1["W_r"][0], xs, ip, dt)
+    # armed: once the squeeze is established (before that its own rise reads as a lack)
+    from_qp = ca.if_else(ip["squeeze_for_measured"] * xs["armed"] > 0.5, ca.fmax(from_qp, need["need"]), from_qp)
     shaped = squeeze_shaping(ca.fmin(from_qp, ip["normal_force_max"]), xs, ip, dt)
     target = ca.if_else(ip["constant_mode"] > 0.5, ip["constant_internal_force"], shaped["target_peak"])
     target = ca.fmin(target, ip["normal_force_max"])
@@ -233,12 +248,22 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     grasp = grasp_loss(pressing, target, k1["gap"], xs, ip, dt)
     held = 1 - grasp["lost"]  # on a loss: no squeeze, no relative or object motion (the arms hold)
     target = held * target
-    W_rd_star, pid_int = internal_wrench_pid(
-        target, k1["W_r"], k1["xdot_r"], xs["pid_int"], dt, ip["k_p"], ip["k_i"], ip["k_d"], ip["pid_integral_limit"]
+    # The rest of W_r,d = E w* (internal shear and moments): the tangential load sharing QP (9)
+    # counted on, low-passed like the target and held while the QP has no answer.
+    a = dt / ca.fmax(ip["squeeze_filter_s"], dt)
+    rest = ca.if_else(
+        ca.logic_and(ok > 0.5, ok < 1.5), xs["W_r_d_rest"] + a * (Ew[1:6] - xs["W_r_d_rest"]), xs["W_r_d_rest"]
     )
+    use_rest = (ip["internal_wrench_full"] > 0.5) * (ip["constant_mode"] < 0.5)
+    W_rd_star, pid_int = internal_wrench_pid(
+        target, k1["W_r"], k1["xdot_r"], xs["pid_int"], dt, ip["k_p"], ip["k_i"], ip["k_d"], ip["pid_integral_limit"],
+        use_rest * rest,
+    )  # fmt: skip
     W_rd_star, pid_int = held * W_rd_star, held * pid_int
     xdot_r_c = held * internal_admittance(k1["W_r"], W_rd_star, k1["xt_r"], ip["K_r"], ip["B_r"])
-    xdot_a_c = held * object_admittance(k1["W_a"], k1["xt_a"], ip["K_a"], ip["B_a"])
+    weight = weight_feedforward(k1["W_a"][2], grasp["armed"], xs, ip, dt)
+    W_a_less_weight = k1["W_a"] - ca.vertcat(0.0, 0.0, weight["feed"], 0.0, 0.0, 0.0)
+    xdot_a_c = held * object_admittance(W_a_less_weight, k1["xt_a"], ip["K_a"], ip["B_a"])
     xdot_cmd = _blockdiag_rot(k1["R1"], k1["R2"]) @ (k1["Q"].T @ ca.vertcat(xdot_a_c, xdot_r_c))
     # Keep J_c's structural zeros (left contact rows do not depend on right joints, and so on).
     Js = _with_sparsity(k1["J_c"], J.sparsity())
@@ -246,9 +271,10 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     l1_free = hqp.level1_free(Js, xdot_cmd, ip["rho"], len(rs.left_joints))
     v_j = joint_admittance(k1["tau_l"], xs["v_j"], iu["q"], xs["q_d"], ip["Lambda_j"], ip["B_j"], ip["K_j"], dt)
     x2 = dict(xs)
-    x2.update({"pid_int": pid_int, "v_j": v_j, "target": target})
+    x2.update({"pid_int": pid_int, "v_j": v_j, "target": target, "W_r_d_rest": rest, "need_f": need["need_f"]})
     x2.update({k: grasp[k] for k in ("armed", "gap0", "level", "collapsed", "lost")})
     x2.update({k: shaped[k] for k in ("target_f", "rate_f", "target_peak", "peak_age")})
+    x2.update({k: v for k, v in weight.items() if k != "feed"})
     c2 = C2.pack(
         {
             "x": X.pack(x2),
@@ -325,6 +351,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "priority_violation": viol,
             "object_lost": xs["lost"],
             "plate_gap": k2["gap"],
+            "object_weight": xs["weight"],
         }  # fmt: skip
     )
     command = ca.Function(

@@ -13,10 +13,25 @@ the simulation tests):
   relative drift (servo deflection under an arm pull, a slip) into unequal load sharing: one
   plate then carried up to 2/3 of the weight at 95 % of its true friction and slipped, in steps,
   at every arm pull (MuJoCo push-arm: 8 mm with K_r = 400 N/m, B_r = 200 N s/m).
-  The internal moments keep the plates' relative orientation stiffly (K_r = 200 N m/rad,
-  B_r = 40 N m s/rad, 0.2 s): with K_r = 20 N m/rad the moment loop let the pads' centre of
-  pressure run to a plate edge when the squeeze fell after a push, and the box tipped out
-  (MuJoCo push-box, end of the downward push).
+  The internal moments about the plates' y and z axes keep their relative orientation stiffly
+  (K_r = 200 N m/rad, B_r = 40 N m s/rad, 0.2 s): with K_r = 20 N m/rad the moment loop let the
+  pads' centre of pressure run to a plate edge when the squeeze fell after a push, and the box
+  tipped out (MuJoCo push-box, end of the downward push). The torsion about the normal (x) is
+  force-controlled instead (K_r = 0, B_r = 0.25 N m s/rad): a pull on one arm twists its plate,
+  and a stiff relative orientation made the two arms fight through the box; the pads' corners
+  carry torsion and shear at once, and at 2x push-arm 1.96 N of shear with 0.065 N m of torsion
+  on 13.4 N slipped (9.8 + 4.9 N of the true cone's 13.4): 5.7 mm of slip at 2x push-arm and
+  6.7 mm at 2x push-arms-opposite with K_r = 200, B_r = 40; 0.03 and 0.01 mm now.
+- W_r,d = E w* (internal_wrench_full, codegen/control/internal_admittance.py): QP (9) shares the
+  weight unequally between the plates when a push along the squeeze axis loads one plate more;
+  with only S_x W*_r,dx the shear loop kept the sharing equal, the lighter-pressed plate carried
+  half the weight at the true cone (10 N push along y: 9.8 N on it, 1.96 N of shear) and the box
+  slid 12.4 mm. With the QP's sharing: 0.06 mm, and every one of the 26 push directions at 10 N
+  holds (10 of 26 slipped more than 3 mm).
+- Weight feed-forward (codegen/control/weight_feedforward.py), the spec's defaults: the weight
+  known 0.2 s after it settles at the grasp, a later load adopted 1 s after it settles, over
+  0.3 s. Measured: optimized's final box offset 0.05 mm (the paper's (8) sags 4.9 mm for the box
+  and 9.8 + 2.5 mm more for the loads); box pushes with their 0.5 s plateaus are not adopted.
 - Observer (13): K = 50 1/s, a 20 ms estimate: fast against pushes, slow against sensor noise.
 - Joint admittance (14): Lambda 0.3 kg m^2, B 4 N m s/rad, K 10 N m/rad: natural frequency
   5.8 rad/s, damping ratio 0.37 on the null space, dt B/Lambda = 0.013 (far from 2).
@@ -57,8 +72,8 @@ def controller_spec(**changes) -> ControllerSpec:
     """The WalkerX controller spec; keyword arguments replace fields (validated)."""
     spec = ControllerSpec(
         name="walkerx",
-        K_r=(0.0, 0.0, 0.0, 200.0, 200.0, 200.0),
-        B_r=(60.0, 5.0, 5.0, 40.0, 40.0, 40.0),
+        K_r=(0.0, 0.0, 0.0, 0.0, 200.0, 200.0),
+        B_r=(60.0, 5.0, 5.0, 0.25, 40.0, 40.0),
         robot=robot_spec(),
         object_rotation_in_left=_R1a,
         object_rotation_in_right=_R2a,

@@ -84,23 +84,6 @@ static const double effort[CTL_N] = {30.0, 25.0, 15.0, 15.0, 2.5, 2.5, 2.5, 30.0
 static double u_lo[CTL_NU], u_hi[CTL_NU];
 
 /* ControllerSpec's allowed range of each tunable parameter (codegen/control/spec.py), by name. */
-typedef struct {
-  const char* name;
-  double lo, hi;
-  int lo_open;
-} SpecRange;
-static const SpecRange spec_ranges[] = {
-    {"K_a", 0, INFINITY, 0}, {"B_a", 0, INFINITY, 1}, {"K_r", 0, INFINITY, 0}, {"B_r", 0, INFINITY, 1},
-    {"K_obs", 0, 500, 1}, {"Lambda_j", 0, INFINITY, 1}, {"B_j", 0, INFINITY, 0}, {"K_j", 0, INFINITY, 0},
-    {"viscous_friction", 0, INFINITY, 0}, {"coulomb_friction", 0, INFINITY, 0}, {"k_p", 0, 100, 0},
-    {"k_i", 0, 1000, 0}, {"k_d", 0, 1000, 0}, {"pid_integral_limit", 0, 1000, 0}, {"rho", 0, 1, 0},
-    {"mu", 0, 2, 1}, {"lam", 0, 1, 0}, {"delta_y", 0, 1, 1}, {"delta_z", 0, 1, 1},
-    {"normal_force_max", 0, 10000, 1}, {"internal_force_min", 0, 10000, 0}, {"regularisation", 0, 1, 1},
-    {"constant_internal_force", 0, 10000, 0}, {"max_command_lead", 0, 1, 1}, {"coulomb_velocity", 0, 1, 1},
-    {"squeeze_filter_s", 0, 1, 1}, {"squeeze_lead_s", 0, 1, 0}, {"squeeze_hold_s", 0, 10, 0},
-    {"squeeze_fall_rate", 0, 10000, 1}, {"grasp_arm_fraction", 0, 1, 1}, {"loss_force_fraction", 0, 1, 0}, {"loss_dwell", 0, 1, 0},
-    {"loss_gap_margin", 0, 0.5, 1}, {"constant_mode", 0, 1, 0},
-};
 static double p_lo[CTL_NP], p_hi[CTL_NP];
 
 static CtlState state; /* large: static, and ctl_init takes the OSQP workspaces once */
@@ -176,7 +159,7 @@ static int value_class(double v) {
 }
 
 int LLVMFuzzerInitialize(int* argc, char*** argv) {
-  int k, b;
+  int k;
   const char* e = getenv("FUZZ_PARAMS");
   (void)argc, (void)argv;
   params_in_spec = e && strcmp(e, "spec") == 0;
@@ -193,20 +176,10 @@ int LLVMFuzzerInitialize(int* argc, char*** argv) {
     const double m = k % 6 < 3 ? 1000.0 : 100.0;
     u_lo[CTL_U_WRENCH + k] = -m, u_hi[CTL_U_WRENCH + k] = m;
   }
-  for (k = 0; k < CTL_NP; ++k) p_lo[k] = -INFINITY, p_hi[k] = INFINITY;
-  for (b = 0; b < CTL_N_PARAM_BLOCKS; ++b) {
-    const CtlParamInfo* info = &ctl_param_info[b];
-    size_t r;
-    for (r = 0; r < sizeof(spec_ranges) / sizeof(spec_ranges[0]); ++r)
-      if (strcmp(spec_ranges[r].name, info->name) == 0) break;
-    if (r == sizeof(spec_ranges) / sizeof(spec_ranges[0])) {
-      fprintf(stderr, "fuzz_ctl_step: no spec range for parameter %s (FUZZ_PARAMS=spec leaves it free)\n", info->name);
-      continue;
-    }
-    for (k = info->offset; k < info->offset + info->size; ++k) {
-      p_lo[k] = spec_ranges[r].lo_open ? nextafter(spec_ranges[r].lo, INFINITY) : spec_ranges[r].lo;
-      p_hi[k] = spec_ranges[r].hi < INFINITY ? spec_ranges[r].hi : DBL_MAX;
-    }
+  /* the spec's ranges, as generated (ctl_param_lo/hi/lo_open): FUZZ_PARAMS=spec stays inside them */
+  for (k = 0; k < CTL_NP; ++k) {
+    p_lo[k] = ctl_param_lo_open[k] ? nextafter(ctl_param_lo[k], INFINITY) : ctl_param_lo[k];
+    p_hi[k] = ctl_param_hi[k] < INFINITY ? ctl_param_hi[k] : DBL_MAX;
   }
   ctl_default_params(&defaults);
   if (ctl_init(&state, &defaults) != CTL_INIT_OK) FUZZ_FAIL("ctl_init with the default parameters failed");
