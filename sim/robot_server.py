@@ -42,6 +42,7 @@ import numpy as np
 from sim import disturbances, metrics, runner, scenarios
 from sim import rt_protocol as proto
 from sim.controller import NJ, ControllerCommand, SensorReading
+from sim.variant import Variant
 
 LOOPBACK = "127.0.0.1"
 FAULTS = ("none", "lossy", "frozen", "nan", "kill")
@@ -346,7 +347,7 @@ def serve(args: argparse.Namespace) -> int:
     remote = RemoteRuntime(sock, addr, args.mode, faults, args.cmd_timeout_ms * 1e-3)
     remote.mark_at = args.mark_at
     t0 = time.monotonic()
-    log = runner.run(scenario, remote, duration=duration)
+    log = runner.run(scenario, remote, duration=duration, variant=Variant(mu=args.mu))
     wall = time.monotonic() - t0
     sock.close()
     c = remote.count
@@ -386,6 +387,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=None, help="folder for metrics.json, log.npz, commands.npz")
     p.add_argument("--metrics-duration", type=float, default=None, help="[s] of the run the metrics cover")
     p.add_argument("--schedule", type=Path, default=None, help="JSON schedule to run instead of the scenario's")
+    p.add_argument("--mu", type=float, default=None, help="true pad friction (default: the scene's 0.2)")
     args = p.parse_args(argv)
     return serve(args)
 

@@ -60,6 +60,11 @@ def test_params_reach_the_controller_spec_checked_against_its_ranges():
         parse_params(["gain_of_doom=1"], spec_for(s))
     with pytest.raises(VariantError, match="K_r: 3 values, expected 1 or 6"):
         parse_params(["K_r=1,2,3"], spec_for(s))
+    assert parse_params(["weight_feedforward=0"], spec_for(s)) == (("weight_feedforward", 0),)  # a switch
+    with pytest.raises(VariantError, match="weight_feedforward='0.5': an integer is expected"):
+        parse_params(["weight_feedforward=0.5"], spec_for(s))
+    with pytest.raises(VariantError, match=r"weight_feedforward: 2 is outside the allowed range \[0, 1\]"):
+        parse_params(["weight_feedforward=2"], spec_for(s))
 
 
 @pytest.mark.parametrize(

@@ -90,7 +90,7 @@ TUNABLE_SCALARS = (
     "squeeze_fall_rate", "grasp_arm_fraction", "loss_force_fraction", "loss_dwell",
     "loss_gap_margin", "weight_feedforward", "weight_filter_s", "weight_band", "weight_min", "weight_grasp_s",
     "weight_dwell_s", "weight_adopt_s", "internal_wrench_full",
-    "squeeze_for_measured",
+    "squeeze_for_measured", "joint_damping_measured",
 )  # fmt: skip
 
 

@@ -109,6 +109,9 @@ class ControllerSpec:
     squeeze_for_measured: int = _f(
         0, "1", 0, 1, "1: the squeeze also covers each plate's measured shear and torsion (grip_need.py)", integer=True
     )
+    joint_damping_measured: int = _f(
+        0, "1", 0, 1, "1: (14) damps the measured joint velocity (the paper's B_j q~dot), 0: its own v", integer=True
+    )
     # Weight feed-forward for (8) (codegen/control/weight_feedforward.py): the vertical force the
     # plates carry, low-passed, taken at the grasp and adopted after load changes once it has
     # settled for weight_dwell_s; weight_feedforward = 0 is the paper's (8) (the object sags).

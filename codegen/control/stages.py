@@ -269,7 +269,10 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     Js = _with_sparsity(k1["J_c"], J.sparsity())
     l1 = hqp.level1_data(Js, xdot_cmd, k1["b_m"], k1["b_M"], ip["rho"])
     l1_free = hqp.level1_free(Js, xdot_cmd, ip["rho"], len(rs.left_joints))
-    v_j = joint_admittance(k1["tau_l"], xs["v_j"], iu["q"], xs["q_d"], ip["Lambda_j"], ip["B_j"], ip["K_j"], dt)
+    v_j = joint_admittance(
+        k1["tau_l"], xs["v_j"], iu["q"], xs["q_d"], ip["Lambda_j"], ip["B_j"], ip["K_j"], dt,
+        iu["dq"], ip["joint_damping_measured"],
+    )  # fmt: skip
     x2 = dict(xs)
     x2.update({"pid_int": pid_int, "v_j": v_j, "target": target, "W_r_d_rest": rest, "need_f": need["need_f"]})
     x2.update({k: grasp[k] for k in ("armed", "gap0", "level", "collapsed", "lost")})

@@ -181,8 +181,12 @@ void rt_safety_check_output(RtSafety* s, const CtlOutput* out) {
       return;
     }
   }
+  /* An infeasible friction QP has the controller's answer (the plates' most, normal_force_max,
+     status FRICTION_QP_INFEASIBLE): not a failure; if the object then goes, OBJECT_LOST says so. */
   for (k = 0; k < 3; ++k)
-    if (out->qp_status[k] != CTL_QP_STATUS_SOLVED && out->qp_status[k] != CTL_QP_STATUS_SKIPPED) failed = 1;
+    if (out->qp_status[k] != CTL_QP_STATUS_SOLVED && out->qp_status[k] != CTL_QP_STATUS_SKIPPED &&
+        !(k == 0 && out->qp_status[k] == CTL_QP_STATUS_INFEASIBLE))
+      failed = 1;
   if (!failed) {
     s->qp_fail_count = 0;
     return;
