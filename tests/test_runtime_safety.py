@@ -174,7 +174,9 @@ def test_qp_failures_trip_after_qp_fail_cycles_and_level1_at_once():
     s.step(s.output(qp=(1, 0, 0)))
     s.step(s.output(qp=(0, 0, 4)))  # skipped counts as fine: the count restarts
     s.step(s.output(qp=(0, 0, 3)))
-    s.step(s.output(qp=(2, 0, 0)))
+    s.step(s.output(qp=(2, 0, 0)))  # an infeasible friction QP has the controller's answer: fine
+    s.step(s.output(qp=(1, 0, 0)))
+    s.step(s.output(qp=(0, 0, 2)))  # an infeasible level 2 is a failure
     assert s.state == RUN
     s.step(s.output(qp=(1, 0, 0)))
     assert (s.state, s.reason) == (HOLD, "qp_failures")
