@@ -20,6 +20,8 @@ from sim.paper_controller import spec_for
 def _text(value) -> str:
     if isinstance(value, str):
         return value
+    if isinstance(value, (int, np.integer)):  # integer settings refuse "5.0" (config.c)
+        return str(int(value))
     return " ".join(repr(float(v)) for v in np.ravel(value))
 
 

@@ -1,9 +1,12 @@
 """runtime_c/rt/config.c through `ctl_runtime --check` / `--print-config`: every error names the
-field (and the line), valid files round-trip exactly."""
+file, the line and the field, and what is allowed; valid files round-trip exactly."""
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
+import time
 
 import pytest
 from runtime_fixtures import build
@@ -48,18 +51,26 @@ BAD = [
     ("mu = nan", "robot.cfg:2: mu: 'nan' is not a finite number"),
     ("K_obs[14] = 1", "robot.cfg:2: K_obs[14]: index 14 out of range"),
     ("stale_cycles = 0", "robot.cfg:2: stale_cycles: 0 is outside [1, "),
-    ("rx_wait_us = 2.5", "robot.cfg:2: rx_wait_us: '2.5' is not an integer"),
+    ("rx_wait_us = 2.5", "robot.cfg:2: rx_wait_us: '2.5' is not an integer (expected decimal digits, in [0, 900])"),
+    # integers written as strtod reads them, not as integers (issue 17, finding 5)
+    ("stale_cycles = 0x10", "robot.cfg:2: stale_cycles: '0x10' is not an integer (expected decimal digits, in [1, "),
+    ("stale_cycles = 5.", "robot.cfg:2: stale_cycles: '5.' is not an integer"),
+    ("stale_cycles = 1e1", "robot.cfg:2: stale_cycles: '1e1' is not an integer"),
+    ("mu = 0x1p-3", "robot.cfg:2: mu: '0x1p-3' is not a number (expected decimal numbers such as 2, -0.5 or 1e-3)"),
+    ("cpu = 64", f"robot.cfg:2: cpu: 64 is outside [-1, {os.cpu_count() - 1}] (this machine has {os.cpu_count()} CPUs"),
+    ("stats_json = /nonexistent/stats.json", "robot.cfg:2: stats_json: cannot create '/nonexistent/stats.json': "),
+    ("log_csv = /tmp", "robot.cfg:2: log_csv: '/tmp' is a folder (expected a file path)"),
     ("sync = sometimes", "robot.cfg:2: sync: 'sometimes' is neither deadline nor lockstep"),
     ("hold_s = -1", "robot.cfg:2: hold_s: -1 is outside [0, 3600]"),
     ("mu", "robot.cfg:2: 'mu': expected 'field = value'"),
     ("mu = 0.1\nmu = 0.2", "robot.cfg:3: mu: set twice (first on line 2)"),
-    ("q_max[3] = 0.5", "q_max[3]: 0.5 is above the robot's limit 0"),
-    ("q_min[0] = 1", "q_min[0]: 1 is not below q_max[0] = 0.87"),
-    ("v_max = 4", "v_max[0]: 4 is outside (0, 3], the robot's limit"),
-    ("robot_address = 10.0.0.2", "robot_address: 10.0.0.2 is not a loopback address"),
-    ("local_address = 0.0.0.0", "local_address: 0.0.0.0 is not a loopback address"),
-    ("robot_address = localhost", "robot_address: 'localhost' is not a dotted IPv4 address"),
-    ("link_loss_max = 2000", "link_loss_max: 2000 is more than link_window = 1000"),
+    ("q_max[3] = 0.5", "robot.cfg:2: q_max[3]: 0.5 is above the robot's limit 0 (allowed: (q_min[3], 0])"),
+    ("q_min[0] = 1", "robot.cfg:2: q_min[0]: 1 is not below q_max[0] = 0.87"),
+    ("v_max = 4", "robot.cfg:2: v_max[0]: 4 is outside (0, 3], the robot's limit"),
+    ("robot_address = 10.0.0.2", "robot.cfg:2: robot_address: 10.0.0.2 is not a loopback address"),
+    ("local_address = 0.0.0.0", "robot.cfg:2: local_address: 0.0.0.0 is not a loopback address"),
+    ("robot_address = localhost", "robot.cfg:2: robot_address: 'localhost' is not a dotted IPv4 address"),
+    ("link_loss_max = 2000", "robot.cfg:2: link_loss_max: 2000 is more than link_window = 1000"),
     ("B_a[2] = -1", "robot.cfg:2: B_a[2]: -1 is outside (0, inf] [N s/m | N m s/rad]"),
     ("mu = 0", "robot.cfg:2: mu[0]: 0 is outside (0, 2] [1]"),
     ("k_p = 101", "robot.cfg:2: k_p[0]: 101 is outside [0, 100] [1]"),
@@ -84,3 +95,42 @@ def test_bad_arguments(tmp_path):
     assert r.returncode == 2 and "expected FIELD=VALUE" in r.stderr
     r = _run("--check", tmp_path / "ok.cfg", "--set", "tau_max=-3")
     assert r.returncode == 2 and "--set: tau_max: -3 is outside" in r.stderr
+
+
+def test_a_folder_is_not_a_valid_config(tmp_path):
+    r = _run("--check", tmp_path)
+    assert r.returncode == 2 and f"{tmp_path}: cannot read: Is a directory" in r.stderr, (r.stdout, r.stderr)
+
+
+def test_a_loopback_only_build_says_so_and_how_to_change_it(tmp_path):
+    path = tmp_path / "robot.cfg"
+    path.write_text("")
+    assert "network: loopback only" in _run("--check", path).stdout
+    r = _run("--check", path, "--set", "robot_address=192.168.1.10")
+    assert r.returncode == 2 and "--set robot_address: 192.168.1.10 is not a loopback address" in r.stderr
+    assert "rebuild it with `make RT_ALLOW_NETWORK=1`" in r.stderr
+
+
+def test_the_start_refuses_an_unwritable_stats_json_before_running(tmp_path):
+    path = tmp_path / "robot.cfg"
+    path.write_text("rt_priority = 0\nstartup_timeout_s = 30\nstats_json = %s\n" % (tmp_path / "no" / "s.json"))
+    r = subprocess.run([str(build()), path], capture_output=True, text=True, timeout=10)  # no robot: it would wait
+    assert r.returncode == 2 and "robot.cfg:3: stats_json: cannot create" in r.stderr, r.stderr
+
+
+def test_a_stats_json_that_fails_to_write_at_exit_is_a_nonzero_exit(tmp_path):
+    """/dev/full opens for writing and fails on flush (ENOSPC): a run that ends cleanly (SIGTERM
+    in start-up) must not exit 0 without its statistics."""
+    path = tmp_path / "robot.cfg"
+    path.write_text("rt_priority = 0\nlock_memory = 0\nstartup_timeout_s = 30\nstats_json = /dev/full\n")
+    p = subprocess.Popen([str(build()), path], stderr=subprocess.PIPE, text=True)
+    try:
+        assert "<-> robot" in p.stderr.readline()  # started: the signal handlers are in place
+        time.sleep(0.1)
+        p.send_signal(signal.SIGTERM)
+        err = p.stderr.read()
+        assert p.wait(timeout=10) == 5, err
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert "stats_json: writing /dev/full failed: No space left on device" in err

@@ -11,6 +11,8 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 typedef enum { F_INT, F_REAL, F_TEXT, F_SYNC, F_VEC } FieldKind;
 
@@ -64,6 +66,7 @@ static const Field fields[] = {
     {"log_every", F_INT, OFF(log_every), 1, 1, 1000000, "", "log decimation"},
 };
 #define N_FIELDS ((int)(sizeof(fields) / sizeof(fields[0])))
+typedef char fields_fit_in_set_line[N_FIELDS <= RT_CONFIG_MAX_FIELDS ? 1 : -1];
 
 unsigned long rt_config_size(void) { return (unsigned long)sizeof(RtConfig); }
 
@@ -113,6 +116,30 @@ static const char* skip_space(const char* s) {
   return s;
 }
 
+#define NUMBER_FORMAT "decimal numbers such as 2, -0.5 or 1e-3"
+
+static const char* skip_digits(const char* s) {
+  while (isdigit((unsigned char)*s)) ++s;
+  return s;
+}
+
+/* Whether [s, end) is a decimal number, [+-]digits[.digits][e[+-]digits]: strtod also takes hex
+   ("0x10"), "inf" and "nan", which a config file should not mean by accident. */
+static int is_decimal(const char* s, const char* end) {
+  const char* m;
+  if (*s == '+' || *s == '-') ++s;
+  m = s;
+  s = skip_digits(s);
+  if (*s == '.') s = skip_digits(s + 1);
+  if (s - m == 0 || (s - m == 1 && *m == '.')) return 0; /* no digit before the exponent */
+  if (*s == 'e' || *s == 'E') {
+    const char* e = s + 1 + (s[1] == '+' || s[1] == '-');
+    s = skip_digits(e);
+    if (s == e) return 0;
+  }
+  return s == end;
+}
+
 /* Parses up to max finite numbers separated by spaces or commas; returns the count or -1. */
 static int parse_numbers(const char* text, double* out, int max, const char* key, char* err, size_t n) {
   int count = 0;
@@ -123,8 +150,9 @@ static int parse_numbers(const char* text, double* out, int max, const char* key
     errno = 0;
     v = strtod(s, &end);
     if (end == s || (*end && !isspace((unsigned char)*end) && *end != ','))
-      return fail(err, n, "%s: '%s' is not a number", key, text);
+      return fail(err, n, "%s: '%s' is not a number (expected " NUMBER_FORMAT ")", key, text);
     if (!isfinite(v) || errno == ERANGE) return fail(err, n, "%s: '%s' is not a finite number", key, text);
+    if (!is_decimal(s, end)) return fail(err, n, "%s: '%s' is not a number (expected " NUMBER_FORMAT ")", key, text);
     if (count == max) return fail(err, n, "%s: more than %d values", key, max);
     out[count++] = v;
     s = skip_space(end);
@@ -172,6 +200,22 @@ static int set_param(RtConfig* c, const CtlParamInfo* p, int index, const char* 
   return 0;
 }
 
+/* An integer field: decimal digits with an optional sign, nothing else ("5.", "1e1" and "0x10"
+   are refused: an integer setting written like a real is likely a mistake), within [lo, hi]. */
+static int set_int(int* dst, const Field* f, const char* key, const char* value, char* err, size_t n) {
+  const char* digits = value + (value[0] == '+' || value[0] == '-');
+  const char* end = skip_digits(digits);
+  long v;
+  if (end == digits || *end)
+    return fail(err, n, "%s: '%s' is not an integer (expected decimal digits, in [%.0f, %.0f])", key, value, f->lo,
+                f->hi);
+  errno = 0;
+  v = strtol(value, 0, 10);
+  if (errno == ERANGE || v < f->lo || v > f->hi) return fail(err, n, "%s: %s is outside [%.0f, %.0f]", key, value, f->lo, f->hi);
+  *dst = (int)v;
+  return 0;
+}
+
 static void trim(char* s) {
   size_t a = 0, b = strlen(s);
   while (a < b && isspace((unsigned char)s[a])) ++a;
@@ -180,7 +224,8 @@ static void trim(char* s) {
   s[b - a] = 0;
 }
 
-int rt_config_set(RtConfig* c, const char* key_in, const char* value_in, char* err, size_t n) {
+/* rt_config_set, recording where a runtime setting came from (line: of c->path, or -1: --set). */
+static int set_from(RtConfig* c, const char* key_in, const char* value_in, int line, char* err, size_t n) {
   char key[96], value[512], *br;
   int k, index = -1;
   if (strlen(key_in) >= sizeof(key)) return fail(err, n, "%.40s...: field name too long", key_in);
@@ -193,7 +238,8 @@ int rt_config_set(RtConfig* c, const char* key_in, const char* value_in, char* e
   if (br) {
     char* end;
     long i = strtol(br + 1, &end, 10);
-    if (end == br + 1 || strcmp(end, "]") != 0 || i < 0) return fail(err, n, "%s: bad index", key);
+    if (end == br + 1 || strcmp(end, "]") != 0 || i < 0)
+      return fail(err, n, "%s: bad index (expected field[i], i from 0)", key_in);
     index = (int)i;
     *br = 0;
   }
@@ -206,6 +252,7 @@ int rt_config_set(RtConfig* c, const char* key_in, const char* value_in, char* e
     char* at = (char*)c + f->offset;
     if (strcmp(key, f->name) != 0) continue;
     if (index >= 0 && f->kind != F_VEC) return fail(err, n, "%s: not a vector", key_in);
+    c->set_line[k] = line;
     switch (f->kind) {
       case F_TEXT:
         if ((int)strlen(value) >= f->size) return fail(err, n, "%s: longer than %d characters", key, f->size - 1);
@@ -216,21 +263,19 @@ int rt_config_set(RtConfig* c, const char* key_in, const char* value_in, char* e
         else if (strcmp(value, "lockstep") == 0) *(int*)at = RT_SYNC_LOCKSTEP;
         else return fail(err, n, "%s: '%s' is neither deadline nor lockstep", key, value);
         return 0;
-      case F_INT: {
-        double v = 0.0; /* parse_numbers sets it on success (-O3 cannot see that) */
-        if (parse_numbers(value, &v, 1, key, err, n) < 0) return -1;
-        if (v != floor(v)) return fail(err, n, "%s: '%s' is not an integer", key, value);
-        if (v < f->lo || v > f->hi) return fail(err, n, "%s: %s is outside [%g, %g]", key, value, f->lo, f->hi);
-        *(int*)at = (int)v;
-        return 0;
-      }
+      case F_INT: return set_int((int*)at, f, key, value, err, n);
       case F_REAL:
         return assign((double*)at, 1, -1, key, value, f->lo, f->hi, err, n);
       case F_VEC:
         return assign((double*)at, f->size, index, key_in, value, f->lo, f->hi, err, n);
     }
   }
-  return fail(err, n, "%s: unknown field (not a runtime setting nor a parameter of ctl_param_info)", key);
+  return fail(err, n, "%s: unknown field (not a runtime setting nor a parameter of ctl_param_info; --print-config "
+              "lists them)", key);
+}
+
+int rt_config_set(RtConfig* c, const char* key, const char* value, char* err, size_t n) {
+  return set_from(c, key, value, -1, err, n);
 }
 
 int rt_config_load(RtConfig* c, const char* path, char* err, size_t n) {
@@ -241,6 +286,7 @@ int rt_config_load(RtConfig* c, const char* path, char* err, size_t n) {
   int lineno = 0, n_seen = 0, k;
   FILE* f = fopen(path, "r");
   if (!f) return fail(err, n, "%s: cannot open: %s", path, strerror(errno));
+  if (strlen(path) < sizeof(c->path)) strcpy(c->path, path);
   while (fgets(line, sizeof(line), f)) {
     char *eq, *hash;
     ++lineno;
@@ -264,7 +310,7 @@ int rt_config_load(RtConfig* c, const char* path, char* err, size_t n) {
         fclose(f);
         return fail(err, n, "%s:%d: %s: set twice (first on line %d)", path, lineno, line, seen_line[k]);
       }
-    if (rt_config_set(c, line, eq + 1, e, sizeof(e)) != 0) {
+    if (set_from(c, line, eq + 1, lineno, e, sizeof(e)) != 0) {
       fclose(f);
       return fail(err, n, "%s:%d: %s", path, lineno, e);
     }
@@ -272,6 +318,11 @@ int rt_config_load(RtConfig* c, const char* path, char* err, size_t n) {
       strcpy(seen[n_seen], line);
       seen_line[n_seen++] = lineno;
     }
+  }
+  if (ferror(f)) { /* a folder opens on Linux, then reading it fails (EISDIR): not an empty file */
+    const int e_read = errno;
+    fclose(f);
+    return fail(err, n, "%s: cannot read: %s (expected a text file of 'field = value' lines)", path, strerror(e_read));
   }
   fclose(f);
   return 0;
@@ -287,32 +338,112 @@ int rt_address_allowed(const char* address) {
 #endif
 }
 
-int rt_config_validate(const RtConfig* c, char* err, size_t n) {
-  struct in_addr a;
+const char* rt_network_allowed(void) {
+#ifdef RT_ALLOW_NETWORK
+  return "any IPv4 address";
+#else
+  return "loopback only";
+#endif
+}
+
+/* The prefix naming where a runtime setting came from: "robot.cfg:7: " (line 7 of the file),
+   "--set " (the command line) or "robot.cfg: " (its default). */
+static const char* origin(const RtConfig* c, const char* field, char* buf, size_t n) {
   int k;
-  if (inet_pton(AF_INET, c->robot_address, &a) != 1)
-    return fail(err, n, "robot_address: '%s' is not a dotted IPv4 address", c->robot_address);
-  if (!rt_address_allowed(c->robot_address))
-    return fail(err, n, "robot_address: %s is not a loopback address (this build allows 127.0.0.0/8 only; "
-                "build with RT_ALLOW_NETWORK=1 for the robot's network)", c->robot_address);
-  if (inet_pton(AF_INET, c->local_address, &a) != 1)
-    return fail(err, n, "local_address: '%s' is not a dotted IPv4 address", c->local_address);
-  if (!rt_address_allowed(c->local_address))
-    return fail(err, n, "local_address: %s is not a loopback address (this build allows 127.0.0.0/8 only)",
-                c->local_address);
-  for (k = 0; k < CTL_N; ++k) {
-    if (c->q_min[k] < ctl_q_min[k])
-      return fail(err, n, "q_min[%d]: %.17g is below the robot's limit %.17g", k, c->q_min[k], ctl_q_min[k]);
-    if (c->q_max[k] > ctl_q_max[k])
-      return fail(err, n, "q_max[%d]: %.17g is above the robot's limit %.17g", k, c->q_max[k], ctl_q_max[k]);
-    if (!(c->q_min[k] < c->q_max[k]))
-      return fail(err, n, "q_min[%d]: %.17g is not below q_max[%d] = %.17g", k, c->q_min[k], k, c->q_max[k]);
-    if (!(c->v_max[k] > 0.0) || c->v_max[k] > ctl_v_max[k])
-      return fail(err, n, "v_max[%d]: %.17g is outside (0, %.17g], the robot's limit", k, c->v_max[k], ctl_v_max[k]);
+  for (k = 0; k < N_FIELDS && strcmp(fields[k].name, field) != 0; ++k) {
   }
-  if (c->link_loss_max > c->link_window)
-    return fail(err, n, "link_loss_max: %d is more than link_window = %d", c->link_loss_max, c->link_window);
+  if (k < N_FIELDS && c->set_line[k] > 0) snprintf(buf, n, "%s:%d: ", c->path, c->set_line[k]);
+  else if (k < N_FIELDS && c->set_line[k] < 0) snprintf(buf, n, "--set ");
+  else if (c->path[0]) snprintf(buf, n, "%s: ", c->path);
+  else buf[0] = 0;
+  return buf;
+}
+
+/* The hint of a refused address: a loopback-only binary is rebuilt with the flag (the build
+   notices the flag changed), and --check says which build it is. */
+#define NETWORK_HINT                                                                                  \
+  "this ctl_runtime was built for loopback only (127.0.0.0/8): rebuild it with `make RT_ALLOW_NETWORK=1` " \
+  "and check that `ctl_runtime --check` says 'network: any IPv4 address'"
+
+static int validate_address(const RtConfig* c, const char* field, const char* address, char* err, size_t n) {
+  struct in_addr a;
+  char o[300];
+  if (inet_pton(AF_INET, address, &a) != 1)
+    return fail(err, n, "%s%s: '%s' is not a dotted IPv4 address (expected e.g. 192.168.1.10)",
+                origin(c, field, o, sizeof(o)), field, address);
+  if (!rt_address_allowed(address))
+    return fail(err, n, "%s%s: %s is not a loopback address; %s", origin(c, field, o, sizeof(o)), field, address,
+                NETWORK_HINT);
   return 0;
+}
+
+static int validate_limits(const RtConfig* c, int k, char* err, size_t n) {
+  char o[300];
+  if (c->q_min[k] < ctl_q_min[k])
+    return fail(err, n, "%sq_min[%d]: %.17g is below the robot's limit %.17g (allowed: [%.17g, q_max[%d]))",
+                origin(c, "q_min", o, sizeof(o)), k, c->q_min[k], ctl_q_min[k], ctl_q_min[k], k);
+  if (c->q_max[k] > ctl_q_max[k])
+    return fail(err, n, "%sq_max[%d]: %.17g is above the robot's limit %.17g (allowed: (q_min[%d], %.17g])",
+                origin(c, "q_max", o, sizeof(o)), k, c->q_max[k], ctl_q_max[k], k, ctl_q_max[k]);
+  if (!(c->q_min[k] < c->q_max[k]))
+    return fail(err, n, "%sq_min[%d]: %.17g is not below q_max[%d] = %.17g", origin(c, "q_min", o, sizeof(o)), k,
+                c->q_min[k], k, c->q_max[k]);
+  if (!(c->v_max[k] > 0.0) || c->v_max[k] > ctl_v_max[k])
+    return fail(err, n, "%sv_max[%d]: %.17g is outside (0, %.17g], the robot's limit", origin(c, "v_max", o, sizeof(o)),
+                k, c->v_max[k], ctl_v_max[k]);
+  return 0;
+}
+
+/* CPUs online now (sysconf); a pin to one beyond them would only fail at start with a warning. */
+static long cpus_online(void) {
+  const long n = sysconf(_SC_NPROCESSORS_ONLN);
+  return n > 0 ? n : 1;
+}
+
+int rt_config_validate(const RtConfig* c, char* err, size_t n) {
+  char o[300];
+  int k;
+  if (validate_address(c, "robot_address", c->robot_address, err, n) != 0) return -1;
+  if (validate_address(c, "local_address", c->local_address, err, n) != 0) return -1;
+  for (k = 0; k < CTL_N; ++k)
+    if (validate_limits(c, k, err, n) != 0) return -1;
+  if (c->link_loss_max > c->link_window)
+    return fail(err, n, "%slink_loss_max: %d is more than link_window = %d (allowed: [0, link_window])",
+                origin(c, "link_loss_max", o, sizeof(o)), c->link_loss_max, c->link_window);
+  if (c->cpu >= cpus_online())
+    return fail(err, n, "%scpu: %d is outside [-1, %ld] (this machine has %ld CPUs online; -1: any)",
+                origin(c, "cpu", o, sizeof(o)), c->cpu, cpus_online() - 1, cpus_online());
+  return 0;
+}
+
+/* Whether the file path can be written: its folder exists and is writable, and it is no folder. */
+static int check_writable(const RtConfig* c, const char* field, const char* path, char* err, size_t n) {
+  char dir[256], o[300];
+  const char *slash = strrchr(path, '/'), *why = 0;
+  struct stat st;
+  if (!path[0]) return 0;
+  if (!slash) strcpy(dir, ".");
+  else if (slash == path) strcpy(dir, "/");
+  else snprintf(dir, sizeof(dir), "%.*s", (int)(slash - path), path);
+  if (stat(path, &st) == 0) {
+    if (S_ISDIR(st.st_mode))
+      return fail(err, n, "%s%s: '%s' is a folder (expected a file path)", origin(c, field, o, sizeof(o)), field, path);
+    if (access(path, W_OK) != 0)
+      return fail(err, n, "%s%s: cannot write '%s': %s", origin(c, field, o, sizeof(o)), field, path, strerror(errno));
+    return 0;
+  }
+  if (stat(dir, &st) != 0) why = strerror(errno);
+  else if (!S_ISDIR(st.st_mode)) why = "not a folder";
+  else if (access(dir, W_OK | X_OK) != 0) why = strerror(errno);
+  if (why)
+    return fail(err, n, "%s%s: cannot create '%s': %s: %s (expected a file in an existing, writable folder)",
+                origin(c, field, o, sizeof(o)), field, path, dir, why);
+  return 0;
+}
+
+int rt_config_check_outputs(const RtConfig* c, char* err, size_t n) {
+  if (check_writable(c, "stats_json", c->stats_json, err, n) != 0) return -1;
+  return check_writable(c, "log_csv", c->log_csv, err, n);
 }
 
 /* The shortest of %.15g, %.16g, %.17g that reads back as the same double. */

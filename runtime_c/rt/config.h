@@ -18,6 +18,7 @@
 #include "ctl.h"
 
 enum { RT_SYNC_DEADLINE = 0, RT_SYNC_LOCKSTEP = 1 };
+#define RT_CONFIG_MAX_FIELDS 64
 
 typedef struct {
   CtlParams params;
@@ -45,19 +46,29 @@ typedef struct {
   char stats_json[256];
   char log_csv[256];
   int log_every;
+  /* where each runtime setting came from, for the error messages: the file, and per field (in
+     the order of rt_config_write) its line there, 0 if not set, -1 if set by --set */
+  char path[256];
+  int set_line[RT_CONFIG_MAX_FIELDS];
 } RtConfig;
 
 void rt_config_defaults(RtConfig* c);
-/* Sets one field from its text; 0 on success, else -1 with err naming the field. */
+/* Sets one field from its text (as --set does); 0 on success, else -1 with err naming the field. */
 int rt_config_set(RtConfig* c, const char* key, const char* value, char* err, size_t errlen);
 /* Reads a file (a key may appear once); 0 on success, else -1 with err "path:line: field: why". */
 int rt_config_load(RtConfig* c, const char* path, char* err, size_t errlen);
-/* Checks the fields together (limits within the robot's, ...); 0 if valid. */
+/* Checks the fields together (limits within the robot's, the CPU online, ...); 0 if valid, else
+   -1 with err "path:line: field: why (allowed ...)". */
 int rt_config_validate(const RtConfig* c, char* err, size_t errlen);
+/* Whether stats_json and log_csv can be written (their folder exists and is writable, they are
+   not folders): checked by --check and at start, so a run never ends unable to write them. */
+int rt_config_check_outputs(const RtConfig* c, char* err, size_t errlen);
 /* Writes every field with its value and documentation, as a loadable file. */
 void rt_config_write(const RtConfig* c, FILE* f);
 /* Whether a dotted IPv4 address is allowed by this build (127.0.0.0/8, or any with RT_ALLOW_NETWORK). */
 int rt_address_allowed(const char* address);
+/* "loopback only" or "any IPv4 address": what this build allows (--check prints it). */
+const char* rt_network_allowed(void);
 
 unsigned long rt_config_size(void);
 

@@ -10,8 +10,9 @@
  * command (limits, rate) and send it; queue a log record. The safety layer (safety.h) decides
  * what is commanded when anything goes wrong; SIGINT/SIGTERM lead into its safe hold too.
  *
- * Exit codes: 0 the run ended by duration_s or a signal; 2 bad configuration or arguments;
- * 3 a fault tripped the safe hold; 4 no robot (socket or start-up timeout).
+ * Exit codes: 0 the run ended by duration_s or a signal; 2 bad configuration or arguments (an
+ * unwritable stats_json or log_csv included); 3 a fault tripped the safe hold; 4 no robot (socket
+ * or start-up timeout); 5 the run ended cleanly but stats_json could not be written.
  */
 #if defined(__linux__)
 #define _GNU_SOURCE
@@ -61,7 +62,7 @@ static void usage(FILE* f) {
   fprintf(f,
           "usage: ctl_runtime [--check] [--set FIELD=VALUE]... CONFIG\n"
           "       ctl_runtime --print-config [CONFIG]\n"
-          "  --check         validate the configuration and exit (0: valid, 2: the error names the field)\n"
+          "  --check         validate the configuration and exit (0: valid, 2: the error names file, line, field)\n"
           "  --set F=V       override a field of CONFIG (same syntax as a line of the file)\n"
           "  --print-config  write every field with its value and documentation\n");
 }
@@ -387,6 +388,33 @@ static void print_summary(void) {
           safety.clamped_q, safety.rate_limited, safety.clamped_dq, rt_log.written, rt_log.dropped);
 }
 
+/* Writes stats_json (if set); 0 if written (or not asked for), -1 with a message on stderr. */
+static int save_stats(void) {
+  FILE* f;
+  int bad;
+  if (!cfg.stats_json[0]) return 0;
+  f = fopen(cfg.stats_json, "w");
+  if (!f) {
+    fprintf(stderr, "ctl_runtime: error: stats_json: cannot write %s: %s\n", cfg.stats_json, strerror(errno));
+    return -1;
+  }
+  write_stats(f);
+  bad = fflush(f) != 0 || ferror(f); /* a full disk shows here, not at fprintf */
+  if (bad) fprintf(stderr, "ctl_runtime: error: stats_json: writing %s failed: %s\n", cfg.stats_json, strerror(errno));
+  if (fclose(f) != 0 && !bad) {
+    fprintf(stderr, "ctl_runtime: error: stats_json: writing %s failed: %s\n", cfg.stats_json, strerror(errno));
+    bad = 1;
+  }
+  return bad ? -1 : 0;
+}
+
+/* 0 the run ended as asked (duration, signal); 4 no robot; 3 a fault. */
+static int exit_code(void) {
+  if (safety.reason == RT_REASON_DURATION || safety.reason == RT_REASON_SIGNAL) return 0;
+  if (safety.reason == RT_REASON_STARTUP_TIMEOUT) return 4;
+  return 3;
+}
+
 int main(int argc, char** argv) {
   const char* path = 0;
   int k, check = 0, print = 0, rc;
@@ -441,16 +469,20 @@ int main(int argc, char** argv) {
       }
     }
   if (rt_config_validate(&cfg, err, sizeof(err)) != 0) {
-    fprintf(stderr, "ctl_runtime: error: %s%s%s\n", path ? path : "", path ? ": " : "", err);
+    fprintf(stderr, "ctl_runtime: error: %s\n", err);
     return 2;
   }
   if (print) {
     rt_config_write(&cfg, stdout);
     return 0;
   }
+  if (rt_config_check_outputs(&cfg, err, sizeof(err)) != 0) { /* before the run, not after it */
+    fprintf(stderr, "ctl_runtime: error: %s\n", err);
+    return 2;
+  }
   if (check) {
-    printf("ctl_runtime: %s: valid (%s, spec %.16s, sync %s)\n", path, CTL_ROBOT_NAME, CTL_SPEC_HASH,
-           cfg.sync == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline");
+    printf("ctl_runtime: %s: valid (%s, spec %.16s, sync %s, network: %s)\n", path, CTL_ROBOT_NAME, CTL_SPEC_HASH,
+           cfg.sync == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline", rt_network_allowed());
     return 0;
   }
 
@@ -487,16 +519,7 @@ int main(int argc, char** argv) {
   rt_udp_close(&udp);
   rt_log_stop(&rt_log);
   print_summary();
-  if (cfg.stats_json[0]) {
-    FILE* f = fopen(cfg.stats_json, "w");
-    if (f) {
-      write_stats(f);
-      fclose(f);
-    } else {
-      fprintf(stderr, "ctl_runtime: stats_json: cannot write %s: %s\n", cfg.stats_json, strerror(errno));
-    }
-  }
-  if (safety.reason == RT_REASON_DURATION || safety.reason == RT_REASON_SIGNAL) return 0;
-  if (safety.reason == RT_REASON_STARTUP_TIMEOUT) return 4;
-  return 3;
+  rc = exit_code();
+  if (save_stats() != 0 && rc == 0) rc = 5; /* a clean run whose record is missing is not clean */
+  return rc;
 }
