@@ -48,9 +48,17 @@ $(OUT)/libctl.so: $(OBJ)
 RT_SRC  := $(wildcard rt/*.c)
 RT_OBJ  := $(patsubst rt/%.c,$(OUT)/rt/%.o,$(RT_SRC))
 RT_DEFS := $(if $(filter 1,$(RT_ALLOW_NETWORK)),-DRT_ALLOW_NETWORK)
+# The rt objects depend on a stamp holding the flags they were compiled with, rewritten (here, as
+# the Makefile is read) only when those change: `make RT_ALLOW_NETWORK=1` after a plain `make`
+# rebuilds instead of saying "up to date". cat and echo only: the robot PC's bundle has no cmp.
+RT_FLAGS := $(strip $(CC) $(CFLAGS) $(RT_DEFS))
+RT_STAMP := $(OUT)/rt/build-flags
+ifneq ($(RT_FLAGS),$(strip $(shell cat $(RT_STAMP) 2>/dev/null)))
+$(shell mkdir -p $(dir $(RT_STAMP)) && echo '$(RT_FLAGS)' > $(RT_STAMP))
+endif
 .PHONY: runtime
 runtime: $(OUT)/ctl_runtime $(OUT)/libctl_rt.so
-$(OUT)/rt/%.o: rt/%.c $(HDR) $(wildcard rt/*.h)
+$(OUT)/rt/%.o: rt/%.c $(HDR) $(wildcard rt/*.h) $(RT_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(RT_DEFS) $(INC) -Irt -c $< -o $@
 $(OUT)/ctl_runtime: $(RT_OBJ) $(OUT)/libctl.a

@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -43,6 +44,11 @@ def test_the_bundle_holds_sources_licence_readme_and_build_script(tarball, tmp_p
                  "src/generated/walkerx/walkerx_config.h", "src/osqp/src/osqp_api.c"):  # fmt: skip
         assert f"{top}/{name}" in names, name
     assert not any("/fmu/" in n or n.endswith(".py") for n in names)
+    # the config files its README names are the one it ships
+    with tarfile.open(tarball) as tar:
+        readme = tar.extractfile(f"{top}/README.md").read().decode()
+    named = set(re.findall(r"[\w.-]+\.cfg", readme))
+    assert named == {"walkerx.cfg"}, named
     # reproducible: the same bytes a second time
     again = write(tmp_path / "again.tar.gz")
     assert hashlib.sha256(again.read_bytes()).digest() == hashlib.sha256(tarball.read_bytes()).digest()
@@ -72,3 +78,25 @@ def test_it_builds_with_only_a_c_compiler_and_make(tarball, tmp_path):
     assert info["spec_hash"] == json.loads((ROOT / "generated/walkerx/manifest.json").read_text())["spec_hash"]
     for name, digest in info["files"].items():
         assert hashlib.sha256((folder / name).read_bytes()).hexdigest() == digest, name
+    _switching_the_network_flag_rebuilds(folder, env)
+
+
+def _switching_the_network_flag_rebuilds(folder: Path, env: dict) -> None:
+    """make RT_ALLOW_NETWORK=1 after a plain make rebuilds (it said "up to date" and left the binary
+    loopback-only), and a plain make after it goes back."""
+
+    def check_network() -> subprocess.CompletedProcess:
+        exe = folder / "build" / "ctl_runtime"
+        cmd = [str(exe), "--check", "walkerx.cfg", "--set", "robot_address=192.168.1.10"]
+        return subprocess.run(cmd, cwd=folder, env=env, capture_output=True, text=True)
+
+    assert check_network().returncode == 2
+    r = subprocess.run(["make", "RT_ALLOW_NETWORK=1"], cwd=folder, env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and "-DRT_ALLOW_NETWORK" in r.stdout, r.stdout[-2000:] + r.stderr[-2000:]
+    r = check_network()
+    assert r.returncode == 0 and "network: any IPv4 address" in r.stdout, r.stderr
+    r = subprocess.run(["make"], cwd=folder, env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and "-DRT_ALLOW_NETWORK" not in r.stdout
+    assert check_network().returncode == 2
+    r = subprocess.run(["make"], cwd=folder, env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and "rt/main.c" not in r.stdout  # and nothing to do the second time
