@@ -1,7 +1,7 @@
 """A MuJoCo robot that speaks the runtime's UDP protocol, on loopback (127.0.0.1) only.
 
     python -m sim.robot_server SCENARIO [--duration S] [--mode lockstep|free]
-        [--fault none|lossy|frozen|nan|kill] [--fault-at S] [--port P] [--port-file PATH]
+        [--fault none|lossy|reorder|frozen|nan|kill] [--fault-at S] [--port P] [--port-file PATH]
         [--out DIR] [--metrics-duration S] [--schedule PATH]
 
 It binds 127.0.0.1:P (0: a free port, written to --port-file), waits for the runtime's HELLO and
@@ -16,7 +16,8 @@ COMMAND.
 
 The runtime's STOP command ends the exchange: the plant runs on holding the last command, and
 no more states are sent. Faults (from --fault-at): `lossy` drops 5 % of the states and of the
-commands, sends 2 % of the states after their successor and 1 % twice; `frozen` repeats the left
+commands, sends 2 % of the states after their successor and 1 % twice; `reorder` sends 3 % of
+the states after their successor and nothing else (every state arrives); `frozen` repeats the left
 F/T reading; `nan` puts a NaN into the right F/T's fz for one tick; `kill` prints a line
 "kill point" and waits (up to 30 s) to be killed. --mark-at prints a line "mark" (and goes on).
 --schedule PATH runs the scenario's controller settings with the schedule in that JSON file
@@ -44,7 +45,7 @@ from sim import rt_protocol as proto
 from sim.controller import NJ, ControllerCommand, SensorReading
 
 LOOPBACK = "127.0.0.1"
-FAULTS = ("none", "lossy", "frozen", "nan", "kill")
+FAULTS = ("none", "lossy", "reorder", "frozen", "nan", "kill")
 
 
 @dataclass
@@ -58,11 +59,18 @@ class FaultPlan:
     state_reorder: float = 0.02
     state_duplicate: float = 0.01
     command_loss: float = 0.05
+    swap_only: float = 0.03  # `reorder`: the share of states sent after their successor
 
     def __post_init__(self):
         if self.kind not in FAULTS:
             raise ValueError(f"unknown fault {self.kind!r}; choose from: {', '.join(FAULTS)}")
         self.rng = np.random.default_rng(self.seed)
+
+    def state_rates(self) -> tuple[float, float, float]:
+        """(loss, reorder, duplicate) of the states under this plan, once it is on."""
+        if self.kind == "reorder":
+            return 0.0, self.swap_only, 0.0
+        return self.state_loss, self.state_reorder, self.state_duplicate
 
 
 @dataclass
@@ -139,19 +147,20 @@ class RemoteRuntime:
         f = self.faults
         packet = proto.encode_state(seq, int(round(r.t * 1e9)), r.q, r.dq, r.tau, r.wrench)
         held, self.held_back = self.held_back, None
-        if f.kind == "lossy" and r.t >= f.at:
+        if f.kind in ("lossy", "reorder") and r.t >= f.at:
+            loss, reorder, duplicate = f.state_rates()
             u = f.rng.random()
-            if held is None and u < f.state_loss:
+            if held is None and u < loss:
                 self.count.states_dropped += 1
                 return False
-            if held is None and u < f.state_loss + f.state_reorder:
+            if held is None and u < loss + reorder:
                 self.held_back = packet  # goes out after the next one
                 self.count.states_reordered += 1
                 return False
             self._send(packet, seq)
             if held is not None:
                 self._send(held, seq - 1)
-            elif u < f.state_loss + f.state_reorder + f.state_duplicate:
+            elif u < loss + reorder + duplicate:
                 self._send(packet, seq)
                 self.count.states_duplicated += 1
             return True

@@ -51,6 +51,7 @@ class RtRx(ctypes.Structure):
         ("lost", ctypes.c_ulonglong),
         ("have_last", ctypes.c_int),
         ("last_seq", ctypes.c_uint32),
+        ("seen", ctypes.c_uint32),
         ("last_t_sample_ns", ctypes.c_uint64),
         ("last", RtState),
     ]
@@ -78,6 +79,7 @@ def rt_lib() -> ctypes.CDLL:
     lib.rt_crc32.argtypes = [ctypes.c_char_p, ctypes.c_size_t]
     lib.rt_rx_feed.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t]
     lib.rt_rx_size.restype = ctypes.c_ulong
+    lib.rt_rx_lost_final.restype = ctypes.c_ulonglong
     lib.rt_encode_command.restype = ctypes.c_size_t
     lib.rt_encode_state.restype = ctypes.c_size_t
     lib.rt_config_size.restype = ctypes.c_ulong

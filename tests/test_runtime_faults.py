@@ -1,6 +1,6 @@
 """Fault cases of the runtime against the robot server (lock-step, loopback): 5 % packet loss with
-reordering and duplicates, a frozen F/T sensor, a NaN in a wrench, the server killed mid-run, and
-SIGTERM. In each case no command outside the limits is sent and the runtime reaches the safe
+reordering and duplicates, reordering alone, a frozen F/T sensor, a NaN in a wrench, the server
+killed mid-run, and SIGTERM. In each case no command outside the limits is sent and the runtime reaches the safe
 hold, saying why. The assertions are on counts and states (lock-step makes them exact), never on
 wall-clock time."""
 
@@ -18,9 +18,11 @@ V_MAX = 3.0
 HOLD_CYCLES, STOP_CYCLES = 200, 10  # hold_s = 0.2 s (runtime_session's setting), stop_cycles default
 FAULT_AT = 2.0  # [s]
 MODE_RUN, MODE_HOLD, MODE_STOP = 0, 1, 2
+RX_WINDOW = 32  # RT_RX_WINDOW (protocol.h): a state this late or later is lost
 
 CASES = {
     "lossy": dict(duration=3.0, fault="lossy", fault_at=1.5),
+    "reorder": dict(duration=2.5, fault="reorder", fault_at=0.5),
     "frozen": dict(duration=3.0, fault="frozen", fault_at=FAULT_AT),
     "nan": dict(duration=3.0, fault="nan", fault_at=FAULT_AT),
     "kill": dict(duration=3.0, fault="kill", fault_at=FAULT_AT),
@@ -76,18 +78,22 @@ def _safe_hold(s, reason: str, rc: int = 3) -> dict:
 
 
 def _expected_rx(seqs) -> dict:
-    """The receiver's classification of a stream of sequence numbers (protocol.h)."""
+    """The receiver's classification of a stream of sequence numbers (protocol.h): lost are the
+    seqs that never came, or came RX_WINDOW or more behind the newest."""
     out = dict(accepted=0, duplicate=0, out_of_order=0, lost=0)
-    last = None
+    last, arrived = None, set()
     for s in seqs:
         if last is not None and s == last:
             out["duplicate"] += 1
         elif last is not None and s < last:
             out["out_of_order"] += 1
+            if last - s < RX_WINDOW:
+                arrived.add(s)
         else:
-            out["lost"] += 0 if last is None else s - last - 1
             out["accepted"] += 1
             last = s
+            arrived.add(s)
+    out["lost"] = sum(s not in arrived for s in range(seqs[0], last + 1))
     return out
 
 
@@ -100,11 +106,24 @@ def test_packet_loss_reordering_and_duplicates_are_counted_then_the_link_monitor
     # the runtime counted exactly what the server did to the stream
     assert {k: rx[k] for k in ("accepted", "duplicate", "out_of_order", "lost")} == _expected_rx(s.sent_seqs)
     assert rx["duplicate"] == srv["states_duplicated"] and rx["out_of_order"] == srv["states_reordered"]
-    assert rx["lost"] == srv["states_dropped"] + srv["states_reordered"]
+    assert rx["lost"] == srv["states_dropped"]  # a state sent after its successor still arrived
     assert rx["malformed"] == rx["stale"] == 0
     # it kept control through isolated losses until more than link_loss_max (20) in a window
     assert st["safety"]["value"] == 21 and st["control_ticks"] > 1500
     assert not s.metrics["box_dropped"]  # the safe hold keeps the grip
+
+
+def test_reordering_alone_loses_nothing_and_keeps_running(sessions):
+    """Issue 17, finding 4: a swapped pair counted as a lost state, so about 21 swaps in a second
+    tripped link_loss although every state arrived."""
+    s = sessions("reorder")
+    st, srv = s.stats, s.server
+    assert s.runtime_rc == 0, s.runtime_stderr
+    assert st["safety"]["reason"] == "duration" and st["control_ticks"] == 2500
+    assert srv["states_reordered"] > 40 and srv["states_dropped"] == 0  # ~30 a second for 2 s
+    rx = st["rx"]
+    assert rx["out_of_order"] == srv["states_reordered"] and rx["lost"] == 0
+    assert {k: rx[k] for k in ("accepted", "duplicate", "out_of_order", "lost")} == _expected_rx(s.sent_seqs)
 
 
 def test_a_frozen_ft_sensor_is_caught_after_frozen_cycles(sessions):

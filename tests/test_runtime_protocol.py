@@ -14,6 +14,7 @@ from runtime_fixtures import N, RtCommand, RtRx, RtState, rt_lib
 from sim import rt_protocol as proto
 
 ACCEPTED, BAD_SIZE, BAD_MAGIC, BAD_VERSION, BAD_TYPE, BAD_CRC, DUPLICATE, OUT_OF_ORDER, STALE = range(9)
+WINDOW = 32  # RT_RX_WINDOW: how far behind the newest a state may arrive and not be lost
 rng = np.random.default_rng(7)
 
 
@@ -40,9 +41,14 @@ class Receiver:
     def feed(self, packet: bytes) -> int:
         return self.lib.rt_rx_feed(ctypes.byref(self.rx), packet, len(packet))
 
+    @property
+    def lost_final(self) -> int:
+        """Lost if the stream ended now (the seqs still missing in the window too)."""
+        return self.lib.rt_rx_lost_final(ctypes.byref(self.rx))
+
     def counts(self) -> dict:
         names = ("accepted", "bad_size", "bad_magic", "bad_version", "bad_type", "bad_crc", "dup", "ooo", "stale")
-        return dict(zip(names, list(self.rx.count)), lost=self.rx.lost)
+        return dict(zip(names, list(self.rx.count)), lost=self.lost_final)
 
 
 def test_layout_sizes_match_the_header():
@@ -95,9 +101,9 @@ def test_c_encodes_what_python_decodes():
 def test_duplicates_out_of_order_gaps_and_stale_states_are_counted_and_dropped():
     r = Receiver()
     assert [r.feed(_state(s)) for s in (1, 2, 2, 1, 5)] == [ACCEPTED, ACCEPTED, DUPLICATE, OUT_OF_ORDER, ACCEPTED]
-    assert r.rx.last.seq == 5 and r.rx.lost == 2  # 3 and 4 never came
+    assert r.rx.last.seq == 5 and r.lost_final == 2  # 3 and 4 never came (yet: they may still)
     assert r.feed(_state(6, t_ns=5_000_000)) == STALE  # a new seq carrying no newer sample
-    assert r.feed(_state(7)) == ACCEPTED and r.rx.lost == 2  # the stale one arrived in order
+    assert r.feed(_state(7)) == ACCEPTED and r.lost_final == 2  # the stale one arrived in order
     assert r.feed(_state(7)) == DUPLICATE
     assert r.rx.last.seq == 7
     assert r.counts() == dict(
@@ -144,6 +150,8 @@ def test_sequence_numbers_wrap_around():
     assert r.feed(_state(0, t_ns=3)) == ACCEPTED
     assert r.feed(_state(0xFFFFFFFF, t_ns=4)) == OUT_OF_ORDER
     assert r.rx.lost == 0
+    assert r.feed(_state(2, t_ns=5)) == ACCEPTED and r.lost_final == 1  # 1 missing, across the wrap
+    assert r.feed(_state(1, t_ns=6)) == OUT_OF_ORDER and r.lost_final == 0
 
 
 def test_python_decoders_reject_what_c_would():
@@ -152,3 +160,42 @@ def test_python_decoders_reject_what_c_would():
     for bad in (good[:-1], good[:-4] + b"\0\0\0\0", b"XXXX" + good[4:]):
         with pytest.raises(proto.ProtocolError):
             proto.decode_state(bad)
+
+
+def test_reordering_within_the_window_is_not_loss():
+    """Issue 17, finding 4: each swapped pair counted one lost (and one out of order), so about 21
+    swaps in a second tripped link_loss although every state arrived."""
+    r = Receiver()
+    order = [1]
+    for k in range(2, 200, 2):  # every pair swapped: 3 2 5 4 7 6 ...
+        order += [k + 1, k]
+    order.append(200)
+    results = [r.feed(_state(s)) for s in order]
+    assert results.count(OUT_OF_ORDER) == 99 and results.count(ACCEPTED) == 101
+    assert r.rx.lost == 0 and r.lost_final == 0
+
+
+def test_a_gap_is_lost_once_it_leaves_the_window_and_a_state_later_than_that_stays_lost():
+    r = Receiver()
+    for s in [1, 3]:  # 2 is missing
+        assert r.feed(_state(s)) == ACCEPTED
+    assert (r.rx.lost, r.lost_final) == (0, 1)
+    for s in range(4, 2 + WINDOW):  # 2 is still within the window behind the newest
+        r.feed(_state(s))
+    assert r.rx.lost == 0
+    r.feed(_state(2 + WINDOW))  # now 2 is WINDOW behind: out of the window, lost
+    assert (r.rx.lost, r.lost_final) == (1, 1)
+    assert r.feed(_state(2)) == OUT_OF_ORDER  # too late to count
+    assert (r.rx.lost, r.lost_final) == (1, 1)
+
+
+def test_a_long_gap_counts_every_missing_state():
+    r = Receiver()
+    r.feed(_state(10))
+    r.feed(_state(110))  # 99 missing: those beyond the window at once, the rest as it slides
+    assert (r.rx.lost, r.lost_final) == (99 - (WINDOW - 1), 99)
+    assert r.feed(_state(100)) == OUT_OF_ORDER  # one of them, late but within the window
+    assert r.lost_final == 98
+    for s in range(111, 111 + WINDOW):
+        r.feed(_state(s))
+    assert r.rx.lost == r.lost_final == 98

@@ -239,7 +239,8 @@ static void run(void) {
     /* check, step */
     if (fresh) ok = rt_safety_check_input(&safety, &rx.last.in);
     else rt_safety_no_input(&safety);
-    if (safety.state == RT_RUN) rt_safety_link(&safety, (int)(rx.lost - lost_before)); /* sequence gaps */
+    /* the link monitor counts the seqs that left the reorder window unseen this cycle */
+    if (safety.state == RT_RUN) rt_safety_link(&safety, (int)(rx.lost - lost_before));
     if (safety.state == RT_RUN && fresh && ok) {
       const int64_t t0 = rt_now_ns();
       ctl_step(&ctl, &cfg.params, &rx.last.in, &out);
@@ -336,7 +337,7 @@ static void write_stats(FILE* f) {
   for (k = 0; k < RT_RX_RESULT_COUNT; ++k) fprintf(f, "\"%s\": %llu, ", rt_rx_result_name(k), rx.count[k]);
   fprintf(f, "\"malformed\": %llu, \"lost\": %llu, \"superseded\": %llu, \"datagrams\": %llu, \"foreign\": %llu, "
              "\"truncated\": %llu},\n",
-          rt_rx_malformed(&rx), rx.lost, info.superseded, udp.received, udp.foreign, udp.truncated);
+          rt_rx_malformed(&rx), rt_rx_lost_final(&rx), info.superseded, udp.received, udp.foreign, udp.truncated);
   fprintf(f, "  \"tx\": {\"sent\": %llu, \"errors\": %llu, \"hello\": %llu},\n", udp.sent, udp.send_errors,
           info.hello_sent);
   rt_input_channel_name(safety.channel, line, sizeof(line));
@@ -383,7 +384,7 @@ static void print_summary(void) {
   fprintf(stderr, "  rx: %llu accepted, %llu malformed, %llu duplicate, %llu out of order, %llu stale, %llu lost, "
                   "%llu superseded, %llu foreign\n",
           rx.count[RT_RX_ACCEPTED], rt_rx_malformed(&rx), rx.count[RT_RX_DUPLICATE], rx.count[RT_RX_OUT_OF_ORDER],
-          rx.count[RT_RX_STALE], rx.lost, info.superseded, udp.foreign);
+          rx.count[RT_RX_STALE], rt_rx_lost_final(&rx), info.superseded, udp.foreign);
   fprintf(stderr, "  safety: %llu q clamped, %llu rate-limited, %llu dq clamped; log: %llu records, %llu dropped\n",
           safety.clamped_q, safety.rate_limited, safety.clamped_dq, rt_log.written, rt_log.dropped);
 }

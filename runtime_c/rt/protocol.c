@@ -115,6 +115,30 @@ size_t rt_encode_hello(uint32_t seq, uint64_t t_send_ns, uint8_t* b) {
 
 void rt_rx_init(RtRx* rx) { memset(rx, 0, sizeof(*rx)); }
 
+/* Seqs missing among the k oldest of the window (k <= RT_RX_WINDOW). */
+static int missing_oldest(uint32_t seen, int k) {
+  int j, n = 0;
+  for (j = RT_RX_WINDOW - k; j < RT_RX_WINDOW; ++j) n += !((seen >> j) & 1u);
+  return n;
+}
+
+/* A newer seq, d ahead of the last: the window slides by d; what leaves it unseen is lost. */
+static void slide(RtRx* rx, uint32_t seq, int32_t d) {
+  if (d >= RT_RX_WINDOW) {
+    rx->lost += (unsigned long long)missing_oldest(rx->seen, RT_RX_WINDOW) + (unsigned long long)(d - RT_RX_WINDOW);
+    rx->seen = 1u;
+  } else {
+    rx->lost += (unsigned long long)missing_oldest(rx->seen, d);
+    rx->seen = (rx->seen << d) | 1u;
+  }
+  rx->last_seq = seq;
+}
+
+/* An older seq, k behind the last: within the window it arrived late, not lost. */
+static void arrived_late(RtRx* rx, int32_t k) {
+  if (k < RT_RX_WINDOW) rx->seen |= 1u << k;
+}
+
 static int classify(RtRx* rx, const uint8_t* b, size_t len) {
   uint32_t seq;
   int32_t d;
@@ -128,9 +152,11 @@ static int classify(RtRx* rx, const uint8_t* b, size_t len) {
   if (rx->have_last) {
     d = (int32_t)(seq - rx->last_seq); /* modulo 2^32: wraps around */
     if (d == 0) return RT_RX_DUPLICATE;
-    if (d < 0) return RT_RX_OUT_OF_ORDER;
-    rx->lost += (unsigned long long)(d - 1);
-    rx->last_seq = seq; /* a stale packet came in order: the gap after it is not its loss */
+    if (d < 0) {
+      if (d != INT32_MIN) arrived_late(rx, -d);
+      return RT_RX_OUT_OF_ORDER;
+    }
+    slide(rx, seq, d); /* a stale packet came in order: the gap after it is not its loss */
     if (get_u64(b + S_T_SAMPLE) <= rx->last_t_sample_ns) return RT_RX_STALE;
   }
   return RT_RX_ACCEPTED;
@@ -150,6 +176,7 @@ int rt_rx_feed(RtRx* rx, const uint8_t* b, size_t len) {
   get_f64s(b + S_TAU, s->in.tau, CTL_N);
   get_f64s(b + S_WRENCH, &s->in.wrench[0][0], 12);
   s->robot_flags = get_u32(b + S_FLAGS);
+  if (!rx->have_last) rx->seen = 0xFFFFFFFFu; /* nothing before the first state is missing */
   rx->have_last = 1;
   rx->last_seq = s->seq;
   rx->last_t_sample_ns = s->t_sample_ns;
@@ -170,3 +197,7 @@ const char* rt_rx_result_name(int r) {
 unsigned long rt_rx_size(void) { return (unsigned long)sizeof(RtRx); }
 unsigned long long rt_rx_count(const RtRx* rx, int r) { return r >= 0 && r < RT_RX_RESULT_COUNT ? rx->count[r] : 0; }
 unsigned long long rt_rx_lost(const RtRx* rx) { return rx->lost; }
+
+unsigned long long rt_rx_lost_final(const RtRx* rx) {
+  return rx->lost + (rx->have_last ? (unsigned long long)missing_oldest(rx->seen, RT_RX_WINDOW - 1) : 0);
+}

@@ -43,7 +43,10 @@
  * The receiver (RtRx) classifies every datagram: malformed (short or wrong length, magic,
  * version, type or CRC), duplicate (the seq last accepted), out of order (an older seq), stale
  * (a newer seq whose t_sample_ns does not advance: old data resent) or accepted; all but
- * accepted are counted and dropped. Sequence gaps between accepted packets count as lost.
+ * accepted are counted and dropped. seq is a u32 compared modulo 2^32 (it wraps; "newer" is
+ * less than 2^31 ahead). A seq skipped by a newer one is lost only once it falls out of the
+ * reorder window (RT_RX_WINDOW seqs behind the newest): one that arrives late within the window
+ * is dropped as out of order but not lost, so reordering alone never counts as loss.
  */
 #ifndef RT_PROTOCOL_H
 #define RT_PROTOCOL_H
@@ -60,6 +63,7 @@
 #define RT_COMMAND_SIZE (48 + 8 * (3 * CTL_N + 2) + 4)
 #define RT_HELLO_SIZE 28
 #define RT_MAX_PACKET 1024
+#define RT_RX_WINDOW 32 /* seqs: how late a state may arrive and not count as lost (32 ms at 1 kHz) */
 
 enum { RT_MSG_STATE = 1, RT_MSG_COMMAND = 2, RT_MSG_HELLO = 3 };
 enum { RT_MODE_RUN = 0, RT_MODE_HOLD = 1, RT_MODE_STOP = 2 };
@@ -98,9 +102,10 @@ typedef enum {
 /* The state receiver: counters and the last accepted state. */
 typedef struct {
   unsigned long long count[RT_RX_RESULT_COUNT];
-  unsigned long long lost;  /* sequence numbers skipped between accepted packets */
+  unsigned long long lost;  /* sequence numbers skipped and not come within the window */
   int have_last;
   uint32_t last_seq;
+  uint32_t seen;            /* bit k: seq last_seq - k has arrived (k < RT_RX_WINDOW) */
   uint64_t last_t_sample_ns;
   RtState last;             /* valid after the first RT_RX_ACCEPTED */
 } RtRx;
@@ -122,5 +127,7 @@ size_t rt_encode_state(const RtState* s, uint8_t* buf); /* the robot's side: tes
 unsigned long rt_rx_size(void);
 unsigned long long rt_rx_count(const RtRx* rx, int result);
 unsigned long long rt_rx_lost(const RtRx* rx);
+/* lost plus the seqs still missing within the window: the loss if the stream ended now. */
+unsigned long long rt_rx_lost_final(const RtRx* rx);
 
 #endif /* RT_PROTOCOL_H */
