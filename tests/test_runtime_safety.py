@@ -6,10 +6,10 @@ import ctypes
 
 import numpy as np
 import pytest
-from runtime_fixtures import N, RtSafeCommand, ctl_types, rt_lib
+from runtime_fixtures import N, RtSafeCommand, RtState, ctl_types, rt_lib
 
 STARTUP, RUN, HOLD, STOPPED = range(4)
-MODE_RUN, MODE_HOLD, MODE_STOP = range(3)
+MODE_RUN, MODE_HOLD, MODE_STOP, MODE_BRAKE = range(4)
 U_DQ, U_TAU, U_WRENCH = 14, 28, 42
 CTL_LEVEL1_FAILED, CTL_INPUT_NOT_FINITE = 4, 6
 Q_MIN = np.array([-3.14, -0.1, -2.01, -2.36, -2.45, -0.8, -0.87, -3.14, -1.66, -2.01, -2.36, -2.45, -0.8, -0.87])
@@ -34,6 +34,7 @@ class Safety:
         lib.rt_safety_init(self.s, self.cfg)
         self.Input, self.Output = ctl_types()
         self.cycle = 0
+        self.seq, self.t_ns = 0, 0
 
     @property
     def state(self) -> int:
@@ -63,10 +64,15 @@ class Safety:
             getattr(inp, name)[i] = v
         return inp
 
-    def feed(self, inp) -> int:
+    def feed(self, inp, flags: int = 1, periods: int = 1, dt_ns: int | None = None) -> int:
+        """One fresh state: `periods` seqs after the last one, sampled dt_ns later (default
+        periods ms), robot_flags `flags` (bit 0: servos enabled)."""
         self.lib.rt_safety_begin_cycle(self.s, self.cycle)
         self.cycle += 1
-        return self.lib.rt_safety_check_input(self.s, ctypes.byref(inp))
+        self.seq += periods
+        self.t_ns += periods * 1_000_000 if dt_ns is None else dt_ns
+        st = RtState(seq=self.seq, t_sample_ns=self.t_ns, t_send_ns=self.t_ns, robot_flags=flags, input=inp)
+        return self.lib.rt_safety_check_input(self.s, ctypes.byref(st))
 
     def output(self, q_cmd=None, dq_cmd=None, status=0, qp=(0, 0, 0)):
         out = self.Output()
@@ -149,9 +155,9 @@ def test_a_sensor_repeating_bit_for_bit_trips_after_frozen_cycles():
     frozen = rng.normal(size=6)
     for k in range(10):  # the left F/T repeats (the first of these is new), the rest changes
         w = np.vstack([frozen, rng.normal(size=6)])
-        q = 0.5 * (Q_MIN + Q_MAX) + 1e-3 * rng.normal(size=N)
+        q = 0.5 * (Q_MIN + Q_MAX) + 1e-5 * rng.normal(size=N)  # encoder noise: plausible rates
         assert s.feed(s.input(joints=q, wrench=w)) == 1, k
-    assert s.feed(s.input(joints=q + 1e-4, wrench=np.vstack([frozen, rng.normal(size=6)]))) == 0
+    assert s.feed(s.input(joints=q + 1e-5, wrench=np.vstack([frozen, rng.normal(size=6)]))) == 0
     assert (s.reason, s.channel) == ("sensor_frozen", U_WRENCH)
     assert "left F/T unchanged for 10 cycles" in s.describe(1)
 
@@ -231,12 +237,116 @@ def test_later_trips_do_not_change_the_first_reason():
     assert (s.state, s.reason) == (HOLD, "signal")
 
 
-def test_a_fault_in_the_very_first_state_stops_without_holding():
+def test_a_fault_in_the_very_first_state_brakes_without_a_made_up_position():
+    """Issue 17, finding 2: the stop commands carried the middle of the limits for the non-finite
+    joint, 0.71 rad from the real pose. With no state that passed the checks there is no pose:
+    BRAKE, with q_cmd and dq_cmd NaN."""
     s = Safety()
     q = 0.5 * (Q_MIN + Q_MAX)
     q[2] = np.inf
     assert s.feed(s.input(joints=q)) == 0
     assert (s.state, s.reason, s.channel) == (STOPPED, "sensor_not_finite", 2)
+    modes = []
+    while not s.done():
+        cmd = s.step(None)
+        modes.append(cmd.mode)
+        assert np.all(np.isnan(cmd.q_cmd)) and np.all(np.isnan(cmd.dq_cmd))
+    assert modes == [MODE_BRAKE] * 3  # stop_cycles of them, then the runtime exits
+
+
+def test_a_fault_after_states_with_the_servos_off_stops_at_the_last_measured_pose():
+    s = Safety()
+    pose = 0.5 * (Q_MIN + Q_MAX) + 0.1
+    assert s.feed(s.input(joints=pose), flags=0) == 0 and s.state == STARTUP  # good, servos off
+    bad = pose.copy()
+    bad[4] = np.nan
+    assert s.feed(s.input(joints=bad), flags=0) == 0
+    assert (s.state, s.reason) == (STOPPED, "sensor_not_finite")
     cmd = s.step(None)
     assert cmd.mode == MODE_STOP
-    assert np.all(np.array(cmd.q_cmd) <= Q_MAX) and np.all(np.array(cmd.q_cmd) >= Q_MIN)
+    np.testing.assert_array_equal(np.array(cmd.q_cmd), pose)  # where the robot was, not a made-up pose
+    assert not np.any(np.array(cmd.dq_cmd))
+
+
+def test_the_servos_enabled_flag_gates_run():
+    """Issue 17, finding 3: robot_flags bit 0 was ignored; with flags 0 the runtime ran."""
+    s = Safety()
+    for _ in range(300):  # a robot streaming with its servos off: wait, however long (start-up times out)
+        assert s.feed(s.input(), flags=0) == 0
+    assert (s.state, s.reason) == (STARTUP, "none")  # nor frozen: its sensors at rest repeat
+    assert s.feed(s.input(), flags=0b11) == 1 and s.state == RUN  # bit 0 set, other bits ignored
+    assert s.feed(s.input(), flags=1) == 1
+    assert s.feed(s.input(), flags=0b10) == 0
+    assert (s.state, s.reason) == (HOLD, "servos_disabled")
+    assert "robot_flags = 0x2" in s.describe(1)
+    assert s.step(None).mode == MODE_HOLD
+
+
+def _ramp(s: Safety, q0: np.ndarray, v: np.ndarray, n: int) -> np.ndarray:
+    """n states 1 ms apart moving at v [rad/s] with dq = v; returns the last q."""
+    q = q0.copy()
+    for _ in range(n):
+        q = q + v * DT
+        assert s.feed(_with_dq(s, q, v)) == 1
+    return q
+
+
+def _with_dq(s: Safety, q, dq) -> ctypes.Structure:
+    inp = s.input(joints=q)
+    inp.dq[:] = np.broadcast_to(dq, (N,))
+    return inp
+
+
+def test_a_joint_jumping_inside_the_limits_trips_the_rate_check():
+    """Issue 17, finding 1: q[3] from -1.887 to +0.03 rad in one sample, dq near 0, inside the
+    limits (q_max[3] = 0 plus the 0.05 rad margin), was accepted."""
+    s = Safety()
+    q = 0.5 * (Q_MIN + Q_MAX)
+    q[3] = -1.887
+    assert s.feed(s.input(joints=q)) == 1 and s.state == RUN
+    assert s.feed(s.input(joints=q)) == 1
+    jumped = q.copy()
+    jumped[3] = 0.03
+    assert s.feed(s.input(joints=jumped)) == 0
+    assert (s.state, s.reason, s.channel) == (HOLD, "sensor_rate", 3)
+    assert "q[3] (left_j4) moved at 1917 rad/s since the last state" in s.describe(1)
+
+
+def test_the_rate_check_allows_the_robots_velocity_limit_and_times_the_gaps():
+    s = _running()
+    q = 0.5 * (Q_MIN + Q_MAX)
+    v = np.full(N, V_MAX)  # every joint at the robot's limit, dq agreeing
+    q = _ramp(s, q, v, 50)
+    # four states lost: the next one is 5 periods (5 ms) later and 5 steps further
+    q = q + 5 * v * DT
+    assert s.feed(_with_dq(s, q, v), periods=5) == 1
+    # the same motion in one period is 5x the limit: beyond q_rate_margin (2)
+    q = q + 5 * v * DT
+    assert s.feed(_with_dq(s, q, v)) == 0
+    assert (s.reason, s.channel) == ("sensor_rate", 0)
+
+
+def test_a_robot_clock_jumping_ahead_does_not_widen_the_rate_check():
+    s = _running()
+    q = 0.5 * (Q_MIN + Q_MAX)
+    q[5] += 0.1  # 0.1 rad: plausible over 1 s, not over the one period the seqs say
+    assert s.feed(s.input(joints=q), dt_ns=1_000_000_000) == 0
+    assert (s.reason, s.channel) == ("sensor_rate", 5)
+
+
+def test_a_dq_that_disagrees_with_the_motion_of_q_trips():
+    s = _running()
+    q = _ramp(s, 0.5 * (Q_MIN + Q_MAX), np.full(N, 1.0), 20)  # 1 rad/s, dq = 1: fine
+    v = np.full(N, 1.0)
+    stuck = v.copy()
+    stuck[9] = 0.0  # dq[9] reads 0 while q[9] moves at 1 rad/s (well inside the position check)
+    assert s.feed(_with_dq(s, q + v * DT, stuck)) == 0
+    assert (s.state, s.reason, s.channel) == (HOLD, "sensor_rate", U_DQ + 9)
+    assert "dq[9] (right_j3) differs by more than dq_rate_tol = 0.5 rad/s" in s.describe(1)
+
+
+def test_the_rate_checks_can_be_turned_off():
+    s = _running(q_rate_margin=0, dq_rate_tol=0)
+    q = 0.5 * (Q_MIN + Q_MAX)
+    q[3] += 0.5
+    assert s.feed(s.input(joints=q)) == 1 and s.state == RUN

@@ -14,7 +14,9 @@
  *      an independent decoder, fed to the receiver, and a one-bit corruption of the STATE.
  * Invariants (abort with a message on stderr):
  *   - the receiver's answer equals an independent classification written from protocol.h (own
- *     CRC-32, bit by bit) and is counted exactly once; lost counts the sequence gaps;
+ *     CRC-32, bit by bit) and is counted exactly once; lost counts the seqs skipped that did
+ *     not arrive before falling RT_RX_WINDOW behind the newest (kept here as a list of the
+ *     missing seqs, not a bitmap), and rt_rx_lost_final adds those still missing;
  *   - an accepted datagram is 472 bytes with the right magic, version, type, length and CRC;
  *     its decoded fields are its bytes, bit for bit (NaN payloads and infinities included: the
  *     receiver passes reals on as they are, the safety layer judges them), and re-encoding the
@@ -22,7 +24,8 @@
  *   - a rejected datagram leaves the last accepted state untouched;
  *   - the safety layer (default settings) trips sensor_not_finite on the first NaN/Inf (or
  *     beyond +-1e308) of an accepted state, else sensor_out_of_range on the first value outside
- *     its range, else lets the controller step;
+ *     its range, else waits (robot_flags bit 0 clear: servos disabled) or lets the controller
+ *     step; it never has a stop position outside the limits;
  *   - encode -> decode round-trips exactly; a STATE with one bit flipped is never accepted;
  *     COMMAND and HELLO are rejected by the STATE receiver as bad_type.
  * -DFUZZ_SELFTEST plants a receiver bug (a datagram with a bad CRC reported as accepted).
@@ -64,13 +67,45 @@ static void wr16(uint8_t* b, uint16_t v) { b[0] = (uint8_t)v, b[1] = (uint8_t)(v
 static void wr32(uint8_t* b, uint32_t v) { wr16(b, (uint16_t)v), wr16(b + 2, (uint16_t)(v >> 16)); }
 static void wr64(uint8_t* b, uint64_t v) { wr32(b, (uint32_t)v), wr32(b + 4, (uint32_t)(v >> 32)); }
 
-/* what the receiver must have: have_last, last_seq, last_t_sample_ns, lost */
+/* what the receiver must have: have_last, last_seq, last_t_sample_ns, lost, and the seqs
+   skipped that may still arrive (within the window behind last_seq) */
 typedef struct {
   int have_last;
   uint32_t last_seq;
   uint64_t last_t;
   unsigned long long lost;
+  int n_missing;
+  uint32_t missing[RT_RX_WINDOW];
 } Shadow;
+
+/* last_seq moves fwd ahead: the missing seqs that fall out of the window are lost, the skipped
+   ones join the missing (or are lost at once if already out of it) */
+static void ref_advance(Shadow* sh, uint32_t seq, uint32_t fwd) {
+  uint32_t j;
+  int k, kept = 0;
+  for (k = 0; k < sh->n_missing; ++k) {
+    if (seq - sh->missing[k] >= RT_RX_WINDOW) sh->lost++;
+    else sh->missing[kept++] = sh->missing[k];
+  }
+  sh->n_missing = kept;
+  for (j = 1; j < fwd; ++j) {
+    if (j < RT_RX_WINDOW) sh->missing[sh->n_missing++] = seq - j;
+    else {
+      sh->lost += fwd - j; /* j .. fwd-1 behind: all out of the window */
+      break;
+    }
+  }
+}
+
+/* an older seq: if it was missing, it arrived (late, not lost) */
+static void ref_late(Shadow* sh, uint32_t seq) {
+  int k;
+  for (k = 0; k < sh->n_missing; ++k)
+    if (sh->missing[k] == seq) {
+      sh->missing[k] = sh->missing[--sh->n_missing];
+      return;
+    }
+}
 
 static int crc_ok(const uint8_t* b, size_t len) { return rd32(b + len - 4) == ref_crc32(b, len - 4); }
 
@@ -86,8 +121,11 @@ static int ref_classify(Shadow* sh, const uint8_t* b, size_t len) {
   if (sh->have_last) {
     fwd = seq - sh->last_seq; /* modulo 2^32: newer if less than half way round */
     if (fwd == 0) return RT_RX_DUPLICATE;
-    if (fwd >= 0x80000000u) return RT_RX_OUT_OF_ORDER;
-    sh->lost += fwd - 1u;
+    if (fwd >= 0x80000000u) {
+      ref_late(sh, seq);
+      return RT_RX_OUT_OF_ORDER;
+    }
+    ref_advance(sh, seq, fwd);
     sh->last_seq = seq;
     if (rd64(b + 16) <= sh->last_t) return RT_RX_STALE;
   }
@@ -141,10 +179,13 @@ static void check_decoded(const RtState* s, const uint8_t* b) {
   FUZZ_CHECK(memcmp(again, b, RT_STATE_SIZE) == 0, "re-encoding the decoded state does not give the packet back");
 }
 
-/* the safety layer on an accepted state: not finite -> sensor_not_finite, out of range ->
-   sensor_out_of_range (the first channel), else the controller may step */
-static void check_safety(const CtlInput* in) {
+/* the safety layer on an accepted state (the first it sees): not finite -> sensor_not_finite,
+   out of range -> sensor_out_of_range (the first channel), servos disabled -> wait in start-up,
+   else the controller may step */
+static void check_safety(const RtState* st) {
   static RtSafety safety;
+  const CtlInput* in = &st->in;
+  const int servos = (st->robot_flags & 1u) != 0;
   double u[CTL_NU];
   int k, nf = -1, out = -1, ok;
   memcpy(u + CTL_U_Q, in->q, sizeof(in->q));
@@ -156,7 +197,7 @@ static void check_safety(const CtlInput* in) {
   for (k = 0; k < CTL_NU && out < 0 && nf < 0; ++k)
     if (u[k] < u_lo[k] || u[k] > u_hi[k]) out = k;
   rt_safety_init(&safety, &config);
-  ok = rt_safety_check_input(&safety, in);
+  ok = rt_safety_check_input(&safety, st);
   if (nf >= 0)
     FUZZ_CHECK(!ok && rt_safety_reason(&safety) == RT_REASON_SENSOR_NOT_FINITE && rt_safety_channel(&safety) == nf,
                "u[%d] = %g not finite: safety said ok %d, reason %d, channel %d", nf, u[nf], ok,
@@ -165,13 +206,18 @@ static void check_safety(const CtlInput* in) {
     FUZZ_CHECK(!ok && rt_safety_reason(&safety) == RT_REASON_SENSOR_OUT_OF_RANGE && rt_safety_channel(&safety) == out,
                "u[%d] = %.17g out of range: safety said ok %d, reason %d, channel %d", out, u[out], ok,
                rt_safety_reason(&safety), rt_safety_channel(&safety));
+  else if (!servos)
+    FUZZ_CHECK(!ok && rt_safety_state(&safety) == RT_STARTUP, "servos disabled, but safety said ok %d, state %d", ok,
+               rt_safety_state(&safety));
   else
     FUZZ_CHECK(ok && rt_safety_state(&safety) == RT_RUN, "a plausible state, but safety said ok %d, reason %d", ok,
                rt_safety_reason(&safety));
   FUZZ_CHECK(!ok || rt_safety_state(&safety) == RT_RUN, "safety let the state through but is not running");
-  FUZZ_CHECK(ok || rt_safety_state(&safety) == RT_STOPPED, "a faulty first state must stop, state %d",
-             rt_safety_state(&safety));
-  for (k = 0; k < CTL_N; ++k) /* what a stop would command: within the limits */
+  FUZZ_CHECK(ok || rt_safety_state(&safety) == RT_STOPPED || (!servos && nf < 0 && out < 0),
+             "a faulty first state must stop, state %d", rt_safety_state(&safety));
+  FUZZ_CHECK(safety.have_last == (nf < 0 && out < 0), "a stop position known %d after a state %s", safety.have_last,
+             nf < 0 && out < 0 ? "that passed" : "that failed");
+  for (k = 0; k < CTL_N && safety.have_last; ++k) /* what a stop would command: within the limits */
     FUZZ_CHECK(safety.q_last[k] >= ctl_q_min[k] && safety.q_last[k] <= ctl_q_max[k], "stop position q[%d] = %g", k,
                safety.q_last[k]);
 }
@@ -207,12 +253,14 @@ static int feed(RtRx* rx, Shadow* sh, const uint8_t* b, size_t len) {
   FUZZ_CHECK(rt_rx_malformed(rx) == rx->count[1] + rx->count[2] + rx->count[3] + rx->count[4] + rx->count[5],
              "rt_rx_malformed is not the sum of the malformed counts");
   FUZZ_CHECK(rx->lost == sh->lost && rt_rx_lost(rx) == sh->lost, "lost %llu, expected %llu", rx->lost, sh->lost);
+  FUZZ_CHECK(rt_rx_lost_final(rx) == sh->lost + (unsigned long long)sh->n_missing,
+             "lost_final %llu, expected %llu + %d still missing", rt_rx_lost_final(rx), sh->lost, sh->n_missing);
   FUZZ_CHECK(rx->have_last == sh->have_last && (!sh->have_last || rx->last_seq == sh->last_seq),
              "receiver's last seq %u, expected %u", rx->last_seq, sh->last_seq);
   if (r == RT_RX_ACCEPTED) {
     FUZZ_CHECK(rx->last_t_sample_ns == sh->last_t, "last_t_sample_ns not the accepted one's");
     check_decoded(&rx->last, b);
-    check_safety(&rx->last.in);
+    check_safety(&rx->last);
   } else {
     FUZZ_CHECK(memcmp(&before, &rx->last, sizeof(before)) == 0, "a rejected datagram (%s) changed the last state",
                rt_rx_result_name(r));
@@ -226,7 +274,7 @@ static int feed(RtRx* rx, Shadow* sh, const uint8_t* b, size_t len) {
 static void mode_sequence(FuzzReader* r) {
   static RtRx rx;
   static uint8_t buf[RT_MAX_PACKET + 64];
-  Shadow sh = {0, 0, 0, 0};
+  Shadow sh = {0};
   int n;
   rt_rx_init(&rx);
   for (n = 0; n < MAX_DATAGRAMS && fr_left(r); ++n) {
@@ -251,7 +299,7 @@ static void mode_encoders(FuzzReader* r) {
   static RtCommand c;
   static RtRx rx;
   static uint8_t b[RT_MAX_PACKET];
-  Shadow sh = {0, 0, 0, 0};
+  Shadow sh = {0};
   int k;
   size_t n;
   uint32_t seq;
@@ -279,7 +327,7 @@ static void mode_encoders(FuzzReader* r) {
   FUZZ_CHECK(memcmp(rx.last.in.wrench, s.in.wrench, sizeof(s.in.wrench)) == 0, "STATE round trip: wrench differs");
   { /* one bit flipped: never accepted (CRC-32 catches every single-bit error) */
     const uint16_t bit = fr_u16(r) % (8 * RT_STATE_SIZE);
-    Shadow fresh = {0, 0, 0, 0};
+    Shadow fresh = {0};
     b[bit / 8] ^= (uint8_t)(1u << (bit % 8));
     rt_rx_init(&rx);
     FUZZ_CHECK(feed(&rx, &fresh, b, n) != RT_RX_ACCEPTED, "a STATE with bit %u flipped was accepted", bit);
@@ -304,7 +352,7 @@ static void mode_encoders(FuzzReader* r) {
   FUZZ_CHECK(same_bits(rdf(b + 384), c.internal_force_target) && same_bits(rdf(b + 392), c.internal_force),
              "COMMAND round trip: internal forces differ");
   rt_rx_init(&rx);
-  sh.have_last = 0, sh.lost = 0;
+  memset(&sh, 0, sizeof(sh));
   FUZZ_CHECK(feed(&rx, &sh, b, n) == RT_RX_BAD_TYPE, "the STATE receiver did not reject a COMMAND as bad_type");
   /* HELLO */
   seq = fr_u32(r), t = fr_u64(r);
@@ -319,7 +367,7 @@ static void mode_encoders(FuzzReader* r) {
 int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static RtRx rx;
   FuzzReader r;
-  Shadow sh = {0, 0, 0, 0};
+  Shadow sh = {0};
   int k;
   if (size == 0) return 0;
   fr_init(&r, data + 1, size - 1);

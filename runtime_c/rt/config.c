@@ -58,6 +58,11 @@ static const Field fields[] = {
     {"tau_max", F_REAL, OFF(tau_max), 1, 0, BIG, "N m", "largest plausible measured |tau|"},
     {"force_max", F_REAL, OFF(force_max), 1, 0, BIG, "N", "largest plausible F/T force component"},
     {"moment_max", F_REAL, OFF(moment_max), 1, 0, BIG, "N m", "largest plausible F/T moment component"},
+    {"q_rate_margin", F_REAL, OFF(q_rate_margin), 1, 0, 1000, "",
+     "a measured q may move at most this times the robot's velocity limit times the time since the last state "
+     "checked (0: off; else at least 1)"},
+    {"dq_rate_tol", F_REAL, OFF(dq_rate_tol), 1, 0, BIG, "rad/s",
+     "a measured dq may differ from the difference of the measured q by this, per period between the states (0: off)"},
     {"q_min", F_VEC, OFF(q_min), CTL_N, -BIG, BIG, "rad", "position command lower limits (within the robot's)"},
     {"q_max", F_VEC, OFF(q_max), CTL_N, -BIG, BIG, "rad", "position command upper limits (within the robot's)"},
     {"v_max", F_VEC, OFF(v_max), CTL_N, -BIG, BIG, "rad/s", "command velocity and rate limits (within the robot's)"},
@@ -97,6 +102,10 @@ void rt_config_defaults(RtConfig* c) {
   c->tau_max = 300.0;
   c->force_max = 500.0;
   c->moment_max = 50.0;
+  /* a joint at up to twice the robot's limit (lost states widen the check by the time they took);
+     dq within 0.5 rad/s of the motion: 15x the noise of a 19-bit encoder differentiated over 1 ms */
+  c->q_rate_margin = 2.0;
+  c->dq_rate_tol = 0.5;
   memcpy(c->q_min, ctl_q_min, sizeof(c->q_min));
   memcpy(c->q_max, ctl_q_max, sizeof(c->q_max));
   memcpy(c->v_max, ctl_v_max, sizeof(c->v_max));
@@ -211,7 +220,8 @@ static int set_int(int* dst, const Field* f, const char* key, const char* value,
                 f->hi);
   errno = 0;
   v = strtol(value, 0, 10);
-  if (errno == ERANGE || v < f->lo || v > f->hi) return fail(err, n, "%s: %s is outside [%.0f, %.0f]", key, value, f->lo, f->hi);
+  if (errno == ERANGE || v < f->lo || v > f->hi)
+    return fail(err, n, "%s: %s is outside [%.0f, %.0f]", key, value, f->lo, f->hi);
   *dst = (int)v;
   return 0;
 }
@@ -413,6 +423,9 @@ int rt_config_validate(const RtConfig* c, char* err, size_t n) {
   if (c->cpu >= cpus_online())
     return fail(err, n, "%scpu: %d is outside [-1, %ld] (this machine has %ld CPUs online; -1: any)",
                 origin(c, "cpu", o, sizeof(o)), c->cpu, cpus_online() - 1, cpus_online());
+  if (c->q_rate_margin > 0.0 && c->q_rate_margin < 1.0)
+    return fail(err, n, "%sq_rate_margin: %.17g is outside {0} or [1, 1000] (below 1 trips on motion within the limit)",
+                origin(c, "q_rate_margin", o, sizeof(o)), c->q_rate_margin);
   return 0;
 }
 

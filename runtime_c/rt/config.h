@@ -41,6 +41,7 @@ typedef struct {
   int stale_cycles, frozen_cycles, qp_fail_cycles, link_window, link_loss_max, stop_cycles;
   double hold_s;
   double q_margin, dq_max, tau_max, force_max, moment_max;
+  double q_rate_margin, dq_rate_tol;
   double q_min[CTL_N], q_max[CTL_N], v_max[CTL_N];
   /* outputs */
   char stats_json[256];

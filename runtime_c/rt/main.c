@@ -237,7 +237,7 @@ static void run(void) {
     if (fresh) rt_hist_add(&h_rx_wait, t_have - wake);
 
     /* check, step */
-    if (fresh) ok = rt_safety_check_input(&safety, &rx.last.in);
+    if (fresh) ok = rt_safety_check_input(&safety, &rx.last);
     else rt_safety_no_input(&safety);
     /* the link monitor counts the seqs that left the reorder window unseen this cycle */
     if (safety.state == RT_RUN) rt_safety_link(&safety, (int)(rx.lost - lost_before));
@@ -253,7 +253,10 @@ static void run(void) {
     }
 
     if (safety.state == RT_STARTUP) {
-      if (wake >= startup_until) rt_safety_trip(&safety, RT_REASON_STARTUP_TIMEOUT, -1, cfg.startup_timeout_s);
+      if (wake >= startup_until && safety.have_last) /* states came, the servos stayed disabled */
+        rt_safety_trip(&safety, RT_REASON_SERVOS_DISABLED, -1, (double)rx.last.robot_flags);
+      else if (wake >= startup_until)
+        rt_safety_trip(&safety, RT_REASON_STARTUP_TIMEOUT, -1, cfg.startup_timeout_s);
       else {
         if (cycle % 10 == 0) {
           uint8_t hello[RT_HELLO_SIZE];

@@ -26,7 +26,7 @@
  *     t_send_ns                  16      u64      runtime clock at sending [ns]
  *     t_state_ns                 24      u64      t_sample_ns of the state it answers
  *     state_seq                  32      u32      seq of the state it answers
- *     mode                       36      u32      RT_MODE_RUN, RT_MODE_HOLD or RT_MODE_STOP
+ *     mode                       36      u32      RT_MODE_RUN, _HOLD, _STOP or _BRAKE (q_cmd NaN)
  *     safety_reason              40      u32      RtReason (0 while running)
  *     ctl_status                 44      i32      CtlStatus of the last ctl_step
  *     q_cmd[14]                  48      f64      position command [rad], within the limits
@@ -66,7 +66,10 @@
 #define RT_RX_WINDOW 32 /* seqs: how late a state may arrive and not count as lost (32 ms at 1 kHz) */
 
 enum { RT_MSG_STATE = 1, RT_MSG_COMMAND = 2, RT_MSG_HELLO = 3 };
-enum { RT_MODE_RUN = 0, RT_MODE_HOLD = 1, RT_MODE_STOP = 2 };
+/* COMMAND modes: RUN follow q_cmd/dq_cmd; HOLD hold q_cmd (the runtime is in its safe hold);
+   STOP hold q_cmd and stop (the runtime is about to exit); BRAKE stop where you are: q_cmd and
+   dq_cmd are NaN (a fault before any state passed the checks: no pose to command). */
+enum { RT_MODE_RUN = 0, RT_MODE_HOLD = 1, RT_MODE_STOP = 2, RT_MODE_BRAKE = 3 };
 
 /* A decoded STATE packet. */
 typedef struct {

@@ -29,6 +29,8 @@ void rt_safety_init(RtSafety* s, const RtConfig* c) {
   s->tau_max = c->tau_max;
   s->force_max = c->force_max;
   s->moment_max = c->moment_max;
+  s->q_rate_margin = c->q_rate_margin;
+  s->dq_rate_tol = c->dq_rate_tol;
   s->stale_cycles = c->stale_cycles;
   s->frozen_cycles = c->frozen_cycles;
   s->qp_fail_cycles = c->qp_fail_cycles;
@@ -76,23 +78,17 @@ static void flatten(const CtlInput* in, double* u) {
     for (k = 0; k < 6; ++k) u[CTL_U_WRENCH + 6 * j + k] = in->wrench[j][k];
 }
 
-int rt_safety_check_input(RtSafety* s, const CtlInput* in) {
-  double u[CTL_NU];
-  int i, g;
-  /* the sensor groups watched for freezing: joint state, left F/T, right F/T */
-  static const int group_start[3] = {0, CTL_U_WRENCH, CTL_U_WRENCH + 6};
-  static const int group_size[3] = {CTL_U_WRENCH, 6, 6};
-  if (s->state != RT_RUN && s->state != RT_STARTUP) return 0;
-  if (s->state == RT_STARTUP) /* what a stop would command if this first state is faulty */
-    for (i = 0; i < CTL_N; ++i)
-      s->q_last[i] = finite(in->q[i]) ? clampd(in->q[i], s->q_min[i], s->q_max[i]) : 0.5 * (s->q_min[i] + s->q_max[i]);
-  s->have_last = 1;
-  flatten(in, u);
+/* The first non-finite value (its index and value), or -1. */
+static int first_not_finite(const double* u) {
+  int i;
   for (i = 0; i < CTL_NU; ++i)
-    if (!finite(u[i])) {
-      rt_safety_trip(s, RT_REASON_SENSOR_NOT_FINITE, i, u[i]);
-      return 0;
-    }
+    if (!finite(u[i])) return i;
+  return -1;
+}
+
+/* The first value outside its plausible range, or -1. */
+static int first_out_of_range(const RtSafety* s, const double* u) {
+  int i;
   for (i = 0; i < CTL_NU; ++i) {
     double lo, hi;
     if (i < CTL_U_DQ) {
@@ -105,29 +101,101 @@ int rt_safety_check_input(RtSafety* s, const CtlInput* in) {
       double m = (i - CTL_U_WRENCH) % 6 < 3 ? s->force_max : s->moment_max;
       lo = -m, hi = m;
     }
-    if (u[i] < lo || u[i] > hi) {
-      rt_safety_trip(s, RT_REASON_SENSOR_OUT_OF_RANGE, i, u[i]);
+    if (u[i] < lo || u[i] > hi) return i;
+  }
+  return -1;
+}
+
+/* The time between the last state checked and this one [s]: the robot's clock, but no more than
+   the seqs say (one per period), so a clock that jumps ahead does not widen the rate check. */
+static double since_prev(const RtSafety* s, const RtState* st) {
+  const double by_seq = (double)(uint32_t)(st->seq - s->prev_seq) * s->dt;
+  const double by_clock = st->t_sample_ns > s->prev_t_ns ? (double)(st->t_sample_ns - s->prev_t_ns) * 1e-9 : by_seq;
+  const double t = by_clock < by_seq ? by_clock : by_seq;
+  return t > 0.0 ? t : s->dt;
+}
+
+/* Whether the joints moved plausibly since the last state that passed: each at most
+   q_rate_margin times the robot's velocity limit, and its dq within dq_rate_tol (per period
+   between them: the difference averages over the gap) of the velocity that motion implies.
+   A reading that jumps inside the limits passes the range check but not this one. Trips and
+   returns 0 if not. */
+static int check_rate(RtSafety* s, const RtState* st, const double* u) {
+  const double t = since_prev(s, st), periods = t / s->dt > 1.0 ? t / s->dt : 1.0;
+  int j;
+  if (!s->have_prev) return 1;
+  for (j = 0; j < CTL_N; ++j) {
+    const double moved = u[CTL_U_Q + j] - s->prev_u[CTL_U_Q + j], v = moved / t;
+    if (s->q_rate_margin > 0.0 && fabs(moved) > s->q_rate_margin * ctl_v_max[j] * t) {
+      rt_safety_trip(s, RT_REASON_SENSOR_RATE, CTL_U_Q + j, v);
+      return 0;
+    }
+    if (s->dq_rate_tol > 0.0 && fabs(u[CTL_U_DQ + j] - v) > s->dq_rate_tol * periods) {
+      rt_safety_trip(s, RT_REASON_SENSOR_RATE, CTL_U_DQ + j, v);
       return 0;
     }
   }
-  if (s->frozen_cycles > 0 && s->have_prev)
-    for (g = 0; g < 3; ++g) {
-      const size_t bytes = sizeof(double) * (size_t)group_size[g];
-      if (memcmp(u + group_start[g], s->prev_u + group_start[g], bytes) == 0) {
-        if (++s->frozen_count[g] >= s->frozen_cycles) {
-          rt_safety_trip(s, RT_REASON_SENSOR_FROZEN, group_start[g], (double)s->frozen_count[g]);
-          return 0;
-        }
-      } else {
-        s->frozen_count[g] = 0;
-      }
+  return 1;
+}
+
+/* Counts the sensor groups repeating bit for bit: joint state, left F/T, right F/T. Trips and
+   returns 0 after frozen_cycles repeats of one. */
+static int check_frozen(RtSafety* s, const double* u) {
+  static const int group_start[3] = {0, CTL_U_WRENCH, CTL_U_WRENCH + 6};
+  static const int group_size[3] = {CTL_U_WRENCH, 6, 6};
+  int g;
+  if (s->frozen_cycles <= 0 || !s->have_prev) return 1;
+  for (g = 0; g < 3; ++g) {
+    const size_t bytes = sizeof(double) * (size_t)group_size[g];
+    if (memcmp(u + group_start[g], s->prev_u + group_start[g], bytes) != 0) {
+      s->frozen_count[g] = 0;
+    } else if (++s->frozen_count[g] >= s->frozen_cycles) {
+      rt_safety_trip(s, RT_REASON_SENSOR_FROZEN, group_start[g], (double)s->frozen_count[g]);
+      return 0;
     }
-  memcpy(s->prev_u, u, sizeof(u));
+  }
+  return 1;
+}
+
+/* This state passed: the reference of the next rate and frozen checks; in STARTUP also the pose
+   a stop would command. */
+static void keep(RtSafety* s, const RtState* st, const double* u) {
+  int j;
+  memcpy(s->prev_u, u, sizeof(s->prev_u));
+  s->prev_seq = st->seq;
+  s->prev_t_ns = st->t_sample_ns;
   s->have_prev = 1;
   s->stale_count = 0;
-  if (s->state == RT_STARTUP) {
-    transition(s, RT_RUN, RT_REASON_NONE, -1, 0.0);
+  if (s->state != RT_STARTUP) return;
+  for (j = 0; j < CTL_N; ++j) s->q_last[j] = clampd(u[CTL_U_Q + j], s->q_min[j], s->q_max[j]);
+  s->have_last = 1;
+}
+
+int rt_safety_check_input(RtSafety* s, const RtState* st) {
+  double u[CTL_NU];
+  int i;
+  if (s->state != RT_RUN && s->state != RT_STARTUP) return 0;
+  flatten(&st->in, u);
+  if ((i = first_not_finite(u)) >= 0) {
+    rt_safety_trip(s, RT_REASON_SENSOR_NOT_FINITE, i, u[i]);
+    return 0;
   }
+  if ((i = first_out_of_range(s, u)) >= 0) {
+    rt_safety_trip(s, RT_REASON_SENSOR_OUT_OF_RANGE, i, u[i]);
+    return 0;
+  }
+  if (!check_rate(s, st, u)) return 0;
+  if (!(st->robot_flags & RT_FLAG_SERVOS_ENABLED)) {
+    /* STARTUP waits for the servos (a robot streams before it enables them), without counting
+       its sensors at rest as frozen; RUN holds: the robot no longer follows the commands */
+    if (s->state == RT_RUN) rt_safety_trip(s, RT_REASON_SERVOS_DISABLED, -1, (double)st->robot_flags);
+    memset(s->frozen_count, 0, sizeof(s->frozen_count));
+    if (s->state == RT_STARTUP) keep(s, st, u);
+    return 0;
+  }
+  if (!check_frozen(s, u)) return 0;
+  keep(s, st, u);
+  if (s->state == RT_STARTUP) transition(s, RT_RUN, RT_REASON_NONE, -1, 0.0);
   return 1;
 }
 
@@ -192,12 +260,20 @@ void rt_safety_check_output(RtSafety* s, const CtlOutput* out) {
     rt_safety_trip(s, RT_REASON_QP_FAILURES, -1, (double)s->qp_fail_count);
 }
 
+/* STOPPED before any state passed the checks: no pose is known, so none is made up. */
+static void brake(RtSafety* s, RtSafeCommand* cmd) {
+  int k;
+  cmd->mode = RT_MODE_BRAKE;
+  for (k = 0; k < CTL_N; ++k) cmd->q_cmd[k] = cmd->dq_cmd[k] = NAN;
+  s->stop_count++;
+}
+
 void rt_safety_command(RtSafety* s, const CtlOutput* out, RtSafeCommand* cmd) {
   int k;
   const int run = s->state == RT_RUN && out != 0;
-  if (!s->have_last) { /* nothing commanded yet (a fault in the very first state) */
-    for (k = 0; k < CTL_N; ++k) s->q_last[k] = 0.5 * (s->q_min[k] + s->q_max[k]);
-    s->have_last = 1;
+  if (!s->have_last) {
+    brake(s, cmd);
+    return;
   }
   cmd->mode = s->state == RT_HOLD ? RT_MODE_HOLD : (s->state == RT_STOPPED ? RT_MODE_STOP : RT_MODE_RUN);
   for (k = 0; k < CTL_N; ++k) {
@@ -234,7 +310,7 @@ const char* rt_safety_reason_name(int r) {
   static const char* const names[RT_REASON_COUNT] = {
       "none", "sensor_not_finite", "sensor_out_of_range", "sensor_frozen", "controller_input", "level1_failed",
       "qp_failures", "no_fresh_state", "link_loss", "output_not_finite", "signal", "duration", "startup_timeout",
-      "controller_param", "object_lost"};
+      "controller_param", "object_lost", "sensor_rate", "servos_disabled"};
   return r >= 0 && r < RT_REASON_COUNT ? names[r] : "unknown";
 }
 
@@ -255,6 +331,8 @@ const char* rt_safety_reason_message(int r) {
       "no robot state at start-up",
       "a controller parameter is outside its allowed range",
       "the controller lost the object (squeeze collapsed or plates closed past the grasp)",
+      "a measured joint moved faster than plausible since the last state, or its dq disagrees with that motion",
+      "the robot reports its servos disabled (robot_flags bit 0 clear)",
   };
   return r >= 0 && r < RT_REASON_COUNT ? msgs[r] : "unknown";
 }
@@ -296,6 +374,15 @@ void rt_safety_describe(const RtSafety* s, int k, char* buf, unsigned long n) {
       break;
     case RT_REASON_QP_FAILURES:
     case RT_REASON_NO_FRESH_STATE: snprintf(what, sizeof(what), "%.0f cycles", t->value); break;
+    case RT_REASON_SENSOR_RATE:
+      if (t->channel < CTL_U_DQ)
+        snprintf(what, sizeof(what), "%s moved at %.6g rad/s since the last state (limit: q_rate_margin %g x %g rad/s)",
+                 ch, t->value, s->q_rate_margin, ctl_v_max[t->channel]);
+      else
+        snprintf(what, sizeof(what), "%s differs by more than dq_rate_tol = %g rad/s from q's change (%.6g rad/s)", ch,
+                 s->dq_rate_tol, t->value);
+      break;
+    case RT_REASON_SERVOS_DISABLED: snprintf(what, sizeof(what), "robot_flags = 0x%x", (unsigned)t->value); break;
     case RT_REASON_LINK_LOSS:
       snprintf(what, sizeof(what), "%.0f states missing in the last %d cycles", t->value, s->link_window);
       break;

@@ -3,27 +3,34 @@
  *
  * States (RtSafetyState) and transitions:
  *
- *   STARTUP --first fresh state that passes the checks--> RUN
- *   STARTUP --a fault in the first state--> STOPPED   (nothing commanded yet: nothing to hold)
+ *   STARTUP --first fresh state that passes the checks, servos enabled--> RUN
+ *   STARTUP --a state that passes the checks, servos disabled--> STARTUP (waits; its pose kept)
+ *   STARTUP --a fault in a state--> STOPPED           (nothing commanded yet: nothing to hold)
  *   RUN --any trip (RtReason)--> HOLD                 (latched; the reason is kept)
  *   HOLD --hold_s elapsed--> STOPPED                  (stop commands, then the runtime exits)
  *
- * Trips in RUN: a sensor value NaN/Inf or outside its plausible range, a sensor group repeating
- * bit for bit for frozen_cycles, ctl_step reporting a bad input or a failed level-1 QP, a
- * failed friction or level-2 QP for qp_fail_cycles ticks in a row, stale_cycles cycles without
- * a fresh state, more than link_loss_max states lost (sequence gaps) within link_window cycles, a
- * non-finite controller output, a signal, the end of duration_s, or a stop request.
+ * Trips in RUN: a sensor value NaN/Inf or outside its plausible range, a joint moving faster
+ * than plausible since the last state checked or its dq disagreeing with that motion, the
+ * robot's servos disabled (robot_flags bit 0 clear), a sensor group repeating bit for bit for
+ * frozen_cycles, ctl_step reporting a bad input or a failed level-1 QP, a failed friction or
+ * level-2 QP for qp_fail_cycles ticks in a row, stale_cycles cycles without a fresh state, more
+ * than link_loss_max states lost within link_window cycles, a non-finite controller output, a
+ * signal, the end of duration_s, or a stop request.
  *
- * HOLD commands the last position sent while running (it was within the limits), at zero
- * velocity; STOPPED sends the same position with RT_MODE_STOP. Every command in every state
- * goes through the same filter: q_cmd clamped to [q_min, q_max], moved at most v_max * dt from
- * the last command sent, dq_cmd clamped to +-v_max. Nothing here allocates or prints.
+ * HOLD commands the last position sent while running (it was within the limits, and it keeps
+ * the squeeze on the object), at zero velocity; STOPPED sends the same position with
+ * RT_MODE_STOP. STOPPED from STARTUP sends the last measured pose that passed the checks
+ * (clamped to the limits) with RT_MODE_STOP or, if no state has passed them, RT_MODE_BRAKE with
+ * q_cmd and dq_cmd NaN: there is no position to go to. Every command in every state goes
+ * through the same filter: q_cmd clamped to [q_min, q_max], moved at most v_max * dt from the
+ * last command sent, dq_cmd clamped to +-v_max. Nothing here allocates or prints.
  */
 #ifndef RT_SAFETY_H
 #define RT_SAFETY_H
 
 #include "config.h"
 #include "ctl.h"
+#include "protocol.h"
 
 typedef enum { RT_STARTUP = 0, RT_RUN = 1, RT_HOLD = 2, RT_STOPPED = 3, RT_STATE_COUNT } RtSafetyState;
 
@@ -43,10 +50,13 @@ typedef enum {
   RT_REASON_STARTUP_TIMEOUT = 12,
   RT_REASON_CONTROLLER_PARAM = 13,  /* ctl_step's parameter check */
   RT_REASON_OBJECT_LOST = 14,       /* ctl_step reports the object lost (latched in the controller) */
+  RT_REASON_SENSOR_RATE = 15,       /* a joint jumped since the last state, or dq disagrees with q */
+  RT_REASON_SERVOS_DISABLED = 16,   /* robot_flags bit 0 clear: the robot does not follow commands */
   RT_REASON_COUNT
 } RtReason;
 
 #define RT_MAX_TRANSITIONS 8
+#define RT_FLAG_SERVOS_ENABLED 1u /* robot_flags bit 0 */
 #define RT_LINK_WINDOW_MAX 10000
 
 typedef struct {
@@ -59,16 +69,18 @@ typedef struct {
 typedef struct {
   /* settings (from RtConfig) */
   double q_min[CTL_N], q_max[CTL_N], v_max[CTL_N], dt;
-  double q_margin, dq_max, tau_max, force_max, moment_max;
+  double q_margin, dq_max, tau_max, force_max, moment_max, q_rate_margin, dq_rate_tol;
   int stale_cycles, frozen_cycles, qp_fail_cycles, link_window, link_loss_max, hold_cycles, stop_cycles;
   /* state */
   int state, reason, channel;
   double value;
-  double q_last[CTL_N];             /* last position command sent */
-  int have_last;
+  double q_last[CTL_N];             /* last position command sent (STARTUP: last good measured pose) */
+  int have_last;                    /* 0: no state passed the checks and nothing was commanded */
   int stale_count, qp_fail_count, hold_count, stop_count;
   int frozen_count[3];              /* joint state, left F/T, right F/T */
-  double prev_u[CTL_NU];
+  double prev_u[CTL_NU];            /* the last state that passed the checks, */
+  uint32_t prev_seq;                /* its seq */
+  uint64_t prev_t_ns;               /* and its t_sample_ns */
   int have_prev;
   unsigned short link_missing[RT_LINK_WINDOW_MAX];
   int link_pos, link_sum;
@@ -88,8 +100,9 @@ typedef struct {
 void rt_safety_init(RtSafety* s, const RtConfig* c);
 /* Start of a cycle: the cycle number (for the transition log). */
 void rt_safety_begin_cycle(RtSafety* s, unsigned long long cycle);
-/* A fresh state: checks it (finite, ranges, frozen). Returns 1 if the controller may step on it. */
-int rt_safety_check_input(RtSafety* s, const CtlInput* in);
+/* A fresh state: checks it (finite, ranges, rate against the last state that passed, servos
+   enabled, frozen). Returns 1 if the controller may step on it. */
+int rt_safety_check_input(RtSafety* s, const RtState* state);
 /* A cycle without a fresh state. */
 void rt_safety_no_input(RtSafety* s);
 /* States lost this cycle (sequence gaps), for the link monitor. */
