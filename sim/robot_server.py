@@ -15,11 +15,12 @@ COMMAND.
   newest command received, as a real robot does (the timing run).
 
 The runtime's STOP command ends the exchange: the plant runs on holding the last command, and
-no more states are sent. Faults (from --fault-at): `lossy` drops 5 % of the states and of the
-commands, sends 2 % of the states after their successor and 1 % twice; `reorder` sends 3 % of
-the states after their successor and nothing else (every state arrives); `frozen` repeats the left
-F/T reading; `nan` puts a NaN into the right F/T's fz for one tick; `kill` prints a line
-"kill point" and waits (up to 30 s) to be killed. --mark-at prints a line "mark" (and goes on).
+no more states are sent; BRAKE (no position: q_cmd NaN) ends it too, holding the pose measured
+then. Faults (from --fault-at): `lossy` drops 5 % of the states and of the commands, sends 2 %
+of the states after their successor and 1 % twice; `reorder` sends 3 % of the states after
+their successor and nothing else (every state arrives); `frozen` repeats the left F/T reading;
+`nan` puts a NaN into the right F/T's fz for one tick; `kill` prints a line "kill point" and
+waits (up to 30 s) to be killed. --mark-at prints a line "mark" (and goes on).
 --schedule PATH runs the scenario's controller settings with the schedule in that JSON file
 (sim.disturbances.schedule_to_dict; the soak's random schedules, sim/soak.py) instead of its own.
 
@@ -115,6 +116,7 @@ class RemoteRuntime:
         self.held_back: bytes | None = None
         self.frozen: np.ndarray | None = None
         self.stopped = False
+        self.brake_q: np.ndarray | None = None  # the pose measured at the first BRAKE
         self.silent = 0
         self.t0: float | None = None
         self.mark_at: float | None = None  # print a line "mark" at this time [s]
@@ -208,7 +210,7 @@ class RemoteRuntime:
                 "applied": not lost,
             }
         )
-        if cmd.mode == proto.MODE_STOP and not self.stopped:
+        if cmd.mode in (proto.MODE_STOP, proto.MODE_BRAKE) and not self.stopped:
             self.stopped = True
             self.count.stop_tick = self.tick + 1
         return True, None if lost else cmd
@@ -270,8 +272,11 @@ class RemoteRuntime:
                 self._drain()
         self.tick += 1
         c = self.last
-        if c is None:
-            return ControllerCommand(self.hold_q.copy(), np.zeros(NJ), np.nan, np.nan, np.zeros(NJ), 0, "ok", 0)
+        if c is not None and c.mode == proto.MODE_BRAKE and self.brake_q is None:
+            self.brake_q = np.asarray(reading.q, float).copy()  # no position commanded: stop where it is
+        if c is None or c.mode == proto.MODE_BRAKE:
+            q = self.hold_q if self.brake_q is None else self.brake_q
+            return ControllerCommand(q.copy(), np.zeros(NJ), np.nan, np.nan, np.zeros(NJ), 0, "ok", 0)
         return ControllerCommand(
             c.q_cmd.copy(),
             c.dq_cmd.copy(),

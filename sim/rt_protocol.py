@@ -18,8 +18,8 @@ from sim.controller import NJ
 MAGIC = 0x54525857
 VERSION = 1
 STATE, COMMAND, HELLO = 1, 2, 3
-MODE_RUN, MODE_HOLD, MODE_STOP = 0, 1, 2
-MODES = {MODE_RUN: "run", MODE_HOLD: "hold", MODE_STOP: "stop"}
+MODE_RUN, MODE_HOLD, MODE_STOP, MODE_BRAKE = 0, 1, 2, 3  # BRAKE: q_cmd, dq_cmd NaN, stop where you are
+MODES = {MODE_RUN: "run", MODE_HOLD: "hold", MODE_STOP: "stop", MODE_BRAKE: "brake"}
 
 _HEADER = struct.Struct("<IHHII")  # magic, version, type, length, seq
 _STATE_BODY = struct.Struct(f"<QQ{3 * NJ + 12}dI")  # t_sample_ns, t_send_ns, q dq tau wrench, robot_flags
