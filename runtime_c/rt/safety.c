@@ -78,7 +78,7 @@ static void flatten(const CtlInput* in, double* u) {
     for (k = 0; k < 6; ++k) u[CTL_U_WRENCH + 6 * j + k] = in->wrench[j][k];
 }
 
-/* The first non-finite value (its index and value), or -1. */
+/* The index of the first non-finite value, or -1. */
 static int first_not_finite(const double* u) {
   int i;
   for (i = 0; i < CTL_NU; ++i)
