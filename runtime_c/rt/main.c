@@ -10,8 +10,9 @@
  * command (limits, rate) and send it; queue a log record. The safety layer (safety.h) decides
  * what is commanded when anything goes wrong; SIGINT/SIGTERM lead into its safe hold too.
  *
- * Exit codes: 0 the run ended by duration_s or a signal; 2 bad configuration or arguments;
- * 3 a fault tripped the safe hold; 4 no robot (socket or start-up timeout).
+ * Exit codes: 0 the run ended by duration_s or a signal; 2 bad configuration or arguments (an
+ * unwritable stats_json or log_csv included); 3 a fault tripped the safe hold; 4 no robot (socket
+ * or start-up timeout); 5 the run ended cleanly but stats_json could not be written.
  */
 #if defined(__linux__)
 #define _GNU_SOURCE
@@ -61,7 +62,7 @@ static void usage(FILE* f) {
   fprintf(f,
           "usage: ctl_runtime [--check] [--set FIELD=VALUE]... CONFIG\n"
           "       ctl_runtime --print-config [CONFIG]\n"
-          "  --check         validate the configuration and exit (0: valid, 2: the error names the field)\n"
+          "  --check         validate the configuration and exit (0: valid, 2: the error names file, line, field)\n"
           "  --set F=V       override a field of CONFIG (same syntax as a line of the file)\n"
           "  --print-config  write every field with its value and documentation\n");
 }
@@ -236,9 +237,10 @@ static void run(void) {
     if (fresh) rt_hist_add(&h_rx_wait, t_have - wake);
 
     /* check, step */
-    if (fresh) ok = rt_safety_check_input(&safety, &rx.last.in);
+    if (fresh) ok = rt_safety_check_input(&safety, &rx.last);
     else rt_safety_no_input(&safety);
-    if (safety.state == RT_RUN) rt_safety_link(&safety, (int)(rx.lost - lost_before)); /* sequence gaps */
+    /* the link monitor counts the seqs that left the reorder window unseen this cycle */
+    if (safety.state == RT_RUN) rt_safety_link(&safety, (int)(rx.lost - lost_before));
     if (safety.state == RT_RUN && fresh && ok) {
       const int64_t t0 = rt_now_ns();
       ctl_step(&ctl, &cfg.params, &rx.last.in, &out);
@@ -251,7 +253,10 @@ static void run(void) {
     }
 
     if (safety.state == RT_STARTUP) {
-      if (wake >= startup_until) rt_safety_trip(&safety, RT_REASON_STARTUP_TIMEOUT, -1, cfg.startup_timeout_s);
+      if (wake >= startup_until && safety.have_last) /* states came, the servos stayed disabled */
+        rt_safety_trip(&safety, RT_REASON_SERVOS_DISABLED, -1, (double)rx.last.robot_flags);
+      else if (wake >= startup_until)
+        rt_safety_trip(&safety, RT_REASON_STARTUP_TIMEOUT, -1, cfg.startup_timeout_s);
       else {
         if (cycle % 10 == 0) {
           uint8_t hello[RT_HELLO_SIZE];
@@ -335,7 +340,7 @@ static void write_stats(FILE* f) {
   for (k = 0; k < RT_RX_RESULT_COUNT; ++k) fprintf(f, "\"%s\": %llu, ", rt_rx_result_name(k), rx.count[k]);
   fprintf(f, "\"malformed\": %llu, \"lost\": %llu, \"superseded\": %llu, \"datagrams\": %llu, \"foreign\": %llu, "
              "\"truncated\": %llu},\n",
-          rt_rx_malformed(&rx), rx.lost, info.superseded, udp.received, udp.foreign, udp.truncated);
+          rt_rx_malformed(&rx), rt_rx_lost_final(&rx), info.superseded, udp.received, udp.foreign, udp.truncated);
   fprintf(f, "  \"tx\": {\"sent\": %llu, \"errors\": %llu, \"hello\": %llu},\n", udp.sent, udp.send_errors,
           info.hello_sent);
   rt_input_channel_name(safety.channel, line, sizeof(line));
@@ -382,9 +387,36 @@ static void print_summary(void) {
   fprintf(stderr, "  rx: %llu accepted, %llu malformed, %llu duplicate, %llu out of order, %llu stale, %llu lost, "
                   "%llu superseded, %llu foreign\n",
           rx.count[RT_RX_ACCEPTED], rt_rx_malformed(&rx), rx.count[RT_RX_DUPLICATE], rx.count[RT_RX_OUT_OF_ORDER],
-          rx.count[RT_RX_STALE], rx.lost, info.superseded, udp.foreign);
+          rx.count[RT_RX_STALE], rt_rx_lost_final(&rx), info.superseded, udp.foreign);
   fprintf(stderr, "  safety: %llu q clamped, %llu rate-limited, %llu dq clamped; log: %llu records, %llu dropped\n",
           safety.clamped_q, safety.rate_limited, safety.clamped_dq, rt_log.written, rt_log.dropped);
+}
+
+/* Writes stats_json (if set); 0 if written (or not asked for), -1 with a message on stderr. */
+static int save_stats(void) {
+  FILE* f;
+  int bad;
+  if (!cfg.stats_json[0]) return 0;
+  f = fopen(cfg.stats_json, "w");
+  if (!f) {
+    fprintf(stderr, "ctl_runtime: error: stats_json: cannot write %s: %s\n", cfg.stats_json, strerror(errno));
+    return -1;
+  }
+  write_stats(f);
+  bad = fflush(f) != 0 || ferror(f); /* a full disk shows here, not at fprintf */
+  if (bad) fprintf(stderr, "ctl_runtime: error: stats_json: writing %s failed: %s\n", cfg.stats_json, strerror(errno));
+  if (fclose(f) != 0 && !bad) {
+    fprintf(stderr, "ctl_runtime: error: stats_json: writing %s failed: %s\n", cfg.stats_json, strerror(errno));
+    bad = 1;
+  }
+  return bad ? -1 : 0;
+}
+
+/* 0 the run ended as asked (duration, signal); 4 no robot; 3 a fault. */
+static int exit_code(void) {
+  if (safety.reason == RT_REASON_DURATION || safety.reason == RT_REASON_SIGNAL) return 0;
+  if (safety.reason == RT_REASON_STARTUP_TIMEOUT) return 4;
+  return 3;
 }
 
 int main(int argc, char** argv) {
@@ -441,16 +473,20 @@ int main(int argc, char** argv) {
       }
     }
   if (rt_config_validate(&cfg, err, sizeof(err)) != 0) {
-    fprintf(stderr, "ctl_runtime: error: %s%s%s\n", path ? path : "", path ? ": " : "", err);
+    fprintf(stderr, "ctl_runtime: error: %s\n", err);
     return 2;
   }
   if (print) {
     rt_config_write(&cfg, stdout);
     return 0;
   }
+  if (rt_config_check_outputs(&cfg, err, sizeof(err)) != 0) { /* before the run, not after it */
+    fprintf(stderr, "ctl_runtime: error: %s\n", err);
+    return 2;
+  }
   if (check) {
-    printf("ctl_runtime: %s: valid (%s, spec %.16s, sync %s)\n", path, CTL_ROBOT_NAME, CTL_SPEC_HASH,
-           cfg.sync == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline");
+    printf("ctl_runtime: %s: valid (%s, spec %.16s, sync %s, network: %s)\n", path, CTL_ROBOT_NAME, CTL_SPEC_HASH,
+           cfg.sync == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline", rt_network_allowed());
     return 0;
   }
 
@@ -487,16 +523,7 @@ int main(int argc, char** argv) {
   rt_udp_close(&udp);
   rt_log_stop(&rt_log);
   print_summary();
-  if (cfg.stats_json[0]) {
-    FILE* f = fopen(cfg.stats_json, "w");
-    if (f) {
-      write_stats(f);
-      fclose(f);
-    } else {
-      fprintf(stderr, "ctl_runtime: stats_json: cannot write %s: %s\n", cfg.stats_json, strerror(errno));
-    }
-  }
-  if (safety.reason == RT_REASON_DURATION || safety.reason == RT_REASON_SIGNAL) return 0;
-  if (safety.reason == RT_REASON_STARTUP_TIMEOUT) return 4;
-  return 3;
+  rc = exit_code();
+  if (save_stats() != 0 && rc == 0) rc = 5; /* a clean run whose record is missing is not clean */
+  return rc;
 }
