@@ -361,7 +361,7 @@ def serve(args: argparse.Namespace) -> int:
     remote = RemoteRuntime(sock, addr, args.mode, faults, args.cmd_timeout_ms * 1e-3)
     remote.mark_at = args.mark_at
     t0 = time.monotonic()
-    log = runner.run(scenario, remote, duration=duration, variant=Variant(mu=args.mu))
+    log = runner.run(scenario, remote, duration=duration, variant=Variant(mu=args.mu, box_mass=args.box_mass))
     wall = time.monotonic() - t0
     sock.close()
     c = remote.count
@@ -402,6 +402,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--metrics-duration", type=float, default=None, help="[s] of the run the metrics cover")
     p.add_argument("--schedule", type=Path, default=None, help="JSON schedule to run instead of the scenario's")
     p.add_argument("--mu", type=float, default=None, help="true pad friction (default: the scene's 0.2)")
+    p.add_argument("--box-mass", type=float, default=None, help="[kg] the box's mass (default: the scene's 0.4)")
     args = p.parse_args(argv)
     return serve(args)
 

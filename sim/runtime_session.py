@@ -115,12 +115,13 @@ def run_session(
     timeout: float = 300.0,
     schedule: Path | None = None,
     mu: float | None = None,
+    box_mass: float | None = None,
 ) -> Session:
     """Runs the runtime (duration_s = duration) against the server (server_duration, default
     duration + hold_s + 0.5 s, or + 1.5 s free running) and returns what both left in `folder`. signal_at [s]: SIGTERM
     the runtime when the server's clock passes this time. schedule: a JSON schedule file the server
-    runs instead of the scenario's (robot_server --schedule). mu: the true pad friction of the
-    server's scene (robot_server --mu)."""
+    runs instead of the scenario's (robot_server --schedule). mu, box_mass: the true pad friction and
+    the box's mass [kg] in the server's scene (robot_server --mu, --box-mass)."""
     if not Path(runtime).exists():
         raise SessionError(f"{runtime} not found: run `make runtime` first")
     folder = Path(folder)
@@ -153,6 +154,8 @@ def run_session(
         server_cmd += ["--schedule", str(schedule)]
     if mu is not None:
         server_cmd += ["--mu", repr(mu)]
+    if box_mass is not None:
+        server_cmd += ["--box-mass", repr(box_mass)]
     watch = fault == "kill" or signal_at is not None
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     server_out = open(folder / "server.out", "w")

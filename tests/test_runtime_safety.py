@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from runtime_fixtures import N, RtSafeCommand, RtState, ctl_types, rt_lib
 
+from codegen.control.signals import output_layout
+
 STARTUP, RUN, HOLD, STOPPED = range(4)
 MODE_RUN, MODE_HOLD, MODE_STOP, MODE_BRAKE = range(4)
 U_DQ, U_TAU, U_WRENCH = 14, 28, 42
@@ -74,12 +76,13 @@ class Safety:
         st = RtState(seq=self.seq, t_sample_ns=self.t_ns, t_send_ns=self.t_ns, robot_flags=flags, input=inp)
         return self.lib.rt_safety_check_input(self.s, ctypes.byref(st))
 
-    def output(self, q_cmd=None, dq_cmd=None, status=0, qp=(0, 0, 0)):
+    def output(self, q_cmd=None, dq_cmd=None, status=0, qp=(0, 0, 0), armed=1.0):
         out = self.Output()
         out.q_cmd[:] = 0.5 * (Q_MIN + Q_MAX) if q_cmd is None else q_cmd
         out.dq_cmd[:] = np.zeros(N) if dq_cmd is None else dq_cmd
         out.status, out.bad_input_index = status, -1
         out.qp_status[:] = qp
+        out.y[output_layout(N).offset("grasp_armed")] = armed  # the grasp established
         return out
 
     def step(self, out=None) -> RtSafeCommand:
@@ -180,11 +183,15 @@ def test_qp_failures_trip_after_qp_fail_cycles_and_level1_at_once():
     s.step(s.output(qp=(1, 0, 0)))
     s.step(s.output(qp=(0, 0, 4)))  # skipped counts as fine: the count restarts
     s.step(s.output(qp=(0, 0, 3)))
-    s.step(s.output(qp=(2, 0, 0)))  # an infeasible friction QP has the controller's answer: fine
+    s.step(s.output(qp=(2, 0, 0)))  # an infeasible friction QP after the grasp has the controller's answer
     s.step(s.output(qp=(1, 0, 0)))
     s.step(s.output(qp=(0, 0, 2)))  # an infeasible level 2 is a failure
     assert s.state == RUN
     s.step(s.output(qp=(1, 0, 0)))
+    assert (s.state, s.reason) == (HOLD, "qp_failures")
+    s = _running(qp_fail_cycles=3)
+    for _ in range(3):  # before the grasp (plates not facing an object) it is a failure
+        s.step(s.output(qp=(2, 0, 0), armed=0.0))
     assert (s.state, s.reason) == (HOLD, "qp_failures")
     s = _running()
     s.step(s.output(status=CTL_LEVEL1_FAILED, qp=(0, 3, 4)))
@@ -200,8 +207,15 @@ def test_a_lost_object_holds_with_its_reason():
     from codegen.control.status import STATUS
 
     s = _running()
-    s.step(s.output(status=STATUS["OBJECT_LOST"]))
+    q_run = 0.5 * (Q_MIN + Q_MAX)
+    s.step(s.output(q_cmd=q_run))
+    q_loss = q_run + 0.02  # the loss tick's command: from the measured pose, the servos' lead gone
+    s.step(s.output(q_cmd=q_loss, status=STATUS["OBJECT_LOST"]))
     assert (s.state, s.reason) == (HOLD, "object_lost")
+    # HOLD goes to the loss tick's command at the rate limit (3 rad/s: 3 mrad a cycle), then stays
+    q = np.array([np.array(s.step().q_cmd) for _ in range(12)])
+    np.testing.assert_allclose(q[0], q_run + 0.006)  # the loss tick took the first step
+    np.testing.assert_allclose(q[-1], q_loss)
 
 
 def test_link_monitor_trips_when_too_many_states_are_missing_in_the_window():

@@ -76,6 +76,7 @@ def output_layout(n: int) -> Layout:
             Block("object_lost", (1, 1), "1", "1: the object is lost (status OBJECT_LOST)"),
             Block("plate_gap", (1, 1), "m", "distance between the two contact points"),
             Block("object_weight", (1, 1), "N", "the object's estimated weight (fed forward in (8))"),
+            Block("grasp_armed", (1, 1), "1", "1 once the squeeze has reached its target (loss detection armed)"),
         ],
     )
 

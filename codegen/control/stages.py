@@ -355,6 +355,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "object_lost": xs["lost"],
             "plate_gap": k2["gap"],
             "object_weight": xs["weight"],
+            "grasp_armed": xs["armed"],
         }  # fmt: skip
     )
     command = ca.Function(

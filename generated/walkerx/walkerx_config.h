@@ -93,7 +93,7 @@
 #define CTL_P_JOINT_DAMPING_MEASURED 140  /* 1x1 [1] */
 #define CTL_P_CONSTANT_MODE 141  /* 1x1 [1] */
 
-#define CTL_NY 100
+#define CTL_NY 101
 #define CTL_Y_Q_CMD 0  /* 14x1 [rad] */
 #define CTL_Y_DQ_CMD 14  /* 14x1 [rad/s] */
 #define CTL_Y_DQ_1 28  /* 14x1 [rad/s] */
@@ -108,6 +108,7 @@
 #define CTL_Y_OBJECT_LOST 97  /* 1x1 [1] */
 #define CTL_Y_PLATE_GAP 98  /* 1x1 [m] */
 #define CTL_Y_OBJECT_WEIGHT 99  /* 1x1 [N] */
+#define CTL_Y_GRASP_ARMED 100  /* 1x1 [1] */
 
 #define CTL_NC1 621
 #define CTL_NC2 413

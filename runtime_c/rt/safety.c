@@ -235,8 +235,13 @@ void rt_safety_check_output(RtSafety* s, const CtlOutput* out) {
     rt_safety_trip(s, RT_REASON_LEVEL1_FAILED, -1, (double)out->status);
     return;
   }
-  if (out->status == CTL_OBJECT_LOST) { /* its command already holds the arms where they are */
+  if (out->status == CTL_OBJECT_LOST) {
+    /* The controller's command of the loss tick restarts from the measured pose (no squeeze): the
+       hold goes there. The last running command carries the servos' lead under the squeeze and
+       would close the plates on each other by it. */
     rt_safety_trip(s, RT_REASON_OBJECT_LOST, -1, (double)out->status);
+    for (k = 0; k < CTL_N; ++k) s->q_hold[k] = finite(out->q_cmd[k]) ? out->q_cmd[k] : s->q_last[k];
+    s->have_hold = 1;
     return;
   }
   for (k = 0; k < CTL_N; ++k) {
@@ -249,11 +254,12 @@ void rt_safety_check_output(RtSafety* s, const CtlOutput* out) {
       return;
     }
   }
-  /* An infeasible friction QP has the controller's answer (the plates' most, normal_force_max,
-     status FRICTION_QP_INFEASIBLE): not a failure; if the object then goes, OBJECT_LOST says so. */
+  /* Once the grasp is established an infeasible friction QP has the controller's answer (the
+     plates' most, normal_force_max, status FRICTION_QP_INFEASIBLE): not a failure; if the object
+     then goes, OBJECT_LOST says so. Before it (plates not facing an object) it is one. */
   for (k = 0; k < 3; ++k)
     if (out->qp_status[k] != CTL_QP_STATUS_SOLVED && out->qp_status[k] != CTL_QP_STATUS_SKIPPED &&
-        !(k == 0 && out->qp_status[k] == CTL_QP_STATUS_INFEASIBLE))
+        !(k == 0 && out->qp_status[k] == CTL_QP_STATUS_INFEASIBLE && out->y[CTL_Y_GRASP_ARMED] > 0.5))
       failed = 1;
   if (!failed) {
     s->qp_fail_count = 0;
@@ -282,7 +288,7 @@ void rt_safety_command(RtSafety* s, const CtlOutput* out, RtSafeCommand* cmd) {
   cmd->mode = s->state == RT_HOLD ? RT_MODE_HOLD : (s->state == RT_STOPPED ? RT_MODE_STOP : RT_MODE_RUN);
   for (k = 0; k < CTL_N; ++k) {
     const double step = s->v_max[k] * s->dt;
-    double q = run ? out->q_cmd[k] : s->q_last[k];
+    double q = run ? out->q_cmd[k] : (s->have_hold ? s->q_hold[k] : s->q_last[k]);
     double dq = run ? out->dq_cmd[k] : 0.0;
     double qc, qr, dqc;
     if (!finite(q)) q = s->q_last[k];

@@ -76,6 +76,8 @@ typedef struct {
   double value;
   double q_last[CTL_N];             /* last position command sent (STARTUP: last good measured pose) */
   int have_last;                    /* 0: no state passed the checks and nothing was commanded */
+  double q_hold[CTL_N];             /* where HOLD and STOP go (rate-limited): q_last, or after */
+  int have_hold;                    /* object_lost the controller's command of the loss tick */
   int stale_count, qp_fail_count, hold_count, stop_count;
   int frozen_count[3];              /* joint state, left F/T, right F/T */
   double prev_u[CTL_NU];            /* the last state that passed the checks, */
