@@ -165,19 +165,28 @@ def _box_offset_mm(log: Log, scenario: Scenario) -> float | None:
 
 
 def _box_return_mm(log: Log, scenario: Scenario) -> float | None:
-    """The largest |box position RETURN after a box push ends - just before it began| [mm], over
-    the box pushes followed by RETURN of quiet (no push or load placement; the run lasting); None
-    if there is none."""
+    """The largest |box position RETURN after a box push ends - before it| [mm], over the box
+    pushes followed by RETURN of quiet (no push or load placement; the run lasting). "Before" is
+    the last quiet moment: before the first of the disturbances that came less than RETURN apart
+    (push-box's come 0.3 s apart: the box is still on its way back from the one before). None if
+    no push qualifies."""
     t, sched = log.t, scenario.schedule
-    starts = [p.pulse.start for p in sched.pushes] + [lp.at for lp in sched.loads]
+    events = [(p.pulse.start, p.pulse.end) for p in sched.pushes] + [(lp.at, lp.at) for lp in sched.loads]
+    dt = t[1] - t[0] if t.size > 1 else 1e-3
     worst = None
     for push in (p for p in sched.pushes if p.kind == "box"):
-        a, b = push.pulse.start, push.pulse.end + RETURN
-        quiet = not any(push.pulse.end < s <= b for s in starts)
-        dt = t[1] - t[0] if t.size > 1 else 1e-3
-        if not quiet or b > t[-1] + 1.5 * dt or a <= t[0]:  # the scenarios end RETURN after their last push
+        end = push.pulse.end
+        if any(end < s <= end + RETURN for s, _ in events) or end + RETURN > t[-1] + 1.5 * dt:
+            continue  # another disturbance too soon, or the run ends first (scenarios end RETURN after)
+        start = push.pulse.start
+        while True:  # back to the last quiet moment
+            earlier = [s for s, e in events if s < start and e > start - RETURN]
+            if not earlier:
+                break
+            start = min(earlier)
+        if start <= t[0]:
             continue
-        before, after = np.searchsorted(t, a) - 1, min(np.searchsorted(t, b), t.size - 1)
+        before, after = np.searchsorted(t, start) - 1, min(np.searchsorted(t, end + RETURN), t.size - 1)
         d = float(np.linalg.norm(log.box_pos[after] - log.box_pos[before]) * 1e3)
         worst = d if worst is None else max(worst, d)
     return worst

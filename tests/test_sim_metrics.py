@@ -187,10 +187,10 @@ def test_box_return_is_judged_after_the_pushes_followed_by_a_quiet_second():
     log = _log(s, n=int(round(s.duration * 1000)))
     last = s.schedule.pushes[-1].pulse
     k = lambda t: int(round(t * 1000))  # noqa: E731
-    log.box_pos[k(s.schedule.pushes[0].pulse.start) :, 0] = 0.004  # earlier pushes leave 4 mm: not judged here
+    log.box_pos[k(last.start) - 100 : k(last.start), 0] = 0.004  # still on its way back from the one before
     log.box_pos[k(last.start) : k(last.end), 1] = 0.010
-    log.box_pos[k(last.end) :, 1] = 0.0015  # 1.5 mm from where it was before the last push
-    assert metrics.compute(log, s)["box_return_mm"] == pytest.approx(1.5)
+    log.box_pos[k(last.end) :, 1] = 0.0015  # 1.5 mm from where it was before the pushes
+    assert metrics.compute(log, s)["box_return_mm"] == pytest.approx(1.5)  # judged from the last quiet moment
     assert metrics.compute(log, scenarios.get("optimized"))["box_return_mm"] is None  # no box push
 
 

@@ -3,7 +3,8 @@
 How the gains were chosen (time constants on the model at dt = 1 ms; closed-loop checks are in
 the simulation tests):
 - Object admittance (8): K_a/B_a = 5 1/s (0.2 s) in translation and rotation, soft enough to
-  follow a hand's push (10 N -> 12.5 mm) while the 0.4 kg box sags 4.9 mm under its weight.
+  follow a hand's push (10 N -> 12.5 mm); without the weight feed-forward (below) the 0.4 kg box
+  would sag 4.9 mm under its weight.
 - Internal force (10), (11): the squeeze direction has no stiffness (K_r,x = 0), so it is a
   force loop: with the servos' stiffness of about 2 kN/m per arm at the plate, B_r,x = 60 N s/m
   gives a 30 ms first-order force response; the PID (k_p 0.5, k_i 5 1/s) removes the residual
