@@ -157,6 +157,50 @@ static double slack(const QpdWork* w, int n, const double* A, const double* x, i
   return w->side[c] * s - w->b[c];
 }
 
+/* Relative rounding allowed in the proof's sums (n+1 <= 15 terms: a few 1e-16 each). */
+static const double PROOF_ROUNDING = 1e-12;
+
+/* Farkas: with lambda = 1 on the violated constraint and -r_i >= 0 on the active inequalities,
+   every feasible x has e^T x >= gap for e = sum lambda_j n_j and gap = sum lambda_j b_j. In exact
+   arithmetic e = 0 < gap: a contradiction. Here e is rounding, so the proof stands when gap beats
+   |e|_1 x_bound and the sums' own rounding: no feasible x with |x|_inf <= x_bound can exist (an
+   infinite x_bound leaves only proofs whose e is exactly zero). */
+int qpd_infeasibility_proven(const QpdWork* w, int n, const double* A, double x_bound) {
+  double e[QPD_N_MAX] = {0}, gap = 0.0, scale_n = 0.0, scale_b = 0.0, e1 = 0.0, e_allowed;
+  int i, k;
+  for (i = -1; i < w->n_active; ++i) {
+    const int c = i < 0 ? w->cert_con : w->active[i];
+    const double lambda = i < 0 ? 1.0 : -w->r[i];
+    const double* a = A + (long)w->row[c] * n;
+    if (c >= w->n_eq && !(lambda >= 0.0)) return 0; /* an inequality would have to push back */
+    for (k = 0; k < n; ++k) {
+      const double t = lambda * w->side[c] * a[k];
+      e[k] += t;
+      scale_n += fabs(t);
+    }
+    gap += lambda * w->b[c];
+    scale_b += fabs(lambda * w->b[c]);
+  }
+  for (k = 0; k < n; ++k) e1 += fabs(e[k]);
+  /* a violated equality among equalities only: every multiplier is free in sign, so is the gap's */
+  if (w->cert_con < w->n_eq) gap = fabs(gap);
+  e_allowed = e1 + PROOF_ROUNDING * scale_n;
+  return gap > (e_allowed > 0.0 ? x_bound * e_allowed : 0.0) + PROOF_ROUNDING * scale_b;
+}
+
+double qpd_row_box_bound(const QpdWork* w, int n, int m, const double* A, const double* l, const double* u) {
+  double best[QPD_N_MAX], bound = 0.0;
+  int i, k;
+  for (i = 0; i < n; ++i) best[i] = INFINITY;
+  for (k = 0; k < m; ++k) {
+    const int i0 = w->nz_col[k][0];
+    if (w->nz_count[k] != 1 || !(l[k] > -QPD_INFINITY && u[k] < QPD_INFINITY)) continue;
+    best[i0] = fmin(best[i0], fmax(fabs(l[k]), fabs(u[k])) / fabs(A[(long)k * n + i0]));
+  }
+  for (i = 0; i < n; ++i) bound = fmax(bound, best[i]);
+  return bound;
+}
+
 unsigned long qpd_work_size(void) { return (unsigned long)sizeof(QpdWork); }
 
 int qpd_solve(QpdWork* w, int n, int m, const double* P, const double* q_lin, const double* A, const double* l,
@@ -200,9 +244,15 @@ int qpd_solve(QpdWork* w, int n, int m, const double* P, const double* q_lin, co
     double t;
     load_normal(w, n, A, k);
     {
-      const double zn = directions(w, n, q);
-      if (!(zn > 0.0)) return QPD_DEPENDENT;
-      t = -slack(w, n, A, x, k) / zn;
+      const double zn = directions(w, n, q), sk = slack(w, n, A, x, k);
+      if (!(zn > 0.0)) {
+        /* a combination of the equalities before it: redundant where it holds, else the proof */
+        if (fabs(sk) <= FEAS_TOL) continue;
+        w->cert_con = k;
+        w->n_active = q;
+        return QPD_INFEASIBLE;
+      }
+      t = -sk / zn;
     }
     for (i = 0; i < n; ++i) x[i] += t * w->z[i];
     for (i = 0; i < q; ++i) w->mult[i] -= t * w->r[i];
@@ -234,7 +284,13 @@ int qpd_solve(QpdWork* w, int n, int m, const double* P, const double* q_lin, co
         if (w->active[i] >= w->n_eq && w->r[i] > 0.0 && w->mult[i] / w->r[i] < t1) t1 = w->mult[i] / w->r[i], drop = i;
       if (zn > 0.0) t2 = -sp / zn;
       t = t1 < t2 ? t1 : t2;
-      if (!(t < INFINITY)) return QPD_INFEASIBLE;
+      if (!(t < INFINITY)) {
+        /* n+ depends on the active normals and no multiplier can give way: the proof */
+        w->cert_con = p;
+        w->n_active = q;
+        *iterations = steps;
+        return QPD_INFEASIBLE;
+      }
       for (i = 0; i < q; ++i) w->mult[i] -= t * w->r[i];
       mult_p += t;
       if (t2 < INFINITY) {

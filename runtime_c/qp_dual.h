@@ -6,9 +6,10 @@
  * It starts from the unconstrained minimum and adds the most violated constraint until none is
  * violated, keeping every multiplier of the right sign: a finite number of steps to the exact
  * optimum, or a proof of infeasibility. ctl.c solves each of its three QPs with it (after the
- * closed-form shortcuts) and checks the answer (qpd_kkt_error) before taking it; OSQP solves
- * whenever it fails. ADMM needed hundreds to thousands of iterations on the friction QP (9)
- * around load steps; this takes at most a few dozen steps.
+ * closed-form shortcuts) and checks the answer (qpd_kkt_error) or the proof
+ * (qpd_infeasibility_proven) before taking it; OSQP solves only when neither holds. ADMM
+ * needed hundreds to thousands of iterations on the friction QP (9) around load steps (and
+ * thousands to call it infeasible); this takes at most a few dozen steps.
  *
  * Sizes are fixed at compile time (QPD_N_MAX, QPD_M_MAX); nothing allocates.
  */
@@ -32,9 +33,9 @@ extern "C" {
 
 typedef enum {
   QPD_SOLVED = 0,
-  QPD_INFEASIBLE = 1,   /* no x satisfies the constraints */
+  QPD_INFEASIBLE = 1,   /* no x satisfies the constraints (check the proof: qpd_infeasibility_proven) */
   QPD_NOT_CONVEX = 2,   /* P is not positive definite */
-  QPD_DEPENDENT = 3,    /* the equality rows are linearly dependent */
+  QPD_DEPENDENT = 3,    /* a constraint's normal could not join the active ones (rounding) */
   QPD_ITER_LIMIT = 4,   /* more steps than QPD_C_MAX + QPD_N_MAX (rounding), no answer */
   QPD_BAD_SIZE = 5      /* n or m exceeds the compiled maxima */
 } QpdStatus;
@@ -53,13 +54,27 @@ typedef struct {
   int np_row;                        /* the row of the normal in np */
   double side[QPD_C_MAX], b[QPD_C_MAX];
   int n_eq, n_con;
+  /* after QPD_INFEASIBLE, the proof: constraint cert_con is violated and its normal is the active
+     normals (n_active of them) times r, r <= 0 on the inequalities (qpd_infeasibility_proven) */
+  int cert_con, n_active;
 } QpdWork;
 
 /* P: n x n, full (both triangles), column-major. A: m x n, row-major. y: OSQP's duals (m), so
    that P x + q + A^T y = 0 with y < 0 at an active lower and y > 0 at an active upper bound.
-   iterations: constraints added and dropped. Returns a QpdStatus; x and y only on QPD_SOLVED. */
+   iterations: constraints added and dropped (also on QPD_INFEASIBLE). Returns a QpdStatus; x and y
+   only on QPD_SOLVED. */
 int qpd_solve(QpdWork* w, int n, int m, const double* P, const double* q, const double* A, const double* l,
               const double* u, double* x, double* y, int* iterations);
+
+/* After QPD_INFEASIBLE: 1 when the solver's proof of infeasibility holds in the data itself (A as
+   given to qpd_solve), 0 when rounding may have made it. x_bound: a bound on |x|_inf of every
+   feasible x (qpd_row_box_bound, or what the caller knows of its QP); INFINITY proves nothing. */
+int qpd_infeasibility_proven(const QpdWork* w, int n, const double* A, double x_bound);
+
+/* The bound on |x|_inf that the rows with a single nonzero imply (each variable's tightest such
+   row with both sides finite), or INFINITY when some variable has none. After a qpd_solve of the
+   same A (its row patterns are in w). */
+double qpd_row_box_bound(const QpdWork* w, int n, int m, const double* A, const double* l, const double* u);
 
 /* sizeof(QpdWork), for bindings. */
 unsigned long qpd_work_size(void);

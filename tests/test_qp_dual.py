@@ -25,6 +25,7 @@ class Qpd:
         lib.qpd_work_size.restype = ctypes.c_ulong
         lib.qpd_solve.restype = ctypes.c_int
         lib.qpd_kkt_error.restype = ctypes.c_double
+        lib.qpd_row_box_bound.restype = ctypes.c_double
         self.work = ctypes.create_string_buffer(lib.qpd_work_size())
 
     @staticmethod
@@ -35,6 +36,16 @@ class Qpd:
     def kkt_error(self, P, q, A, l, u, x, y) -> float:
         _, ptrs = self._ptrs(P.T, q, A, l, u, x, y)
         return self.lib.qpd_kkt_error(len(q), len(l), *ptrs)
+
+    def proven(self, A, x_bound) -> bool:
+        """qpd_infeasibility_proven for the last solve (A as it was given)."""
+        keep, (a,) = self._ptrs(A)
+        return bool(self.lib.qpd_infeasibility_proven(self.work, A.shape[1], a, ctypes.c_double(x_bound)))
+
+    def row_box_bound(self, A, l, u) -> float:
+        """qpd_row_box_bound for the last solve's A."""
+        keep, ptrs = self._ptrs(A, l, u)
+        return self.lib.qpd_row_box_bound(self.work, A.shape[1], A.shape[0], *ptrs)
 
     def __call__(self, P, q, A, l, u):
         n, m = len(q), len(l)
@@ -117,8 +128,12 @@ def test_infeasible_and_bad_problems(qpd):
     P, q = np.eye(2), np.zeros(2)
     A = np.array([[1.0, 0.0], [1.0, 0.0]])
     assert qpd(P, q, A, np.array([1.0, -np.inf]), np.array([np.inf, 0.0]))[0] == INFEASIBLE  # x >= 1, x <= 0
+    assert qpd.proven(A, 10.0)
     assert qpd(np.diag([1.0, -1.0]), q, A, np.zeros(2), np.ones(2))[0] == NOT_CONVEX
-    assert qpd(P, q, A, np.array([1.0, 2.0]), np.array([1.0, 2.0]))[0] == DEPENDENT  # x = 1 and x = 2
+    assert qpd(P, q, A, np.array([1.0, 2.0]), np.array([1.0, 2.0]))[0] == INFEASIBLE  # x = 1 and x = 2
+    assert qpd.proven(A, 10.0)
+    st, x, *_ = qpd(P, q, A, np.array([1.0, 1.0]), np.array([1.0, 1.0]))  # x = 1 twice: redundant
+    assert st == SOLVED and np.allclose(x, [1.0, 0.0])
     big = np.eye(N_MAX + 1)
     assert qpd(big, np.zeros(N_MAX + 1), big, np.zeros(N_MAX + 1), np.ones(N_MAX + 1))[0] == BAD_SIZE
 
@@ -138,3 +153,56 @@ def test_kkt_error_sees_a_wrong_answer(qpd):
     y_bad[np.argmax(np.abs(y))] *= -1  # a dual of the wrong sign
     assert err(x, y_bad) > 1e-7
     assert err(x, y) == pytest.approx(kkt)
+
+
+def test_an_infeasibility_proof_is_checked_against_the_data(qpd):
+    """x1 >= 1 and x1 + 1e-10 x2 <= 0.5 hold together only where x2 <= -5e9: the solver calls the
+    second normal dependent on the first (within its 1e-9 tolerance) and reports infeasible. The
+    proof holds for every x with |x|_inf <= 1e9 (it is infeasible there) and not for 1e12 (x =
+    (1, -6e9) is feasible): rounding-level dependence does not pass as infeasibility."""
+    P, q = np.eye(2), np.zeros(2)
+    A = np.array([[1.0, 0.0], [1.0, 1e-10]])
+    st, *_ = qpd(P, q, A, np.array([1.0, -np.inf]), np.array([np.inf, 0.5]))
+    assert st == INFEASIBLE
+    assert qpd.proven(A, 1e9)
+    assert not qpd.proven(A, 1e12)
+    assert not qpd.proven(A, np.inf)
+
+
+def test_a_proof_made_by_rounding_is_refused(qpd):
+    """A box -3 <= x <= 3 is feasible, but a gradient of 1e20 (a commanded velocity from gains at
+    the top of their range) makes the solver's unconstrained start cancel against the bounds and
+    it reports infeasible: the check must refuse that proof (ctl.c then tries its other exact
+    method and OSQP)."""
+    n = 14
+    rng = np.random.default_rng(0)
+    B = rng.standard_normal((n, n))
+    P, q, A = B @ B.T + 1e-4 * np.eye(n), rng.standard_normal(n) * 1e20, np.eye(n)
+    st, *_ = qpd(P, q, A, np.full(n, -3.0), np.full(n, 3.0))
+    assert st == INFEASIBLE
+    assert not qpd.proven(A, 3.0)
+
+
+def test_friction_like_overload_is_proven_infeasible(qpd):
+    """One contact's pyramid (f_x in [-f_max, 0], |f_t| <= mu |f_x|) asked to carry more tangential
+    force than mu f_max: infeasible, and the proof holds for |w| <= f_max."""
+    mu, f_max, K = 0.15, 80.0, 8
+    th = (2 * np.arange(K) + 1) * np.pi / K
+    A = np.vstack([[1.0, 0.0, 0.0], np.column_stack([mu * np.cos(np.pi / K) * np.ones(K), np.cos(th), np.sin(th)]),
+                   [0.0, 0.0, 1.0]])  # fmt: skip
+    l = np.r_[-f_max, np.full(K, -np.inf), 2 * mu * f_max]  # f_z = 2 mu f_max: twice what the cone holds
+    u = np.r_[0.0, np.zeros(K), 2 * mu * f_max]
+    st, *_ = qpd(np.eye(3), np.zeros(3), A, l, u)
+    assert st == INFEASIBLE and qpd.proven(A, f_max)
+    u[-1] = l[-1] = 0.9 * mu * f_max  # within the cone: solved
+    assert qpd(np.eye(3), np.zeros(3), A, l, u)[0] == SOLVED
+
+
+def test_row_box_bound_reads_the_single_variable_rows(qpd):
+    A = np.array([[2.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    l, u = np.array([-4.0, -1.0, -np.inf]), np.array([1.0, 5.0, np.inf])
+    qpd(np.eye(2), np.zeros(2), A, l, u)
+    assert qpd.row_box_bound(A, l, u) == pytest.approx(5.0)  # |x0| <= 4 / 2, |x1| <= 5
+    l[1] = -np.inf
+    qpd(np.eye(2), np.zeros(2), A, l, u)
+    assert qpd.row_box_bound(A, l, u) == np.inf  # x1 bounded on one side only
