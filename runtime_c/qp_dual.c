@@ -69,11 +69,9 @@ static double directions(QpdWork* w, int n, int q) {
     dd += s * s;
     if (k >= q) d2 += s * s;
   }
-  for (i = 0; i < n; ++i) {
-    double s = 0.0;
-    for (k = q; k < n; ++k) s += J_(i, k) * w->d[k];
-    w->z[i] = s;
-  }
+  for (i = 0; i < n; ++i) w->z[i] = 0.0;
+  for (k = q; k < n; ++k) /* column by column: J is stored by columns */
+    for (i = 0; i < n; ++i) w->z[i] += J_(i, k) * w->d[k];
   for (i = q - 1; i >= 0; --i) {
     double s = w->d[i];
     for (k = i + 1; k < q; ++k) s -= R_(i, k) * w->r[k];
@@ -322,11 +320,9 @@ double qpd_kkt_error(int n, int m, const double* P, const double* q, const doubl
                      const double* u, const double* x, const double* y) {
   double err = 0.0, g[QPD_N_MAX];
   int i, k;
-  for (i = 0; i < n; ++i) {
-    double s = q[i];
-    for (k = 0; k < n; ++k) s += P[i + n * k] * x[k];
-    g[i] = s;
-  }
+  for (i = 0; i < n; ++i) g[i] = q[i];
+  for (k = 0; k < n; ++k) /* column by column: P is stored by columns */
+    for (i = 0; i < n; ++i) g[i] += P[i + n * k] * x[k];
   for (k = 0; k < m; ++k) {
     const double* a = A + (long)k * n;
     const double ax = dot(a, x, n);
