@@ -5,6 +5,7 @@
  */
 #include "ctl.h"
 
+#include <math.h>
 #include <string.h>
 
 #include CTL_FUNCTIONS_HEADER
@@ -118,14 +119,33 @@ static const QpInfo qp_info[3] = {QP_INFO(CTL_QP_FRICTION_SOLVER, FRICTION, fric
                                   QP_INFO(CTL_QP_LEVEL1_SOLVER, LEVEL1, level1),
                                   QP_INFO(CTL_QP_LEVEL2_SOLVER, LEVEL2, level2)};
 
-/* KKT residual up to which an exact solve is taken (rounding leaves ~1e-12 at these scales). */
+/* KKT residual, relative to the terms it sums (kkt_scale), up to which an exact solve is taken:
+   rounding leaves ~1e-12 of them; an absolute 1e-7 refused answers to wrenches of kN. */
 static const double EXACT_KKT_TOL = 1e-7;
+/* solve_exact's verdict when it has none (numerical failure): OSQP decides. */
+enum { EXACT_UNDECIDED = -1 };
 
-/* The QP solved exactly (qp_dual.c) from this tick's data, and its KKT conditions checked; OSQP
-   is then warm-started from the answer. Returns 0 when the solve or its check fails (an
-   infeasible QP among them: OSQP, the solver of record, reports that). */
-static int solve_exact(CtlState* s, const QpInfo* qp, const double* P, const double* q, const double* A,
-                       const double* l, const double* u, double* x, int* steps) {
+static double max3(double a, double b, double c) { return a > b ? (a > c ? a : c) : (b > c ? b : c); }
+
+/* |w|_inf over the friction QP's feasible set (codegen/control/friction_qp.py): -f_max <= f_x <= 0
+   (9c), the pyramid's vertices on the cone |f_t| = mu |f_x| (9d), |m_x| <= lam |f_x| (9e),
+   |m_y| <= delta_z / 2 |f_x| (9f), |m_z| <= delta_y / 2 |f_x| (9g). */
+static double friction_solution_bound(const double* p) {
+  const double c = max3(1.0, p[CTL_P_MU], max3(p[CTL_P_LAM], 0.5 * p[CTL_P_DELTA_Y], 0.5 * p[CTL_P_DELTA_Z]));
+  return p[CTL_P_NORMAL_FORCE_MAX] * c;
+}
+
+/* A bound on |x|_inf of QP k's feasible points, for checking an infeasibility proof: the HQP
+   levels are boxed by single-variable rows; the friction QP by its cones. */
+static double solution_bound(const CtlState* s, const QpInfo* qp, const double* p, const double* l,
+                             const double* u) {
+  const double rows = qpd_row_box_bound(&s->qpd, qp->n, qp->m, s->A_dense, l, u);
+  if (qp != &qp_info[QP_FRICTION]) return rows;
+  return rows < friction_solution_bound(p) ? rows : friction_solution_bound(p);
+}
+
+/* P (both triangles, `shift` added to its diagonal) and A of QP `qp` dense, for qp_dual.c. */
+static void densify(CtlState* s, const QpInfo* qp, const double* P, const double* A, double shift) {
   const int n = qp->n, m = qp->m;
   int j, k;
   memset(s->P_dense, 0, sizeof(double) * (size_t)(n * n));
@@ -136,24 +156,83 @@ static int solve_exact(CtlState* s, const QpInfo* qp, const double* P, const dou
       s->P_dense[i + n * j] = P[k];
       s->P_dense[j + n * i] = P[k];
     }
+    s->P_dense[j + n * j] += shift;
     for (k = qp->A_colptr[j]; k < qp->A_colptr[j + 1]; ++k) s->A_dense[qp->A_row[k] * n + j] = A[k];
   }
-  if (qpd_solve(&s->qpd, n, m, s->P_dense, q, s->A_dense, l, u, x, s->dual, steps) != QPD_SOLVED) return 0;
-  if (!(qpd_kkt_error(n, m, s->P_dense, q, s->A_dense, l, u, x, s->dual) <= EXACT_KKT_TOL)) return 0;
-  osqp_warm_start(qp->solver, x, s->dual);
-  return 1;
 }
 
-/* Solves QP `k` with this tick's data: exactly if it can, else by OSQP (warm-started from the
-   last tick, iterations capped); maps OSQP's status onto CtlQpStatus. */
-static int solve(CtlState* s, CtlOutput* out, int k, double* P, double* q, double* A, double* l, double* u,
-                 double* x) {
-  const QpInfo* qp = &qp_info[k];
+/* The second exact attempt shifts P's diagonal by this times its largest entry (plus one): P only
+   semidefinite (rho = 0 in (15), a vanishing regularisation in (9)) or too ill-conditioned for
+   the first. The shift moves the optimum by about that much; the KKT check of the unshifted QP
+   decides whether the answer is taken. */
+static const double RETRY_SHIFT = 1e-10;
+
+static double largest_diagonal(const QpInfo* qp, const double* P) {
+  double big = 0.0;
+  int j, k;
+  for (j = 0; j < qp->n; ++j)
+    for (k = qp->P_colptr[j]; k < qp->P_colptr[j + 1]; ++k)
+      if (qp->P_row[k] == j && P[k] > big) big = P[k];
+  return big;
+}
+
+static double abs_max(const double* v, int n) {
+  double big = 0.0;
+  int k;
+  for (k = 0; k < n; ++k)
+    if (fabs(v[k]) > big) big = fabs(v[k]);
+  return big;
+}
+
+/* 1 + the largest term of the KKT residuals of (x, y): |P||x|, |q|, |A||y| (entrywise maxima). */
+static double kkt_scale(const CtlState* s, const QpInfo* qp, const double* P, const double* q, const double* A,
+                        const double* x) {
+  const double px = abs_max(P, qp->p_nnz) * abs_max(x, qp->n);
+  const double ay = abs_max(A, qp->a_nnz) * abs_max(s->dual, qp->m);
+  const double qm = abs_max(q, qp->n);
+  return 1.0 + (px > ay ? (px > qm ? px : qm) : (ay > qm ? ay : qm));
+}
+
+/* One exact solve with P's diagonal shifted by `shift`: SOLVED when the KKT conditions of the
+   unshifted QP hold, INFEASIBLE when the solver's proof holds in the data (it does not involve
+   P), else EXACT_UNDECIDED. */
+static int exact_attempt(CtlState* s, const QpInfo* qp, const double* p, const double* P, const double* q,
+                         const double* A, const double* l, const double* u, double* x, int* steps, double shift) {
+  const int n = qp->n, m = qp->m;
+  int st;
+  densify(s, qp, P, A, shift);
+  st = qpd_solve(&s->qpd, n, m, s->P_dense, q, s->A_dense, l, u, x, s->dual, steps);
+  if (st == QPD_INFEASIBLE && qpd_infeasibility_proven(&s->qpd, n, s->A_dense, solution_bound(s, qp, p, l, u))) {
+    memset(x, 0, sizeof(double) * (size_t)n); /* no answer; the task stage does not read it */
+    return CTL_QP_STATUS_INFEASIBLE;
+  }
+  if (st != QPD_SOLVED) return EXACT_UNDECIDED;
+  if (shift != 0.0) densify(s, qp, P, A, 0.0);
+  const double kkt = qpd_kkt_error(n, m, s->P_dense, q, s->A_dense, l, u, x, s->dual);
+  return kkt <= EXACT_KKT_TOL * kkt_scale(s, qp, P, q, A, x) ? CTL_QP_STATUS_SOLVED : EXACT_UNDECIDED;
+}
+
+/* The QP solved exactly (qp_dual.c) from this tick's data, with a shifted P if the first attempt
+   decides nothing: SOLVED (OSQP is then warm-started from the answer), INFEASIBLE (proven) or
+   EXACT_UNDECIDED. steps: both attempts' together. */
+static int solve_exact(CtlState* s, const QpInfo* qp, const double* p, const double* P, const double* q,
+                       const double* A, const double* l, const double* u, double* x, int* steps) {
+  int verdict = exact_attempt(s, qp, p, P, q, A, l, u, x, steps, 0.0), more = 0;
+  if (verdict == EXACT_UNDECIDED) {
+    const double shift = RETRY_SHIFT * (1.0 + largest_diagonal(qp, P));
+    verdict = exact_attempt(s, qp, p, P, q, A, l, u, x, &more, shift);
+    *steps += more;
+  }
+  if (verdict == CTL_QP_STATUS_SOLVED) osqp_warm_start(qp->solver, x, s->dual);
+  return verdict;
+}
+
+/* QP k by OSQP (warm-started from the last tick, iterations capped at CTL_QP_*_ITER_LIMIT); maps
+   OSQP's status onto CtlQpStatus. */
+static int solve_osqp(const QpInfo* qp, CtlOutput* out, int k, const double* P, const double* q, const double* A,
+                      const double* l, const double* u, double* x) {
   OSQPSolver* solver = qp->solver;
   int i, status;
-  clamp_bounds(l, u, qp->m);
-  if (solve_exact(s, qp, P, q, A, l, u, x, &out->qp_exact_steps[k])) return CTL_QP_STATUS_SOLVED;
-  out->qp_exact_steps[k] = -1;
   if (osqp_update_data_mat(solver, P, OSQP_NULL, qp->p_nnz, A, OSQP_NULL, qp->a_nnz) != 0) return CTL_QP_STATUS_FAILED;
   if (osqp_update_data_vec(solver, q, l, u) != 0) return CTL_QP_STATUS_FAILED;
   osqp_solve(solver);
@@ -170,6 +249,37 @@ static int solve(CtlState* s, CtlOutput* out, int k, double* P, double* q, doubl
   return status;
 }
 
+/* Every number of the QP's data finite (l, u may be infinite): else no solver has an answer. */
+static int finite_data(const QpInfo* qp, const double* P, const double* q, const double* A, const double* l,
+                       const double* u) {
+  int k;
+  for (k = 0; k < qp->p_nnz; ++k)
+    if (!is_finite(P[k])) return 0;
+  for (k = 0; k < qp->a_nnz; ++k)
+    if (!is_finite(A[k])) return 0;
+  for (k = 0; k < qp->n; ++k)
+    if (!is_finite(q[k])) return 0;
+  for (k = 0; k < qp->m; ++k)
+    if (l[k] != l[k] || u[k] != u[k]) return 0;
+  return 1;
+}
+
+/* Solves QP `k` with this tick's data: exactly when the spec's qp_solver allows it and the exact
+   methods (solve_exact) decide (solved or proven infeasible), else by OSQP; data that
+   is not finite (an overflow upstream) fails at once (OSQP ran to its cap on it). */
+static int solve(CtlState* s, CtlOutput* out, int k, const double* p, double* P, double* q, double* A, double* l,
+                 double* u, double* x) {
+  const QpInfo* qp = &qp_info[k];
+  clamp_bounds(l, u, qp->m);
+  if (!finite_data(qp, P, q, A, l, u)) return CTL_QP_STATUS_FAILED;
+  if (CTL_QP_EXACT) {
+    const int verdict = solve_exact(s, qp, p, P, q, A, l, u, x, &out->qp_exact_steps[k]);
+    if (verdict != EXACT_UNDECIDED) return verdict;
+  }
+  out->qp_exact_steps[k] = -1;
+  return solve_osqp(qp, out, k, P, q, A, l, u, x);
+}
+
 static int worse(int a, int b) { return a > b ? a : b; }
 
 /* A level's optimum without its bounds (computed by the generated stage) is the QP's exact
@@ -182,30 +292,92 @@ static int within_bounds_identity(const double* x, const double* l, const double
   return 1;
 }
 
-/* One active-set step for level 1 (A = I): hold at its bound every variable whose bound-free
-   optimum violates it, solve the rest exactly (generated level1_active), and accept when the
-   free variables are within their bounds and the gradient points out of the box at each held
-   one (the KKT conditions): then it is the exact optimum. Returns 1 when accepted. */
-static int level1_active_set(CtlState* s) {
-  int k, any = 0;
-  for (k = 0; k < CTL_N; ++k) {
-    const int low = s->dq1_free[k] < s->al[k], high = s->dq1_free[k] > s->au[k];
-    s->fixed[k] = (low || high) ? 1.0 : 0.0;
-    s->x_fixed[k] = low ? s->al[k] : (high ? s->au[k] : 0.0);
-    any |= low || high;
-  }
-  if (!any) return 0;
-  call(CTL_FN_LEVEL1_ACTIVE, s, ARGS(s->aP, s->aq, s->fixed, s->x_fixed), RES(s->dq1_act, s->grad));
+/* Level 1's KKT conditions (A = I) at the last level1_active solve: the free variables within
+   their bounds, the gradient pointing out of the box at each held one (or within `rounding` of
+   zero: the gradient's own rounding error; any gradient where both bounds are one). */
+static int level1_kkt(const CtlState* s, double rounding) {
+  int k;
   for (k = 0; k < CTL_N; ++k) {
     if (s->fixed[k] == 0.0) {
       if (!(s->dq1_act[k] >= s->al[k] && s->dq1_act[k] <= s->au[k])) return 0;
+    } else if (s->al[k] == s->au[k]) {
+      continue; /* both bounds hold it: any gradient */
     } else if (s->x_fixed[k] == s->au[k]) {
-      if (!(s->grad[k] <= 0.0)) return 0;
-    } else if (!(s->grad[k] >= 0.0)) {
+      if (!(s->grad[k] <= rounding)) return 0;
+    } else if (!(s->grad[k] >= -rounding)) {
       return 0;
     }
   }
   return 1;
+}
+
+/* Relative rounding of level 1's gradient P x + q (x within the box, which bounds it). */
+static const double LEVEL1_GRAD_ROUNDING = 1e-12;
+
+/* Holds at its bound each free variable of the last level1_active solve outside it; returns
+   how many. */
+static int hold_violated(CtlState* s) {
+  int k, held = 0;
+  for (k = 0; k < CTL_N; ++k) {
+    const int low = s->dq1_act[k] < s->al[k], high = s->dq1_act[k] > s->au[k];
+    if (s->fixed[k] != 0.0 || !(low || high)) continue;
+    s->fixed[k] = 1.0;
+    s->x_fixed[k] = low ? s->al[k] : s->au[k];
+    held++;
+  }
+  return held;
+}
+
+/* Lets go of every held variable whose gradient pulls it into the box by more than its rounding;
+   returns how many. */
+static int release_pulled_in(CtlState* s, double rounding) {
+  int k, released = 0;
+  for (k = 0; k < CTL_N; ++k) {
+    const double in = s->x_fixed[k] == s->au[k] ? s->grad[k] : -s->grad[k]; /* > 0: towards the inside */
+    if (s->fixed[k] == 0.0 || s->al[k] == s->au[k] || !(in > rounding)) continue;
+    s->fixed[k] = 0.0;
+    s->x_fixed[k] = 0.0;
+    released++;
+  }
+  return released;
+}
+
+/* Level 1 (A = I) by active-set steps on the box, when its bound-free optimum violates a bound:
+   hold at its bound every variable the last solution put outside it, let go of every held one
+   the gradient pulls back in (by more than its rounding), solve the free ones exactly with the
+   held ones fixed (generated level1_active), until the KKT conditions hold: then it is the exact
+   optimum. The golden sequence needs one solve (max_solves 1: the dual solver takes what one
+   does not decide); data whose scale defeats the dual solver gets LEVEL1_ACTIVE_STEPS
+   (level1_beyond_dual). Returns 1 when accepted. */
+enum { LEVEL1_ACTIVE_STEPS = 7 };
+static int level1_active_set(CtlState* s, int max_solves) {
+  const double box = abs_max(s->al, CTL_N) + abs_max(s->au, CTL_N);
+  const double rounding =
+      LEVEL1_GRAD_ROUNDING * (1.0 + abs_max(s->aq, CTL_N) + abs_max(s->aP, CTL_QP_LEVEL1_P_NNZ) * box);
+  double x;
+  int k, step;
+  if (!(rounding < INFINITY)) return 0; /* data that is not finite: no answer */
+  for (k = 0; k < CTL_N; ++k) {
+    x = clampd(s->dq1_free[k], s->al[k], s->au[k]);
+    s->fixed[k] = x != s->dq1_free[k] ? 1.0 : 0.0;
+    s->x_fixed[k] = s->fixed[k] != 0.0 ? x : 0.0;
+  }
+  for (step = 0; step < max_solves; ++step) {
+    call(CTL_FN_LEVEL1_ACTIVE, s, ARGS(s->aP, s->aq, s->fixed, s->x_fixed), RES(s->dq1_act, s->grad));
+    if (level1_kkt(s, rounding)) return 1;
+    if (!(release_pulled_in(s, rounding) + hold_violated(s))) return 0;
+  }
+  return 0;
+}
+
+/* The dual solver starts from the bound-free optimum and steps back into the box: where that
+   optimum is this many times farther out than the bounds (a commanded velocity of 1e30 from
+   gains near the top of their range), the steps cancel every digit the KKT check needs. */
+static const double DUAL_SCALE_LIMIT = 1e6;
+
+static int level1_beyond_dual(const CtlState* s) {
+  const double box = abs_max(s->al, CTL_N) + abs_max(s->au, CTL_N);
+  return !(abs_max(s->dq1_free, CTL_N) <= DUAL_SCALE_LIMIT * (1.0 + box));
 }
 
 static int within_bounds_null(const double* Nnz, const double* z, const double* l, const double* u) {
@@ -322,7 +494,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   if (p[CTL_P_CONSTANT_MODE] > 0.5) {
     memset(s->w_opt, 0, sizeof(s->w_opt));
   } else {
-    const int st = solve(s, out, QP_FRICTION, s->fP, s->fq, s->fA, s->fl, s->fu, s->w_opt);
+    const int st = solve(s, out, QP_FRICTION, p, s->fP, s->fq, s->fA, s->fl, s->fu, s->w_opt);
     out->qp_status[QP_FRICTION] = st;
     ok = st == CTL_QP_STATUS_SOLVED ? 1.0 : (st == CTL_QP_STATUS_INFEASIBLE ? 2.0 : 0.0); /* as the task stage reads it */
     if (st == CTL_QP_STATUS_INFEASIBLE) status = worse(status, CTL_FRICTION_QP_INFEASIBLE);
@@ -332,18 +504,19 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   PROFILE_MARK(2);
   call(CTL_FN_TASK, s, ARGS(s->u, p, s->c1, s->w_opt, &ok), RES(s->c2, s->aP, s->aq, s->aA, s->al, s->au, s->dq1_free));
   PROFILE_MARK(3);
-  if (within_bounds_identity(s->dq1_free, s->al, s->au, CTL_N)) {
+  /* the closed-form shortcuts are exact solves too: qp_solver "osqp" leaves every QP to OSQP */
+  if (CTL_QP_EXACT && within_bounds_identity(s->dq1_free, s->al, s->au, CTL_N)) {
     memcpy(s->dq1, s->dq1_free, sizeof(s->dq1));
     osqp_warm_start(&CTL_QP_LEVEL1_SOLVER, s->dq1, OSQP_NULL);
     out->qp_status[QP_LEVEL1] = CTL_QP_STATUS_SOLVED;
     out->qp_exact_steps[QP_LEVEL1] = 0;
-  } else if (level1_active_set(s)) {
+  } else if (CTL_QP_EXACT && level1_active_set(s, level1_beyond_dual(s) ? LEVEL1_ACTIVE_STEPS : 1)) {
     memcpy(s->dq1, s->dq1_act, sizeof(s->dq1));
     osqp_warm_start(&CTL_QP_LEVEL1_SOLVER, s->dq1, OSQP_NULL);
     out->qp_status[QP_LEVEL1] = CTL_QP_STATUS_SOLVED;
     out->qp_exact_steps[QP_LEVEL1] = 0;
   } else {
-    out->qp_status[QP_LEVEL1] = solve(s, out, QP_LEVEL1, s->aP, s->aq, s->aA, s->al, s->au, s->dq1);
+    out->qp_status[QP_LEVEL1] = solve(s, out, QP_LEVEL1, p, s->aP, s->aq, s->aA, s->al, s->au, s->dq1);
   }
   PROFILE_MARK(4);
   if (out->qp_status[QP_LEVEL1] != CTL_QP_STATUS_SOLVED) {
@@ -354,13 +527,13 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     /* level 2 moves along the null space of J_c: dq = dq1 + N z (the command stage forms it) */
     call(CTL_FN_NULLSPACE, s, ARGS(s->c2, s->dq1), RES(s->bP, s->bq, s->bA, s->bl, s->bu, s->z_free));
     PROFILE_MARK(5);
-    if (within_bounds_null(s->bA, s->z_free, s->bl, s->bu)) {
+    if (CTL_QP_EXACT && within_bounds_null(s->bA, s->z_free, s->bl, s->bu)) {
       memcpy(s->z, s->z_free, sizeof(s->z));
       osqp_warm_start(&CTL_QP_LEVEL2_SOLVER, s->z, OSQP_NULL);
       out->qp_status[QP_LEVEL2] = CTL_QP_STATUS_SOLVED;
       out->qp_exact_steps[QP_LEVEL2] = 0;
     } else {
-      out->qp_status[QP_LEVEL2] = solve(s, out, QP_LEVEL2, s->bP, s->bq, s->bA, s->bl, s->bu, s->z);
+      out->qp_status[QP_LEVEL2] = solve(s, out, QP_LEVEL2, p, s->bP, s->bq, s->bA, s->bl, s->bu, s->z);
     }
     if (out->qp_status[QP_LEVEL2] != CTL_QP_STATUS_SOLVED) {
       status = worse(status, CTL_LEVEL2_FAILED);

@@ -2,7 +2,9 @@
  * ctl.h: the clamping controller's step, the only public header of the controller.
  *
  * One tick (1 kHz) sequences the generated functions and three QPs, each solved exactly
- * (closed-form shortcuts, then qp_dual.h) with OSQP's embedded solver as the fallback:
+ * (closed-form shortcuts and active-set steps, then qp_dual.h, which also proves infeasibility)
+ * with OSQP's embedded solver as the fallback, capped to fit the cycle (the spec's qp_solver
+ * 'osqp' leaves every QP to OSQP alone, CTL_QP_EXACT 0):
  * input check -> sense -> friction QP (9) -> task -> level-1 QP (15) -> nullspace -> level-2
  * QP (16) -> command. Nothing allocates, nothing prints, and there is no global state beyond
  * the three prefixed OSQP workspaces, which is why only one controller may be initialised per
@@ -47,8 +49,9 @@ typedef struct {
   int bad_param_index;              /* offset (CTL_P_*) of the first bad parameter, or -1 */
   int qp_status[3];                 /* CtlQpStatus of friction, level 1, level 2 */
   int qp_iter[3];                   /* OSQP iterations (0 if not solved by OSQP) */
-  int qp_exact_steps[3];            /* steps of the exact solve (0: a closed-form shortcut), or
-                                       -1 when OSQP solved it or it was skipped */
+  int qp_exact_steps[3];            /* steps of the exact solve that decided it, solved or proven
+                                       infeasible (0: a closed-form shortcut or active-set steps),
+                                       or -1 when OSQP solved it, it failed at once or was skipped */
   double y[CTL_NY];                 /* every output (offsets CTL_Y_*) */
 #ifdef CTL_PROFILE
   /* bench builds only: nanoseconds of check, sense, friction solve, task, level-1 solve,

@@ -8,6 +8,10 @@ the generated code and its solvers against the exact one, not the drift of two i
 (a 1e-7 rad difference in the last command moves a position-limit bound (q_max - q_ref)/dt by
 1e-4 rad/s). Tolerances (the codegen issue): dq_cmd 1e-4 rad/s, W*_r,dx 1e-3 N, tau_l_hat 1e-6 N m,
 statuses equal, priority violation of the C below 1e-6.
+
+Both qp_solver modes of the spec run it: 'exact-then-osqp' (the committed generated/, built by
+make lib) and 'osqp' (OSQP's embedded solver alone, generated and built into build/osqp-mode by
+codegen/emit/lib_build.py), at the same tolerances: those OSQP met before the exact solves.
 """
 
 from __future__ import annotations
@@ -20,18 +24,35 @@ import pytest
 from codegen.control.reference import ReferenceController
 from codegen.control.stages import QP_NAMES
 
+ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = Path(__file__).resolve().parent / "golden" / "closed_loop_inputs.npz"
 TOLERANCE = {"dq_cmd": 1e-4, "internal_force_target": 1e-3, "tau_l_hat": 1e-6}
+QP_SOLVERS = ("exact-then-osqp", "osqp")
 
 
-@pytest.fixture(scope="module")
-def runs(controller_functions):
+def _library(qp_solver: str):
+    """The C controller built with the spec's qp_solver: make lib's for the default, else one
+    generated and built into build/<qp_solver>-mode (never into generated/)."""
+    import dataclasses
+
+    from codegen.emit.lib_build import build_library
+    from models.walkerx.controller import controller_spec
     from sim.ctl_library import CtlLibrary
 
+    if qp_solver == controller_spec().qp_solver:
+        return CtlLibrary()
+    out = ROOT / "build" / f"{qp_solver}-mode"
+    return CtlLibrary(build_library(dataclasses.replace(controller_spec(), qp_solver=qp_solver), out), out / "gen")
+
+
+@pytest.fixture(scope="module", params=QP_SOLVERS)
+def runs(request, controller_functions):
     f = controller_functions
     g = dict(np.load(GOLDEN))  # NpzFile decompresses on every access
     ref = ReferenceController(f, g["params"])
-    c = CtlLibrary().controller(g["params"])
+    lib = _library(request.param)
+    assert lib.manifest["qp_solver"] == request.param
+    c = lib.controller(g["params"])
     rows = []
     try:
         for k in range(len(g["t"])):
@@ -69,6 +90,16 @@ def test_priority_is_kept_in_c(runs):
     viol = np.array([out["priority_violation"] for _, _, out in runs])
     tick = _first_failure(viol, 1e-6)
     assert tick is None, f"priority violation {viol[tick]:.3e} > 1e-6 first at tick {tick}"
+
+
+def test_each_mode_solves_the_way_it_says(runs, request):
+    """osqp: OSQP solved every QP (no exact step); exact-then-osqp: no tick needed OSQP."""
+    steps = np.array([out["qp_exact_steps"] for _, _, out in runs])
+    iters = np.array([out["qp_iter"] for _, _, out in runs])
+    if request.node.callspec.params["runs"] == "osqp":
+        assert (steps == -1).all() and (iters[:, 0] > 0).all()
+    else:
+        assert (steps >= 0).all() and not iters.any()
 
 
 def test_the_sequence_exercises_what_it_should(runs):

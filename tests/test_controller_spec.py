@@ -29,6 +29,7 @@ from models.walkerx.controller import constant_12n_spec, controller_spec
         ),
         ({"name": "walker x"}, r"^name: 'walker x' must be a C identifier"),
         ({"cone_faces": 3}, r"^cone_faces: 3 is outside the allowed range \[4, 32\]"),
+        ({"qp_solver": "qpoases"}, r"^qp_solver: 'qpoases', allowed 'exact-then-osqp' or 'osqp'$"),
     ],
 )
 def test_bad_field_is_named_with_its_range(change, message):

@@ -76,19 +76,18 @@ def test_every_qp_is_solved_exactly_on_the_golden_sequence(ctl, golden):
     assert steps[:, 0].max() <= 2 * 37 + 12
 
 
-def test_an_infeasible_friction_qp_is_reported_by_osqp(ctl, golden, controller_functions):
-    """Less allowed push than the load needs: the exact solve proves it infeasible and OSQP, the
-    solver of record, reports it; the controller keeps its last squeeze target (capped by the
-    most a plate may push)."""
+def test_an_infeasible_friction_qp_is_decided_by_the_exact_solver(ctl, golden, controller_functions):
+    """Less allowed push than the load needs: the exact solver proves it infeasible (checked in
+    the data) and OSQP is not called; the controller squeezes with the most a plate may push."""
     f, g = controller_functions, golden
     for k in range(1500):
         out = _tick(ctl, g, k)
-    target = out["internal_force_target"]
+    assert out["internal_force_target"] > 10.0
     p = g["params"].copy()
     p[f.p.offset("normal_force_max")] = 1.0
     p[f.p.offset("internal_force_min")] = 0.5
     ctl.set_params(p)
     out = _tick(ctl, g, 1500)
-    assert out["qp_status"][0] == QP["INFEASIBLE"] and out["qp_exact_steps"][0] == -1 and out["qp_iter"][0] > 0
+    assert out["qp_status"][0] == QP["INFEASIBLE"] and out["qp_exact_steps"][0] > 0 and out["qp_iter"][0] == 0
     assert out["status"] == STATUS["FRICTION_QP_INFEASIBLE"]
-    assert target > 10.0 and out["internal_force_target"] == pytest.approx(min(target, 1.0), abs=1e-12)
+    assert out["internal_force_target"] == pytest.approx(1.0, abs=1e-12)

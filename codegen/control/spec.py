@@ -34,6 +34,7 @@ _NAME = re.compile(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*")
 
 
 INF = math.inf
+QP_SOLVERS = ("exact-then-osqp", "osqp")  # ControllerSpec.qp_solver
 N = 14  # joints of the WalkerX-like robot; other robots give their own vectors
 
 
@@ -113,6 +114,10 @@ class ControllerSpec:
     coulomb_velocity: float = _f(
         0.02, "rad/s", 0, 1, "velocity scale of the smooth sign in the Coulomb model", lo_open=True
     )
+    # How ctl.c solves the three QPs: 'exact-then-osqp' (each exactly, runtime_c/qp_dual.c, which
+    # also proves infeasibility; OSQP with a cycle-sized iteration cap only when that fails
+    # numerically) or 'osqp' (OSQP's embedded solver alone, at its accuracy settings).
+    qp_solver: str = "exact-then-osqp"
 
     # ------------------------------------------------------------------
     def numeric_fields(self):
@@ -160,6 +165,8 @@ class ControllerSpec:
                     raise SpecError(f"{label}: {v!r} is not an integer; allowed {allowed}")
         if self.internal_force_mode not in ("optimized", "constant"):
             raise SpecError(f"internal_force_mode: {self.internal_force_mode!r}, allowed 'optimized' or 'constant'")
+        if self.qp_solver not in QP_SOLVERS:
+            raise SpecError(f"qp_solver: {self.qp_solver!r}, allowed " + " or ".join(repr(v) for v in QP_SOLVERS))
         if self.internal_force_min > self.normal_force_max:
             raise SpecError(
                 f"internal_force_min: {self.internal_force_min} exceeds normal_force_max {self.normal_force_max} [N]"

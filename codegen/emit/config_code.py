@@ -16,7 +16,7 @@ from codegen.control.signals import param_ranges, param_values
 from codegen.control.stages import QP_NAMES, ControllerFunctions
 from codegen.control.status import CONTROLLER_STATUS, QP_STATUS
 from codegen.emit.casadi_code import work_sizes
-from codegen.emit.osqp_code import PREFIXES, SETTINGS
+from codegen.emit.osqp_code import PREFIXES, settings
 
 
 def _c_double(x: float) -> str:
@@ -62,6 +62,7 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     up = name.upper()
     sizes = work_sizes(cf)
     shapes = qp_shapes(cf)
+    osqp_settings = settings(spec.qp_solver)
     h = [
         f"#ifndef {up}_CONFIG_H",
         f"#define {up}_CONFIG_H",
@@ -83,6 +84,12 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     for stage in ("check", "sense", "task", "level1_active", "nullspace", "command"):
         h.append(f"#define CTL_FN_{stage.upper()} {name}_{stage}")
     h.append("")
+    h += [
+        f"#define CTL_QP_SOLVER {_c_string(spec.qp_solver)}  /* the spec's qp_solver */",
+        f"#define CTL_QP_EXACT {int(spec.qp_solver != 'osqp')}  /* 1: each QP solved exactly (runtime_c/qp_dual.c),"
+        " OSQP where that fails numerically; 0: OSQP alone */",
+        "",
+    ]
     h.append("/* The three OSQP workspaces (embedded mode 2) and their sizes. */")
     for qp in QP_NAMES:
         s = shapes[qp]
@@ -93,9 +100,9 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
             f"#define CTL_QP_{key}_M {s['m']}",
             f"#define CTL_QP_{key}_P_NNZ {s['P'].nnz()}",
             f"#define CTL_QP_{key}_A_NNZ {s['A'].nnz()}",
-            f"#define CTL_QP_{key}_RHO {_c_double(SETTINGS[qp]['rho'])}  /* initial ADMM rho (adaptive) */",
+            f"#define CTL_QP_{key}_RHO {_c_double(osqp_settings[qp]['rho'])}  /* initial ADMM rho (adaptive) */",
         ]
-    h += [f"#define CTL_QP_{qp.upper()}_ITER_LIMIT {SETTINGS[qp]['max_iter']}" for qp in QP_NAMES] + [""]
+    h += [f"#define CTL_QP_{qp.upper()}_ITER_LIMIT {osqp_settings[qp]['max_iter']}" for qp in QP_NAMES] + [""]
     h += ["/* Controller status: worse conditions have larger values; a tick reports the worst. */", "typedef enum {"]
     h += [f"  CTL_{n} = {k}," for k, (n, _) in enumerate(CONTROLLER_STATUS)]
     h += ["  CTL_STATUS_COUNT", "} CtlStatus;", "", "typedef enum {"]

@@ -35,10 +35,10 @@ def generate(spec: ControllerSpec, out: Path) -> list[Path]:
         if old.is_file():
             old.unlink()
     files = casadi_code.generate(cf, out)
+    qp_settings = osqp_code.settings(spec.qp_solver)
     for name, shape in config_code.qp_shapes(cf).items():
-        files += osqp_code.generate_workspace(
-            osqp_code.QPShape(name, shape["n"], shape["m"], shape["P"], shape["A"]), out
-        )
+        qp_shape = osqp_code.QPShape(name, shape["n"], shape["m"], shape["P"], shape["A"])
+        files += osqp_code.generate_workspace(qp_shape, out, qp_settings)
     files += config_code.generate(cf, out)
     files = sorted(set(files))
     h = spec.hash()
@@ -50,7 +50,8 @@ def generate(spec: ControllerSpec, out: Path) -> list[Path]:
         "spec_hash": h,
         "casadi": casadi.__version__,
         "osqp": osqp.__version__,
-        "osqp_settings": osqp_code.SETTINGS,
+        "qp_solver": spec.qp_solver,
+        "osqp_settings": osqp_code.settings(spec.qp_solver),
         "dimensions": {"n": cf.robot.n, "nu": cf.u.size, "nx": cf.x.size, "np": cf.p.size, "ny": cf.y.size},
         "layouts": {
             lay.name: {b.name: [lay.offset(b.name), b.shape[0], b.shape[1]] for b in lay.blocks}

@@ -40,6 +40,23 @@ SETTINGS = {
     "level1": {**_COMMON, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 4000},
     "level2": {**_COMMON, "eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 2000},
 }
+# qp_solver 'exact-then-osqp': OSQP runs only where the exact methods fail numerically (no tick of
+# the golden sequence, the fuzz corpus or the infeasible sequence of make bench), warm-started from
+# the last exact answer, and its cap is what fits the 1 ms cycle: an iteration took at most 1.54,
+# 0.90 and 0.42 us (p99 of OSQP alone on the golden sequence, make bench), so all three falling
+# back in one tick take at most 231 + 90 + 42 us, next to a cold tick of ~50 us. OSQP alone
+# converged within these caps on 54 %, 96 % and 92 % of the golden ticks.
+FALLBACK_MAX_ITER = {"friction": 150, "level1": 100, "level2": 100}
+
+
+def settings(qp_solver: str) -> dict:
+    """Each QP's OSQP settings under ControllerSpec.qp_solver: OSQP alone ('osqp') at SETTINGS,
+    as the fallback of the exact solves with the cycle's cap."""
+    if qp_solver == "osqp":
+        return SETTINGS
+    return {name: {**s, "max_iter": FALLBACK_MAX_ITER[name]} for name, s in SETTINGS.items()}
+
+
 PREFIXES = {"friction": "friction_", "level1": "level1_", "level2": "level2_"}
 
 
@@ -69,10 +86,11 @@ def placeholder_problem(shape: QPShape):
     return P, np.zeros(shape.n), A, -np.ones(shape.m), np.ones(shape.m)
 
 
-def generate_workspace(shape: QPShape, folder: Path) -> list[Path]:
+def generate_workspace(shape: QPShape, folder: Path, qp_settings: dict) -> list[Path]:
+    """OSQP's code of one QP with qp_settings (settings(), by QP name) into folder."""
     P, q, A, l, u = placeholder_problem(shape)
     solver = osqp.OSQP()
-    solver.setup(P, q, A, l, u, **SETTINGS[shape.name])
+    solver.setup(P, q, A, l, u, **qp_settings[shape.name])
     prefix = PREFIXES[shape.name]
     solver.codegen(
         str(folder), parameters="matrices", prefix=prefix, include_codegen_src=False, extension_name=None,

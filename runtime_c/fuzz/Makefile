@@ -38,7 +38,13 @@ HARNESS  := fuzz_ctl_step fuzz_packet
 FUZZ_SECONDS ?= 600
 FUZZ_FLAGS   ?=
 
-.PHONY: all selftest run clean check-osqp
+# `make replay`: the ctl_step harness without libFuzzer or sanitizers, on a plain library (LIB,
+# built from GEN), for replaying the corpus (fuzz_replay.c): $(OUT)/fuzz_ctl_step_replay
+REPLAY_CC ?= cc
+LIB       ?= $(ROOT)/build/runtime/libctl.a
+REPLAY    := $(OUT)/fuzz_ctl_step_replay
+
+.PHONY: all selftest run clean check-osqp replay
 all: $(addprefix $(OUT)/,$(HARNESS))
 selftest: $(addprefix $(OUT)/,$(addsuffix _selftest,$(HARNESS)))
 
@@ -76,6 +82,12 @@ $(OUT)/fuzz_packet: $(OUT)/obj/fuzz_packet.o $(RT_OBJ) $(OUT)/libctl_fuzz.a
 	$(CC) $(SAN) -o $@ $^ -lm
 $(OUT)/fuzz_packet_selftest: $(OUT)/obj/fuzz_packet_selftest.o $(RT_OBJ) $(OUT)/libctl_fuzz.a
 	$(CC) $(SAN) -o $@ $^ -lm
+
+replay: $(REPLAY)
+$(REPLAY): fuzz_replay.c fuzz_ctl_step.c fuzz_common.h $(HDR) $(LIB)
+	@mkdir -p $(dir $@)
+	$(REPLAY_CC) -std=c99 -O2 -D_DEFAULT_SOURCE -Wall -Wextra -Werror -I$(CTL_DIR) -I$(GEN) -o $@ \
+	  fuzz_replay.c fuzz_ctl_step.c $(LIB) -lm
 
 # Each harness for FUZZ_SECONDS on build/fuzz/corpus-<name> (seeded from the committed corpus,
 # which is only read; new finds stay in build/), crash reproducers as build/fuzz/crash-<name>-*,
