@@ -18,12 +18,15 @@ MUJOCO_DIR  = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/mujoco))
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
 
-## setup            create .venv with the pinned dependencies, and clang for the C build tests (idempotent)
+## setup            create .venv with the pinned dependencies, clang for the C build tests and valgrind for make bench (idempotent)
 setup: $(STAMP)
 $(STAMP): pyproject.toml
 	@command -v clang >/dev/null || { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] && \
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq clang >/dev/null); } || \
 	  echo "setup: clang not found and not installable here; the clang build test will fail (install clang)"
+	@command -v valgrind >/dev/null || { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] && \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq valgrind >/dev/null); } || \
+	  echo "setup: valgrind not found and not installable here; make bench reports its instruction counts as skipped"
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
 	$(VENV)/bin/pip install -q -e ".[dev,ray]"
@@ -40,7 +43,7 @@ demo: setup models plant-loop
 test: setup lib plant-loop runtime
 	$(PY) -m pytest -q
 
-## bench            time ctl_step (100k ticks, per block) against qpOASES on the same QPs -> bench/results.json
+## bench            time ctl_step (100k ticks, per block; paced as the runtime) against qpOASES, instruction counts, both qp_solver modes -> bench/results.json
 bench: setup lib
 	$(PY) bench/run.py
 

@@ -1,6 +1,9 @@
 /* bench_ctl: times ctl_step over TICKS ticks of a recorded input sequence (cycled, ctl_reset at
    each wrap), built with -DCTL_PROFILE for the per-block breakdown.
-   usage: bench_ctl INPUTS.bin NTICKS_IN_FILE TICKS OUT_TIMES.bin OUT_QPDATA.bin
+   usage: bench_ctl INPUTS.bin NTICKS_IN_FILE TICKS OUT_TIMES.bin OUT_QPDATA.bin [PERIOD_US [EVICT_MB]]
+   PERIOD_US > 0: one tick per period on absolute deadlines, sleeping in between, as ctl_runtime
+   runs them (back to back otherwise); EVICT_MB > 0: before each tick, write that many MB of
+   other memory (another process's work between two ticks).
    INPUTS.bin: rows of q, dq, tau (CTL_N each), wrench (12) as little-endian doubles.
    OUT_TIMES.bin: per tick, 9 int64 (total ns, then the 8 blocks), 3 int32 OSQP iterations, the
    3 int32 steps of the exact solves (-1: OSQP solved it) and the double priority violation.
@@ -23,18 +26,39 @@ static long long now_ns(void) {
 
 static void put(FILE* f, const double* v, int n) { fwrite(v, sizeof(double), (size_t)n, f); }
 
+/* Sleeps until *deadline, then moves it one period on. */
+static void wait_period(struct timespec* deadline, long period_ns) {
+  clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, deadline, NULL);
+  deadline->tv_nsec += period_ns;
+  while (deadline->tv_nsec >= 1000000000L) deadline->tv_nsec -= 1000000000L, deadline->tv_sec++;
+}
+
+/* Writes every cache line of buf: the caches then hold it instead of the controller. */
+static void evict(volatile unsigned char* buf, size_t n) {
+  size_t k;
+  for (k = 0; k < n; k += 64) buf[k] = (unsigned char)(buf[k] + 1);
+}
+
 int main(int argc, char** argv) {
   CtlParams params;
   CtlInput in;
   CtlOutput out;
   const int row = 3 * CTL_N + 12;
   int n_in, ticks, k;
+  long period_ns = 0;
+  size_t evict_bytes = 0;
+  unsigned char* other = NULL;
+  struct timespec deadline;
   double* inputs;
   FILE *f, *times, *qp;
-  if (argc != 6) {
-    fprintf(stderr, "usage: bench_ctl INPUTS.bin NTICKS_IN_FILE TICKS OUT_TIMES.bin OUT_QPDATA.bin\n");
+  if (argc < 6 || argc > 8) {
+    fprintf(stderr, "usage: bench_ctl INPUTS.bin NTICKS_IN_FILE TICKS OUT_TIMES.bin OUT_QPDATA.bin"
+                    " [PERIOD_US [EVICT_MB]]\n");
     return 2;
   }
+  if (argc > 6) period_ns = 1000L * atol(argv[6]);
+  if (argc > 7) evict_bytes = (size_t)atol(argv[7]) << 20;
+  if (evict_bytes && !(other = calloc(evict_bytes, 1))) return 3;
   n_in = atoi(argv[2]);
   ticks = atoi(argv[3]);
   inputs = malloc(sizeof(double) * (size_t)row * (size_t)n_in);
@@ -46,11 +70,14 @@ int main(int argc, char** argv) {
   ctl_default_params(&params);
   if (ctl_init(&state, &params) != CTL_INIT_OK) return 4;
   memset(&in, 0, sizeof(in));
+  clock_gettime(CLOCK_MONOTONIC, &deadline);
   for (k = 0; k < ticks; ++k) {
     long long t0, rec[9];
     int j;
     if (k % n_in == 0) ctl_reset(&state);
     memcpy(in.q, inputs + (size_t)row * (k % n_in), sizeof(double) * row);
+    if (period_ns) wait_period(&deadline, period_ns);
+    if (other) evict(other, evict_bytes);
     t0 = now_ns();
     ctl_step(&state, &params, &in, &out);
     rec[0] = now_ns() - t0;
@@ -74,6 +101,7 @@ int main(int argc, char** argv) {
   fclose(times);
   fclose(qp);
   free(inputs);
+  free(other);
   printf("ran %d ticks\n", ticks);
   return 0;
 }

@@ -2,6 +2,11 @@
 
     python bench/run.py [--ticks N]
 
+Both qp_solver modes of the spec: 'exact-then-osqp' (generated/, the default) and 'osqp' (OSQP
+alone, generated and built into build/bench/osqp-mode); instruction counts under callgrind
+(skipped without valgrind); ticks timed back to back and one per millisecond as the runtime runs
+them.
+
 Writes bench/results.json (keys documented in bench/README.md) and prints a table. Timing is
 measured, never asserted: machines here are shared and noisy, compare ratios of one run.
 """
@@ -9,10 +14,12 @@ measured, never asserted: machines here are shared and noisy, compare ratios of 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import shutil
 import subprocess
+import sys
 import sysconfig
 import time
 from pathlib import Path
@@ -21,12 +28,20 @@ import casadi as ca
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # bench this checkout, not the one the venv's editable install points to
+from sim import sequences  # noqa: E402
+
 BUILD = ROOT / "build" / "bench"
 GEN = ROOT / "generated" / "walkerx"
 OSQP = ROOT / "build" / "osqp"
-GOLDEN = ROOT / "tests" / "golden" / "closed_loop_inputs.npz"
 BLOCKS = ("check", "sense", "friction_qp", "task", "level1_qp", "nullspace", "level2_qp", "command")
 QPS = ("friction", "level1", "level2")
+OSQP_MODE = BUILD / "osqp-mode"  # the qp_solver='osqp' controller: gen/, the plain library, profile/
+CORPUS = ROOT / "runtime_c" / "fuzz" / "corpus" / "ctl_step"
+TIMES = np.dtype([("ns", "<i8", 9), ("iter", "<i4", 3), ("exact", "<i4", 3), ("pv", "<f8")])
+# OSQP alone under callgrind: thousands of iterations on an infeasible friction QP (9) and on the
+# corpus' extremes, so each sequence is cut to its first ticks (or files) there
+OSQP_MODE_LIMITS = {"golden": 3000, "infeasible": 100, "fuzz_corpus": 150}
 
 
 def stats(x_ns: np.ndarray) -> dict:
@@ -42,27 +57,120 @@ def stats(x_ns: np.ndarray) -> dict:
 BENCH_OPT = "-O3 -DCTL_PROFILE -D_POSIX_C_SOURCE=200809L"  # the library's -O3, with the block timers
 
 
-def build_bench() -> Path:
-    BUILD.mkdir(parents=True, exist_ok=True)
-    stamp = BUILD / "opt.txt"  # make does not see a change of flags: start over when they change
+def build_bench(gen: Path = GEN, out: Path = BUILD) -> Path:
+    """bench_ctl on a profiling copy of the controller generated into gen, built in out."""
+    out.mkdir(parents=True, exist_ok=True)
+    stamp = out / "opt.txt"  # make does not see a change of flags: start over when they change
     if not stamp.exists() or stamp.read_text() != BENCH_OPT:
         for sub in ("ctl", "gen", "osqp"):
-            shutil.rmtree(BUILD / sub, ignore_errors=True)
-        (BUILD / "libctl.a").unlink(missing_ok=True)
+            shutil.rmtree(out / sub, ignore_errors=True)
+        (out / "libctl.a").unlink(missing_ok=True)
         stamp.write_text(BENCH_OPT)
     subprocess.run(
-        ["make", "-s", "-C", str(ROOT / "runtime_c"), "-j2", f"GEN={GEN}", f"OSQP={OSQP}", f"OUT={BUILD}",
-         f"OPT={BENCH_OPT}", f"{BUILD}/libctl.a"],
+        ["make", "-s", "-C", str(ROOT / "runtime_c"), "-j2", f"GEN={gen}", f"OSQP={OSQP}", f"OUT={out}",
+         f"OPT={BENCH_OPT}", f"{out}/libctl.a"],
         check=True,
     )  # fmt: skip
-    exe = BUILD / "bench_ctl"
+    exe = out / "bench_ctl"
     subprocess.run(
         ["cc", "-std=c99", "-O2", "-DCTL_PROFILE", "-D_POSIX_C_SOURCE=200809L", "-Wall", "-Wextra", "-Werror",
-         f"-I{ROOT / 'runtime_c'}", f"-I{GEN}", str(ROOT / "bench" / "bench_ctl.c"), str(BUILD / "libctl.a"), "-lm",
+         f"-I{ROOT / 'runtime_c'}", f"-I{gen}", str(ROOT / "bench" / "bench_ctl.c"), str(out / "libctl.a"), "-lm",
          "-o", str(exe)],
         check=True,
     )  # fmt: skip
     return exe
+
+
+def build_osqp_mode() -> tuple[Path, Path]:
+    """The controller with qp_solver='osqp' (generated into OSQP_MODE/gen, never generated/):
+    (its plain library's folder, its bench_ctl)."""
+    from codegen.emit.lib_build import build_library
+    from models.walkerx.controller import controller_spec
+
+    spec = dataclasses.replace(controller_spec(), qp_solver="osqp")
+    build_library(spec, OSQP_MODE)
+    return OSQP_MODE, build_bench(OSQP_MODE / "gen", OSQP_MODE / "profile")
+
+
+def run_bench_ctl(exe: Path, inputs: Path, n_in: int, ticks: int, *paced: int) -> np.ndarray:
+    """bench_ctl's per-tick records (TIMES); paced: PERIOD_US [EVICT_MB] (bench_ctl.c)."""
+    times, qp = exe.parent / "times.bin", exe.parent / "qpdata.bin"
+    args = [str(exe), str(inputs), str(n_in), str(ticks), str(times), str(qp), *map(str, paced)]
+    subprocess.run(args, check=True, capture_output=True)
+    return np.fromfile(times, dtype=TIMES)
+
+
+def paced_timing(exe: Path, inputs: Path, n_in: int) -> dict:
+    """ctl_step timed as ctl_runtime runs it: one tick per millisecond on absolute deadlines,
+    sleeping in between (what the caches and the clock see then), one pass of the golden
+    sequence; and the same with 4 MB of other memory written before each tick."""
+    sleep = run_bench_ctl(exe, inputs, n_in, n_in, 1000)["ns"][:, 0]
+    evicted = run_bench_ctl(exe, inputs, n_in, n_in, 1000, 4)["ns"][:, 0]
+    return {"period_us": 1000, **stats(sleep), "ticks": int(len(sleep)), "evict_4mb": stats(evicted)}
+
+
+# --------------------------------------------------------------------------- instruction counts
+
+
+def callgrind_counts(command: list[str]) -> list[int]:
+    """Instructions of each ctl_step the command makes: callgrind counting inside ctl_step only,
+    one dump after each call (the dump at program exit is left out)."""
+    out = BUILD / "callgrind.out"
+    subprocess.run(
+        ["valgrind", "--tool=callgrind", "--toggle-collect=ctl_step", "--dump-after=ctl_step", "--combine-dumps=yes",
+         f"--callgrind-out-file={out}", *command],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    counts, per_call = [], False
+    with open(out) as f:
+        for line in f:
+            if line.startswith("desc: Trigger:"):
+                per_call = "--dump-after=ctl_step" in line
+            elif line.startswith("totals:") and per_call:
+                counts.append(int(line.split()[1]))
+    out.unlink()
+    return counts
+
+
+def _count_stats(counts: list[int]) -> dict:
+    x = np.asarray(counts, float)
+    return {"median": float(np.median(x)), "max": int(x.max()), "ticks": int(len(x))}
+
+
+def ctl_step_instructions(lib_dir: Path, gen: Path, seqs: dict, params: np.ndarray, limits: dict | None = None) -> dict:
+    """Median and max instructions of ctl_step over each of seqs (name -> input rows) from
+    ctl_init, and over the fuzz corpus replayed by its harness, for the plain library in lib_dir
+    (generated into gen); limits: the first ticks (or corpus files) of each. Skipped without
+    valgrind."""
+    if not shutil.which("valgrind"):
+        return {"skipped": "valgrind not installed (make setup installs it where apt-get is available)"}
+    limits = limits or {}
+    counter = lib_dir / "count_ctl"
+    subprocess.run(
+        ["cc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{ROOT / 'runtime_c'}", f"-I{gen}",
+         str(ROOT / "bench" / "count_ctl.c"), str(lib_dir / "libctl.a"), "-lm", "-o", str(counter)],
+        check=True,
+    )  # fmt: skip
+    replay = lib_dir / "fuzz" / "fuzz_ctl_step_replay"
+    subprocess.run(
+        ["make", "-s", "-C", str(ROOT / "runtime_c" / "fuzz"), "replay", f"LIB={lib_dir / 'libctl.a'}", f"GEN={gen}",
+         f"OUT={lib_dir / 'fuzz'}"],
+        check=True,
+    )  # fmt: skip
+    params_file = lib_dir / "params.bin"
+    params.astype("<f8").tofile(params_file)
+    result = {}
+    for name, rows in seqs.items():
+        rows = rows[: limits.get(name, len(rows))]
+        path = lib_dir / f"{name}_inputs.bin"
+        rows.astype("<f8").tofile(path)
+        result[name] = _count_stats(callgrind_counts([str(counter), str(path), str(len(rows)), str(params_file)]))
+    files = sorted(str(p) for p in CORPUS.iterdir())[: limits.get("fuzz_corpus")]
+    result["fuzz_corpus"] = {**_count_stats(callgrind_counts([str(replay), *files])), "files": len(files)}
+    worst = max(v["max"] for v in result.values())
+    result["max_over_golden_median"] = worst / result["golden"]["median"]
+    result["tool"] = subprocess.run(["valgrind", "--version"], capture_output=True, text=True).stdout.strip()
+    return result
 
 
 def build_qpoases() -> Path:
@@ -177,13 +285,42 @@ def campaign_throughput(name: str = "envelope-quick", workers: int = 2) -> dict:
             "runs_per_minute": 60.0 * len(rows) / wall, "errors": sum(1 for r in rows if r.get("error"))}  # fmt: skip
 
 
+def mode_summary(rec, paced, lib_dir, gen, seqs, params, limits=None) -> dict:
+    """One qp_solver mode: ctl_step back to back and paced [us], OSQP iterations, instructions."""
+    return {
+        "ctl_step_us": {**stats(rec["ns"][:, 0]), "ticks": int(len(rec))},
+        "ctl_step_paced_us": {k: paced[k] for k in ("median", "p99", "p99.9", "max")},
+        "osqp_iterations_max": [int(v) for v in rec["iter"].max(axis=0)],
+        "exact_share": [float(v) for v in (rec["exact"] >= 0).mean(axis=0)],
+        "instructions": ctl_step_instructions(lib_dir, gen, seqs, params, limits),
+    }
+
+
+def print_modes(results: dict) -> None:
+    print(f"{'qp_solver':<17}{'median':>9}{'p99':>9}{'max':>9}{'paced med':>11}{'paced p99':>11}  [us]   "
+          "instructions golden / fuzz corpus / infeasible (median, max)")  # fmt: skip
+    for mode, m in results["qp_solver_modes"].items():
+        c, p, ins = m["ctl_step_us"], m["ctl_step_paced_us"], m["instructions"]
+        counts = (
+            " / ".join(f"{ins[k]['median']:.0f}, {ins[k]['max']}" for k in ("golden", "fuzz_corpus", "infeasible"))
+            if "golden" in ins
+            else ins.get("skipped", "")
+        )
+        times = f"{c['median']:>9.1f}{c['p99']:>9.1f}{c['max']:>9.1f}{p['median']:>11.1f}{p['p99']:>11.1f}"
+        print(f"{mode:<17}{times}  {counts}")
+    ins = results["ctl_step_instructions"]
+    if "golden" in ins:
+        ratio = ins["max_over_golden_median"]
+        print(f"ctl_step instructions, max over the three / golden median: {ratio:.2f} (goal <= 2)")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=100_000)
     args = parser.parse_args()
-    g = dict(np.load(GOLDEN))
+    g = sequences.golden()
     n_in = len(g["t"])
-    rows = np.hstack([g["q"], g["dq"], g["tau"], g["wrench"].reshape(n_in, 12)])
+    rows = sequences.input_rows(g)
     inputs = BUILD / "inputs.bin"
     BUILD.mkdir(parents=True, exist_ok=True)
     rows.astype("<f8").tofile(inputs)
@@ -191,9 +328,7 @@ def main() -> int:
     exe = build_bench()
     times_path, qp_path = BUILD / "times.bin", BUILD / "qpdata.bin"
     subprocess.run([str(exe), str(inputs), str(n_in), str(args.ticks), str(times_path), str(qp_path)], check=True)
-    rec = np.fromfile(
-        times_path, dtype=np.dtype([("ns", "<i8", 9), ("iter", "<i4", 3), ("exact", "<i4", 3), ("pv", "<f8")])
-    )
+    rec = np.fromfile(times_path, dtype=TIMES)
     total = rec["ns"][:, 0]
 
     cf, patterns = qp_patterns()
@@ -208,9 +343,19 @@ def main() -> int:
     )
     qrec = np.fromfile(q_out, dtype=np.dtype([("ns", "<i8", 3), ("wsr", "<i4", 3)]))
     q_total = qrec["ns"].sum(axis=1)
+    seqs = {"golden": rows, "infeasible": sequences.input_rows(sequences.overloaded(g, cf))}
+    paced = paced_timing(exe, inputs, n_in)
+    modes = {"exact-then-osqp": mode_summary(rec, paced, ROOT / "build" / "runtime", GEN, seqs, g["params"])}
+    lib_dir, osqp_exe = build_osqp_mode()
+    osqp_rec = run_bench_ctl(osqp_exe, inputs, n_in, min(args.ticks, 2 * n_in))
+    osqp_paced = paced_timing(osqp_exe, inputs, n_in)
+    modes["osqp"] = mode_summary(osqp_rec, osqp_paced, lib_dir, lib_dir / "gen", seqs, g["params"], OSQP_MODE_LIMITS)
 
     results = {
         "ctl_step_us": {**stats(total), "ticks": int(len(total))},
+        "ctl_step_paced_us": paced,
+        "ctl_step_instructions": modes["exact-then-osqp"]["instructions"],
+        "qp_solver_modes": modes,
         "ratio_ctl_step_to_qpoases": {
             "median": float(np.median(total) / np.median(q_total)),
             "p99": float(np.percentile(total, 99) / np.percentile(q_total, 99)),
@@ -296,6 +441,10 @@ def main() -> int:
     print(f"realtime factor ({rf['scenario']}, median of {len(rf['runs'])} runs): {rf['median']:.1f}x")
     ct = results["campaign_throughput"]
     print(f"campaign {ct['campaign']}: {ct['runs']} runs, {ct['workers']} workers, {ct['runs_per_minute']:.1f}/min")
+    pc = results["ctl_step_paced_us"]
+    print(f"ctl_step one tick per ms (as ctl_runtime): median {pc['median']:.1f} us, p99 {pc['p99']:.1f} us, "
+          f"max {pc['max']:.1f} us; 4 MB written between ticks: median {pc['evict_4mb']['median']:.1f} us")  # fmt: skip
+    print_modes(results)
     rs = results["reference_step_us"]
     print(f"Python reference step: median {rs['median']:.0f} us, p99 {rs['p99']:.0f} us")
     print(f"wrote {out}")
