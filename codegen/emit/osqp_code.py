@@ -15,9 +15,10 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-# OSQP is the fallback of every QP: ctl.c first takes the exact closed-form shortcuts, then the
-# dual active-set solver (runtime_c/qp_dual.c) with a KKT check, and calls OSQP only when both
-# fail (an infeasible QP always; on the golden sequence and the six scenarios, no other tick).
+# With qp_solver 'exact-then-osqp' OSQP is the fallback of every QP: ctl.c first takes the exact
+# methods (closed-form shortcuts, active-set steps, the dual active-set solver runtime_c/qp_dual.c
+# with a KKT check, which also proves infeasibility) and calls OSQP only when they all fail
+# numerically (FALLBACK_MAX_ITER); with 'osqp' OSQP solves every QP at SETTINGS.
 # The settings were chosen when OSQP still solved the friction QP on every tick, from
 # measurements on the golden sequence (tests/golden, 9000 ticks) against the exact reference:
 # - friction QP (Newtons, a vertex optimum: the hard one for ADMM): eps_abs 1e-5, eps_rel 2e-6
