@@ -249,10 +249,14 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     held = 1 - grasp["lost"]  # on a loss: no squeeze, no relative or object motion (the arms hold)
     target = held * target
     # The rest of W_r,d = E w* (internal shear and moments): the tangential load sharing QP (9)
-    # counted on, low-passed like the target and held while the QP has no answer.
+    # counted on, low-passed like the target and held while the QP has no answer. Its torsion is
+    # zero at the optimum (the plates share the object's moment about the squeeze axis equally;
+    # p_12 x f has no component along p_12): taken as zero, so no solver rounding reaches the
+    # soft torsion loop (B_r = 0.25 N m s/rad turns 1e-3 N m into 4e-3 rad/s).
     a = dt / ca.fmax(ip["squeeze_filter_s"], dt)
+    Ew_rest = ca.vertcat(Ew[1], Ew[2], 0.0, Ew[4], Ew[5])
     rest = ca.if_else(
-        ca.logic_and(ok > 0.5, ok < 1.5), xs["W_r_d_rest"] + a * (Ew[1:6] - xs["W_r_d_rest"]), xs["W_r_d_rest"]
+        ca.logic_and(ok > 0.5, ok < 1.5), xs["W_r_d_rest"] + a * (Ew_rest - xs["W_r_d_rest"]), xs["W_r_d_rest"]
     )
     use_rest = (ip["internal_wrench_full"] > 0.5) * (ip["constant_mode"] < 0.5)
     W_rd_star, pid_int = internal_wrench_pid(
