@@ -24,11 +24,29 @@ class CtlError(RuntimeError):
     pass
 
 
+def _check_spec_hash(lib: ctypes.CDLL, library: Path, generated: Path, expected: str) -> None:
+    """Refuses a library built from another spec than the manifest describes: its structs and
+    parameters would be read with the wrong layout, or mean something else."""
+    try:
+        get = lib.ctl_spec_hash
+    except AttributeError:
+        raise CtlError(f"{library} has no ctl_spec_hash (built before it was exported): rerun `make lib`") from None
+    get.restype = ctypes.c_char_p
+    built = get().decode()
+    if built != expected:
+        raise CtlError(
+            f"{library} was built from spec {built[:16]}, but {generated}/manifest.json describes spec "
+            f"{expected[:16]}: build the library from that folder (`make lib GEN={generated}`) or load the matching one"
+        )
+
+
 class CtlLibrary:
     def __init__(self, library: Path = DEFAULT_LIBRARY, generated: Path = DEFAULT_GENERATED):
         if not Path(library).exists():
             raise CtlError(f"{library} not found: run `make lib` first")
         self.manifest = json.loads((Path(generated) / "manifest.json").read_text())
+        lib = ctypes.CDLL(str(library))
+        _check_spec_hash(lib, library, Path(generated), self.manifest["spec_hash"])
         dims = self.manifest["dimensions"]
         n, self.n, self.np_, self.ny = dims["n"], dims["n"], dims["np"], dims["ny"]
         self.layouts = self.manifest["layouts"]
@@ -50,7 +68,6 @@ class CtlLibrary:
             ]  # fmt: skip
 
         self.Input, self.Params, self.Output = Input, Params, Output
-        lib = ctypes.CDLL(str(library))
         lib.ctl_state_size.restype = ctypes.c_ulong
         lib.ctl_init.restype = ctypes.c_int
         lib.ctl_step.restype = ctypes.c_int

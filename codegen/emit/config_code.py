@@ -129,6 +129,8 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     h += [
         "extern const char* const ctl_status_messages[CTL_STATUS_COUNT];",
         "extern const char* const ctl_qp_status_messages[CTL_QP_STATUS_COUNT];",
+        "/* CTL_SPEC_HASH as a symbol: a loader compares it with the manifest of the spec it was given. */",
+        "const char* ctl_spec_hash(void);",
         "",
         f"#endif /* {up}_CONFIG_H */",
     ]
@@ -160,6 +162,7 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     c += [f"  {_c_string(m)}," for _, m in CONTROLLER_STATUS] + ["};"]
     c += ["const char* const ctl_qp_status_messages[CTL_QP_STATUS_COUNT] = {"]
     c += [f"  {_c_string(m)}," for _, m in QP_STATUS] + ["};"]
+    c += ["const char* ctl_spec_hash(void) { return CTL_SPEC_HASH; }"]
     folder.mkdir(parents=True, exist_ok=True)
     hp, cp = folder / f"{name}_config.h", folder / f"{name}_config.c"
     hp.write_text("\n".join(h) + "\n")

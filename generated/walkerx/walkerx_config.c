@@ -173,3 +173,4 @@ const char* const ctl_qp_status_messages[CTL_QP_STATUS_COUNT] = {
   "solver failed",
   "not solved this tick",
 };
+const char* ctl_spec_hash(void) { return CTL_SPEC_HASH; }

@@ -199,5 +199,7 @@ extern const int ctl_qp_level2_P_colptr[CTL_QP_LEVEL2_N + 1], ctl_qp_level2_P_ro
 extern const int ctl_qp_level2_A_colptr[CTL_QP_LEVEL2_N + 1], ctl_qp_level2_A_row[CTL_QP_LEVEL2_A_NNZ];
 extern const char* const ctl_status_messages[CTL_STATUS_COUNT];
 extern const char* const ctl_qp_status_messages[CTL_QP_STATUS_COUNT];
+/* CTL_SPEC_HASH as a symbol: a loader compares it with the manifest of the spec it was given. */
+const char* ctl_spec_hash(void);
 
 #endif /* WALKERX_CONFIG_H */
