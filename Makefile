@@ -9,11 +9,19 @@ SPEC   := models.walkerx.robot:robot_spec
 CTL    := models.walkerx.controller:controller_spec
 GEN    := generated/walkerx
 OSQP   := build/osqp
-LIB    := build/runtime/libctl.so
+# Each generated controller builds into build/<its spec name>/ (GEN may be relative or absolute);
+# build/runtime is a link to the default one's, the path the sim, the tests and deploy/ load.
+DEFAULT_GEN := generated/walkerx
+GEN_ABS     := $(abspath $(GEN))
+SPEC_NAME   := $(patsubst %_config.h,%,$(notdir $(wildcard $(GEN_ABS)/*_config.h)))
+SPEC_HASH   := $(shell sed -n 's/^.define CTL_SPEC_HASH "\([0-9a-f]*\)".*/\1/p' $(GEN_ABS)/*_config.h 2>/dev/null)
+SPEC_OUT    := $(abspath build/$(SPEC_NAME))
+LIB    := $(SPEC_OUT)/libctl.so
+SUBMAKE = $(MAKE) -C runtime_c -j2 GEN=$(GEN_ABS) OSQP=$(abspath $(OSQP)) OUT=$(SPEC_OUT)
 PLANT_LOOP := build/sim/libplant_loop.so
 MUJOCO_DIR  = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/mujoco))
 
-.PHONY: help setup demo test bench soak envelope-quick envelope models check-models generate check-generated lib plant-loop fmu runtime bundle exporter fuzz lint format clean
+.PHONY: help setup demo test bench soak envelope-quick envelope models check-models generate check-generated lib check-gen plant-loop fmu runtime bundle exporter fuzz lint format clean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -74,12 +82,24 @@ generate: setup
 check-generated: check-models
 	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN) --check
 
-## lib              build the C controller (libctl.a, libctl.so) from generated/ + runtime_c/ + OSQP
-lib: $(LIB)
+## lib              build the C controller of GEN (generated/walkerx) -> build/<spec name>/libctl.{a,so}
+# Always handed to runtime_c/Makefile, whose rules (and its stamp of GEN's path and spec) decide
+# what is stale; the library is then checked to carry GEN's spec hash, or removed.
+lib: check-gen $(OSQP)/VERSION
+	$(SUBMAKE)
+	@grep -q "$(SPEC_HASH)" $(LIB) || { echo "lib: $(LIB) does not carry spec $(SPEC_HASH) of $(GEN): removed"; \
+	  rm -f $(LIB) $(SPEC_OUT)/libctl.a; exit 1; }
+	@$(LINK_DEFAULT)
+	@echo "lib: $(LIB) (spec $(SPEC_NAME) $$(echo $(SPEC_HASH) | cut -c1-16))"
+check-gen:
+	@test -n "$(SPEC_NAME)" -a -n "$(SPEC_HASH)" || { echo "lib: $(GEN) holds no generated controller \
+	  (no *_config.h with CTL_SPEC_HASH): run \`make generate\` or pass GEN=<a generated folder>"; exit 1; }
+# build/runtime -> build/<default spec>/ (replacing a folder of the old fixed layout), only when
+# the default spec is the one built: build/runtime always holds the library of DEFAULT_GEN.
+LINK_DEFAULT = $(if $(filter $(GEN_ABS),$(abspath $(DEFAULT_GEN))), \
+  { [ -L build/runtime ] || rm -rf build/runtime; ln -sfn $(SPEC_NAME) build/runtime; })
 $(OSQP)/VERSION: $(STAMP)
 	$(PY) -m codegen.emit.osqp_sources $(OSQP)
-$(LIB): $(OSQP)/VERSION $(wildcard runtime_c/*.c runtime_c/*.h $(GEN)/*.c $(GEN)/*.h)
-	$(MAKE) -C runtime_c -j2 GEN=../$(GEN) OSQP=../$(OSQP) OUT=../build/runtime
 
 ## plant-loop       the sim's closed loop in C around MuJoCo's library from the wheel -> build/sim/libplant_loop.so
 plant-loop: $(PLANT_LOOP)
@@ -94,9 +114,9 @@ $(PLANT_LOOP): sim/plant_loop/plant_loop.c
 fmu: $(OSQP)/VERSION
 	$(PY) -m codegen.emit.fmu_build $(CTL) --name WalkerXController --out build/fmu --osqp $(OSQP)
 
-## runtime          build the 1 kHz controller process build/runtime/ctl_runtime (runtime_c/rt/: loop, UDP, safety)
-runtime: $(LIB)
-	$(MAKE) -C runtime_c -j2 GEN=../$(GEN) OSQP=../$(OSQP) OUT=../build/runtime runtime
+## runtime          build the 1 kHz controller process of GEN -> build/<spec name>/ctl_runtime (runtime_c/rt/: loop, UDP, safety)
+runtime: lib
+	$(SUBMAKE) runtime
 
 ## bundle           deploy tarball for the robot PC (C sources, OSQP, README, build script) -> build/walkerx-runtime.tar.gz
 bundle: runtime

@@ -16,8 +16,19 @@ OSQP_SRC := $(wildcard $(OSQP)/src/*.c)
 OBJ := $(patsubst %.c,$(OUT)/ctl/%.o,$(notdir $(CTL_SRC))) \
        $(patsubst %.c,$(OUT)/gen/%.o,$(notdir $(GEN_SRC))) \
        $(patsubst %.c,$(OUT)/osqp/%.o,$(notdir $(OSQP_SRC)))
-HDR := $(wildcard *.h) $(wildcard $(GEN)/*.h)
+# Every object depends on a stamp naming the generated folder it was built from (its path and
+# spec hash), rewritten (as the Makefile is read) only when that changes: another GEN built into
+# the same OUT rebuilds everything, even when its files are older than the objects (a copy, a
+# checkout). cat, echo and sed only, as for RT_STAMP below.
+GEN_ID    := $(abspath $(GEN)) $(shell sed -n 's/^.define CTL_SPEC_HASH "\([0-9a-f]*\)".*/\1/p' $(GEN)/*_config.h 2>/dev/null)
+GEN_STAMP := $(OUT)/gen/source
+ifneq ($(strip $(GEN_ID)),$(strip $(shell cat $(GEN_STAMP) 2>/dev/null)))
+$(shell mkdir -p $(dir $(GEN_STAMP)) && echo '$(GEN_ID)' > $(GEN_STAMP))
+endif
+HDR := $(wildcard *.h) $(wildcard $(GEN)/*.h) $(GEN_STAMP)
 
+# A recipe that fails removes its half-written target: no old library survives a failed link.
+.DELETE_ON_ERROR:
 .PHONY: all clean
 all: $(OUT)/libctl.a $(OUT)/libctl.so
 
