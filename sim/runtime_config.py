@@ -9,12 +9,19 @@ runtime's strtod reads back exactly the doubles the in-process `c` backend uses.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 
 from codegen.control.signals import param_values
+from sim.ctl_library import DEFAULT_GENERATED
 from sim.paper_controller import spec_for
+
+
+def generated_spec_hash(generated: Path = DEFAULT_GENERATED) -> str:
+    """The spec hash of the generated code ctl_runtime is built from (its manifest's)."""
+    return json.loads((Path(generated) / "manifest.json").read_text())["spec_hash"]
 
 
 def _text(value) -> str:
@@ -27,7 +34,12 @@ def _text(value) -> str:
 
 def config_text(scenario=None, **settings) -> str:
     """The config of `scenario`'s controller parameters (None: the generated defaults) and the
-    runtime `settings` (field -> value: str, number or sequence)."""
+    runtime `settings` (field -> value: str, number or sequence). It names the spec of
+    generated/walkerx (`spec_hash`, which ctl_runtime checks) unless settings give another, or
+    spec_hash=None to leave the check out."""
+    settings = {"spec_hash": generated_spec_hash(), **settings}
+    if settings["spec_hash"] is None:
+        del settings["spec_hash"]
     lines = ["# written by sim/runtime_config.py", ""]
     lines += [f"{key} = {_text(value)}" for key, value in settings.items()]
     if scenario is not None:

@@ -12,7 +12,7 @@ import pytest
 from runtime_fixtures import build
 
 from sim import scenarios
-from sim.runtime_config import config_text
+from sim.runtime_config import config_text, generated_spec_hash
 
 
 def _run(*args, cwd=None) -> subprocess.CompletedProcess:
@@ -42,6 +42,30 @@ def test_a_scenario_config_reads_back_exactly(tmp_path):
     printed = _run("--print-config", path, "--set", "mu=0.125", "--set", "q_max[0] = 0.5").stdout
     assert "K_obs = 50 50 50 40 50" in printed and "K_a = 5 5 5 5 5 5\n" in printed
     assert "\nmu = 0.125\n" in printed and "q_max = 0.5 1.66" in printed
+
+
+def test_a_config_names_its_spec_and_one_for_another_spec_is_refused(tmp_path):
+    spec_hash = generated_spec_hash()
+    path = tmp_path / "robot.cfg"
+    path.write_text(config_text(None, rt_priority=0))
+    assert f"spec_hash = {spec_hash}\n" in path.read_text()
+    r = _run("--check", path)
+    assert r.returncode == 0 and f"spec {spec_hash}," in r.stdout, r.stderr  # the whole hash
+    other = "0123456789abcdef" * 4
+    path.write_text(config_text(None, spec_hash=other))
+    r = _run("--check", path)
+    assert r.returncode == 2 and f"robot.cfg:3: spec_hash: the config is for spec {other[:16]}" in r.stderr, r.stderr
+    assert f"runs walkerx spec {spec_hash}" in r.stderr
+    assert _run("--check", path, "--set", f"spec_hash={spec_hash}").returncode == 0
+    path.write_text(config_text(None, spec_hash=None))  # no spec_hash: not checked
+    assert "spec_hash" not in path.read_text() and _run("--check", path).returncode == 0
+
+
+def test_the_start_prints_the_spec_hash(tmp_path):
+    path = tmp_path / "robot.cfg"
+    path.write_text(config_text(None, rt_priority=0, lock_memory=0, startup_timeout_s=0.05))
+    r = _run(path)
+    assert r.returncode == 4 and f"ctl_runtime: walkerx spec {generated_spec_hash()}, 127.0.0.1:" in r.stderr, r.stderr
 
 
 BAD = [

@@ -29,6 +29,9 @@ typedef struct {
 #define OFF(f) offsetof(RtConfig, f)
 #define BIG 1e300
 static const Field fields[] = {
+    {"spec_hash", F_TEXT, OFF(spec_hash), 72, 0, 0, "",
+     "the controller spec this file was written for (generated/<robot>/manifest.json spec_hash): any other than "
+     "this build's is refused; leave it out to skip the check"},
     {"robot_address", F_TEXT, OFF(robot_address), 64, 0, 0, "", "the robot's IPv4 address (states come from it)"},
     {"robot_port", F_INT, OFF(robot_port), 1, 1, 65535, "", "the robot's UDP port"},
     {"local_address", F_TEXT, OFF(local_address), 64, 0, 0, "", "the address the runtime binds"},
@@ -78,6 +81,7 @@ unsigned long rt_config_size(void) { return (unsigned long)sizeof(RtConfig); }
 void rt_config_defaults(RtConfig* c) {
   memset(c, 0, sizeof(*c));
   ctl_default_params(&c->params);
+  strcpy(c->spec_hash, CTL_SPEC_HASH);
   strcpy(c->robot_address, "127.0.0.1");
   c->robot_port = 47000;
   strcpy(c->local_address, "127.0.0.1");
@@ -413,6 +417,10 @@ static long cpus_online(void) {
 int rt_config_validate(const RtConfig* c, char* err, size_t n) {
   char o[300];
   int k;
+  if (strcmp(c->spec_hash, CTL_SPEC_HASH) != 0) /* its parameters would mean another controller's */
+    return fail(err, n, "%sspec_hash: the config is for spec %.16s, this ctl_runtime runs %s spec %s (write it "
+                "for this one: ctl_runtime --print-config, or build the runtime of that spec)",
+                origin(c, "spec_hash", o, sizeof(o)), c->spec_hash, CTL_ROBOT_NAME, CTL_SPEC_HASH);
   if (validate_address(c, "robot_address", c->robot_address, err, n) != 0) return -1;
   if (validate_address(c, "local_address", c->local_address, err, n) != 0) return -1;
   for (k = 0; k < CTL_N; ++k)

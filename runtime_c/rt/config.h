@@ -22,6 +22,8 @@ enum { RT_SYNC_DEADLINE = 0, RT_SYNC_LOCKSTEP = 1 };
 
 typedef struct {
   CtlParams params;
+  /* the spec the file was written for (a manifest's spec_hash); must be this build's CTL_SPEC_HASH */
+  char spec_hash[72];
   /* network (IPv4; this build accepts loopback addresses only unless built with RT_ALLOW_NETWORK) */
   char robot_address[64];
   int robot_port;

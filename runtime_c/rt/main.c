@@ -485,7 +485,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (check) {
-    printf("ctl_runtime: %s: valid (%s, spec %.16s, sync %s, network: %s)\n", path, CTL_ROBOT_NAME, CTL_SPEC_HASH,
+    printf("ctl_runtime: %s: valid (%s, spec %s, sync %s, network: %s)\n", path, CTL_ROBOT_NAME, CTL_SPEC_HASH,
            cfg.sync == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline", rt_network_allowed());
     return 0;
   }
@@ -513,8 +513,8 @@ int main(int argc, char** argv) {
   rt_hist_init(&h_step);
   if (rt_log_start(&rt_log, cfg.log_csv, &safety) != 0) return 2;
   setup_realtime(); /* after the log thread started: it keeps normal scheduling */
-  fprintf(stderr, "ctl_runtime: %s, %s:%d <-> robot %s:%d, sync %s, memory %s, %s\n", CTL_ROBOT_NAME,
-          cfg.local_address, rt_udp_local_port(&udp), cfg.robot_address, cfg.robot_port,
+  fprintf(stderr, "ctl_runtime: %s spec %s, %s:%d <-> robot %s:%d, sync %s, memory %s, %s\n", CTL_ROBOT_NAME,
+          CTL_SPEC_HASH, cfg.local_address, rt_udp_local_port(&udp), cfg.robot_address, cfg.robot_port,
           cfg.sync == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline", info.mlock, info.sched);
 
   run();
