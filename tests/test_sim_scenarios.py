@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from sim import scenarios
+from sim.paper_controller import spec_for
 from sim.scenarios import FIRST_EVENT, SQUEEZE, UnknownScenarioError
 
 NAMES = ["constant-12n", "optimized", "push-box", "push-arm", "push-both", "joint-limit"]
@@ -39,8 +40,9 @@ def test_squeeze_first_then_events_inside_the_run(name):
 
 def test_what_each_scenario_does():
     c, o = scenarios.get("constant-12n"), scenarios.get("optimized")
-    assert c.controller.internal_force == "constant" and c.controller.internal_force_n == 12.0
-    assert o.controller.internal_force == "optimized" and o.controller.mu == 0.15 and o.controller.lam == 0.01
+    # what the controller is given (through spec_for, as every backend), not the settings' defaults
+    assert (spec_for(c).internal_force_mode, spec_for(c).constant_internal_force) == ("constant", 12.0)
+    assert spec_for(o).internal_force_mode == "optimized"
     for s in (c, o):
         assert [(lp.load, lp.onto) for lp in s.schedule.loads] == [("load_800g", "object"), ("load_200g", "load_800g")]
         assert s.schedule.loads[0].at < s.schedule.loads[1].at
@@ -52,6 +54,19 @@ def test_what_each_scenario_does():
     assert {"left_link3", "left_link5", "right_link3", "right_link5"} <= arm_bodies  # upper arms, forearms
     (jl,) = scenarios.get("joint-limit").schedule.pushes
     assert jl.body.startswith("left_") and max(abs(v) for v in jl.wrench) >= 50.0
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_controller_assumes_less_friction_than_the_scene_has(name):
+    """The safe side: a controller assuming more friction than the pads have squeezes too little."""
+    import mujoco
+
+    from sim.plant import SCENE
+    from sim.variant import pad_pairs
+
+    m = mujoco.MjModel.from_xml_path(str(SCENE))
+    true_mu = m.pair_friction[pad_pairs(m), 0].min()
+    assert 0.0 < spec_for(scenarios.get(name)).mu < true_mu
 
 
 def test_joint_limit_push_drives_the_self_motion_that_raises_left_j6():

@@ -130,7 +130,7 @@ def rotations(draw):
 
 
 # Names CasADi's code generator takes (no leading, trailing or double underscore, ASCII), which
-# is what validate() accepts (test_every_accepted_name_generates below).
+# is what validate() accepts (test_a_name_with_single_inner_underscores_generates below).
 GOOD_NAMES = st.from_regex(r"\A[A-Za-z][A-Za-z0-9]{0,7}(_[A-Za-z0-9]{1,4}){0,2}\Z")
 
 
@@ -431,14 +431,11 @@ def test_any_accepted_spec_generates_builds_and_steps(grasp_q, changes):
 
 
 # ---- bugs these properties found, fixed in validate() ------------------------------------------
-def _rejected_or_generates(spec, field: str, tmp: Path) -> None:
-    """The fix may go either way: validate() rejects naming the field, or generation works."""
-    try:
-        spec.validate()
-    except (SpecError, RobotSpecError) as exc:
-        assert str(exc).startswith(field), str(exc)
-        return
+def _generates(spec, tmp: Path) -> dict:
+    """spec validates and generates; returns its manifest."""
+    spec.validate()
     generate(spec, tmp / "gen")
+    return json.loads((tmp / "gen" / "manifest.json").read_text())
 
 
 def _all_rejected_naming(changes: dict) -> None:
@@ -466,8 +463,13 @@ def test_vector_field_given_a_scalar_is_rejected():
 
 
 @pytest.mark.parametrize("faces", [8.0, 8.5])
-def test_non_integer_cone_faces_is_rejected(faces, tmp_path):
-    _rejected_or_generates(_spec(cone_faces=faces), "cone_faces", tmp_path)
+def test_non_integer_cone_faces_is_rejected(faces):
+    assert _rejected(_spec(cone_faces=faces)).startswith(f"cone_faces: {faces} is not an integer")
+
+
+def test_integer_cone_faces_generates(tmp_path):
+    manifest = _generates(_spec(cone_faces=8), tmp_path)
+    assert manifest["spec_hash"] == _spec(cone_faces=8).hash()
 
 
 def test_rotation_with_nan_is_rejected():
@@ -481,13 +483,25 @@ def test_wrong_type_is_rejected_naming_the_field(field, value):
 
 
 @pytest.mark.parametrize("name", ["_x", "a_", "a__b", "é"])
-def test_every_accepted_name_generates(name, tmp_path):
-    _rejected_or_generates(_spec(name=name), "name", tmp_path)
+def test_name_with_an_outer_or_double_underscore_or_not_ascii_is_rejected(name):
+    assert _rejected(_spec(name=name)).startswith(f"name: {name!r} must be a C identifier")
+
+
+@pytest.mark.parametrize("name", ["a_b", "X_1_y2"])
+def test_a_name_with_single_inner_underscores_generates(name, tmp_path):
+    assert _generates(_spec(name=name), tmp_path)["robot"] == name
+    assert (tmp_path / "gen" / f"{name}_config.h").exists()
 
 
 @pytest.mark.parametrize("ft_frames", [(), ("left_ft",)])
-def test_fewer_than_two_ft_frames_is_rejected(ft_frames, tmp_path):
-    _rejected_or_generates(_spec(robot=dataclasses.replace(ROBOT, ft_frames=ft_frames)), "ft_frames", tmp_path)
+def test_fewer_than_two_ft_frames_is_rejected(ft_frames):
+    spec = _spec(robot=dataclasses.replace(ROBOT, ft_frames=ft_frames))
+    assert _rejected(spec, (SpecError, RobotSpecError)).startswith("ft_frames: ")
+
+
+def test_a_left_and_a_right_ft_frame_generate(tmp_path):
+    spec = _spec(robot=dataclasses.replace(ROBOT, ft_frames=("left_ft", "right_ft")))
+    assert _generates(spec, tmp_path)["dimensions"]["nu"] == 3 * len(ROBOT.joints) + 12  # q, dq, tau, 2 wrenches
 
 
 @pytest.mark.parametrize("value", [math.inf, True, "a"])
