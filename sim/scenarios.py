@@ -1,5 +1,6 @@
-"""The six acceptance scenarios of DESIGN.md, with their schedules and durations, and three more
-that campaigns use (both arms pulled at once, pushes during the load steps).
+"""The paper's six scenarios (its Figs. 3, 5 and 7; tests/test_sim_outcomes.py checks their
+outcomes), with their schedules and durations, and three more that campaigns use (both arms
+pulled at once, pushes during the load steps).
 
 Every scenario starts the same way (the initial grasp): the plates start on the box faces
 with no squeeze and the box on its hand-over weld; the controller builds up its squeeze over

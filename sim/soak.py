@@ -1,4 +1,4 @@
-"""The soak run (issue 8): push-both with a random, seeded disturbance schedule for minutes on end,
+"""The soak run: push-both with a random, seeded disturbance schedule for minutes on end,
 through the runtime process (build/runtime/ctl_runtime) and the MuJoCo robot server on loopback.
 
     python -m sim.soak [--minutes 10 | --seconds S] [--seed N] [--out DIR] [--fault nan|frozen|none]

@@ -6,7 +6,7 @@ parameters the recording used. Every tick the
 reference starts from the C controller's state (CtlState.x), so each comparison is one step of
 the generated code and its solvers against the exact one, not the drift of two integrations
 (a 1e-7 rad difference in the last command moves a position-limit bound (q_max - q_ref)/dt by
-1e-4 rad/s). Tolerances (the codegen issue): dq_cmd 1e-4 rad/s, W*_r,dx 1e-3 N, tau_l_hat 1e-6 N m,
+1e-4 rad/s). Tolerances: dq_cmd 1e-4 rad/s, W*_r,dx 1e-3 N, tau_l_hat 1e-6 N m,
 statuses equal, priority violation of the C below 1e-6.
 """
 

@@ -1,4 +1,4 @@
-"""A robot client written from runtime_c/rt/README.md alone (issue 17): the packet and code tables
+"""A robot client written from runtime_c/rt/README.md alone: the packet and code tables
 are read from the README, a client is built from them with the standard library (struct, socket,
 zlib), checked against the C encoder and receiver, and run against the real ctl_runtime: the
 servos-enabled flag gates RUN, a one-sample joint jump inside the limits holds at the last

@@ -76,7 +76,7 @@ BAD = [
     ("K_obs[14] = 1", "robot.cfg:2: K_obs[14]: index 14 out of range"),
     ("stale_cycles = 0", "robot.cfg:2: stale_cycles: 0 is outside [1, "),
     ("rx_wait_us = 2.5", "robot.cfg:2: rx_wait_us: '2.5' is not an integer (expected decimal digits, in [0, 900])"),
-    # integers written as strtod reads them, not as integers (issue 17, finding 5)
+    # integers written as strtod would read them (hex, a trailing point, an exponent), not as integers
     ("stale_cycles = 0x10", "robot.cfg:2: stale_cycles: '0x10' is not an integer (expected decimal digits, in [1, "),
     ("stale_cycles = 5.", "robot.cfg:2: stale_cycles: '5.' is not an integer"),
     ("stale_cycles = 1e1", "robot.cfg:2: stale_cycles: '1e1' is not an integer"),

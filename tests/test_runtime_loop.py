@@ -1,5 +1,5 @@
 """The runtime process against the MuJoCo robot server over UDP (loopback), in lock-step, against
-the in-process run of the same generated C: push-both for 5 s simulated (issue 6)."""
+the in-process run of the same generated C: push-both for 5 s simulated."""
 
 from __future__ import annotations
 

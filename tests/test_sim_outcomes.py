@@ -1,4 +1,4 @@
-"""The paper's outcomes (DESIGN.md, issue 5), closed loop in MuJoCo with the generated C.
+"""The paper's outcomes (what its Figs. 3, 5 and 7 show of each scenario), closed loop in MuJoCo with the generated C.
 
 Each scenario runs once (about a simulated minute in all, roughly as long in wall time) against
 the `c` backend, i.e. build/runtime/libctl.so built from generated/walkerx (`make test` builds

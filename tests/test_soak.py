@@ -1,4 +1,4 @@
-"""sim/soak.py (issue 8): the random schedule, a short soak through the runtime and the robot
+"""sim/soak.py: the random schedule, a short soak through the runtime and the robot
 server (20 s simulated, lock-step, fixed seed) that must pass, and a fault injected without being
 declared, whose hold the soak must flag as unexplained (so the pass is not vacuous)."""
 
