@@ -19,6 +19,7 @@ SPEC_OUT    := $(abspath build/$(SPEC_NAME))
 LIB    := $(SPEC_OUT)/libctl.so
 SUBMAKE = $(MAKE) -C runtime_c -j2 GEN=$(GEN_ABS) OSQP=$(abspath $(OSQP)) OUT=$(SPEC_OUT)
 PLANT_LOOP := build/sim/libplant_loop.so
+include runtime_c/warnings.mk  # WARN: the compiler warning policy of every C build
 MUJOCO_DIR  = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/mujoco))
 
 .PHONY: help setup demo test bench soak envelope-quick envelope models check-models generate check-generated lib check-gen plant-loop fmu runtime bundle exporter fuzz lint format clean
@@ -106,7 +107,7 @@ plant-loop: $(PLANT_LOOP)
 $(PLANT_LOOP): sim/plant_loop/plant_loop.c
 	@test -n "$(MUJOCO_DIR)" || { echo "plant-loop: no mujoco wheel in $(VENV): run make setup"; exit 1; }
 	@mkdir -p $(dir $@)
-	$(CC) -std=c99 -D_POSIX_C_SOURCE=200809L -O2 -ffp-contract=off -Wall -Wextra -Werror -fPIC -shared \
+	$(CC) -std=c99 -D_POSIX_C_SOURCE=200809L -O2 -ffp-contract=off $(WARN) -fPIC -shared \
 	  -I$(MUJOCO_DIR)/include -o $@ $< -L$(MUJOCO_DIR) -l:$(notdir $(wildcard $(MUJOCO_DIR)/libmujoco.so.*)) \
 	  -Wl,-rpath,$(abspath $(MUJOCO_DIR)) -lm
 

@@ -18,17 +18,20 @@ file(GLOB OSQP_SRC "${CTL_OSQP}/src/*.c")
 file(GLOB CTL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/*.c")
 set(ALL_SRC ${CTL_SRC} ${GEN_SRC} ${OSQP_SRC})
 
-# Same warning policy as the Makefile: everything is an error; code we do not write is spared
-# only the warnings its generator triggers by design.
-set(WARN -Wall -Wextra -Werror)
-set_source_files_properties(${OSQP_SRC} PROPERTIES COMPILE_OPTIONS
-  "-Wno-missing-field-initializers;-Wno-parentheses;-Wno-unused-function;-Wno-unused-parameter;-Wno-empty-body")
+# The warning policy of every build (warnings.mk, `NAME := flags` lines): WARN for everything,
+# code we do not write spared only the warnings its generator triggers by design.
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/warnings.mk" POLICY REGEX "^[A-Z_]+ *:=")
+foreach(line ${POLICY})
+  string(REGEX MATCH "^([A-Z_]+) *:= *(.*)$" _ "${line}")
+  separate_arguments(${CMAKE_MATCH_1} UNIX_COMMAND "${CMAKE_MATCH_2}")
+endforeach()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/warnings.mk")
+set_source_files_properties(${OSQP_SRC} PROPERTIES COMPILE_OPTIONS "${OSQP_FLAGS}")
 foreach(f ${GEN_SRC})
   if(f MATCHES "workspace")
-    set_source_files_properties(${f} PROPERTIES COMPILE_OPTIONS
-      "-Wno-missing-field-initializers;-Wno-parentheses;-Wno-unused-function;-Wno-unused-parameter;-Wno-empty-body")
+    set_source_files_properties(${f} PROPERTIES COMPILE_OPTIONS "${OSQP_FLAGS}")
   elseif(f MATCHES "_functions")
-    set_source_files_properties(${f} PROPERTIES COMPILE_OPTIONS "-Wno-unused-parameter")
+    set_source_files_properties(${f} PROPERTIES COMPILE_OPTIONS "${CASADI_FLAGS}")
   endif()
 endforeach()
 

@@ -6,7 +6,7 @@ GEN     ?= ../generated/walkerx
 OSQP    ?= ../build/osqp
 OUT     ?= ../build/runtime
 OPT     ?= -O3  # measured: ctl_step median 10.8 us vs 12.1 us at -O2 (make bench), no fast-math
-WARN    := -Wall -Wextra -Werror
+include $(dir $(lastword $(MAKEFILE_LIST)))warnings.mk  # WARN, OSQP_FLAGS, CASADI_FLAGS
 CFLAGS  += -std=c99 $(OPT) -fPIC $(WARN)
 INC     := -I. -I$(GEN) -I$(OSQP)/inc/public -I$(OSQP)/inc/private
 
@@ -35,12 +35,8 @@ all: $(OUT)/libctl.a $(OUT)/libctl.so
 $(OUT)/ctl/%.o: %.c $(HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(INC) -c $< -o $@
-# Code we do not write keeps -Wall -Wextra -Werror less the warnings its generators trigger by
-# design: OSQP leaves struct fields to their zero default, mixes && with || unbracketed and
-# keeps helpers and parameters its embedded mode does not use;
-# CasADi's functions take work arrays they may not use. Our own code (ctl.c, qp_dual.c) gets no exception.
-OSQP_FLAGS   := -Wno-missing-field-initializers -Wno-parentheses -Wno-unused-function -Wno-unused-parameter -Wno-empty-body
-CASADI_FLAGS := -Wno-unused-parameter
+# Code we do not write keeps WARN less the warnings its generators trigger by design (warnings.mk);
+# our own code (ctl.c, qp_dual.c, rt/) gets no exception.
 $(OUT)/gen/%.o: $(GEN)/%.c $(HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(if $(findstring workspace,$<),$(OSQP_FLAGS)) $(if $(findstring _functions,$<),$(CASADI_FLAGS)) $(INC) -c $< -o $@

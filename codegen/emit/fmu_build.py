@@ -35,17 +35,22 @@ REFERENCE = ROOT / "tests" / "golden"
 REFERENCE_FILES = ("fmu_reference_in.csv", "fmu_reference_out.csv")
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
 ADAPTER = {2: "fmu_fmi2.c", 3: "fmu_fmi3.c"}
-# Our code builds with every warning an error; generated and third-party code is spared only
-# the warnings its generator triggers by design (as in runtime_c/Makefile).
-WARN = ["-Wall", "-Wextra", "-Werror"]
-OSQP_FLAGS = [
-    "-Wno-missing-field-initializers",
-    "-Wno-parentheses",
-    "-Wno-unused-function",
-    "-Wno-unused-parameter",
-    "-Wno-empty-body",
-]
-CASADI_FLAGS = ["-Wno-unused-parameter"]
+WARNINGS = RUNTIME / "warnings.mk"  # the warning policy of every C build, written once
+
+
+def warning_policy(path: Path = WARNINGS) -> dict[str, list[str]]:
+    """The `NAME := flags` lines of runtime_c/warnings.mk: WARN (everything), OSQP_FLAGS and
+    CASADI_FLAGS (what code we do not write is spared)."""
+    policy = {}
+    for line in path.read_text().splitlines():
+        name, sep, flags = line.partition(":=")
+        if sep and not line.startswith("#"):
+            policy[name.strip()] = flags.split()
+    return policy
+
+
+_POLICY = warning_policy()
+WARN, OSQP_FLAGS, CASADI_FLAGS = _POLICY["WARN"], _POLICY["OSQP_FLAGS"], _POLICY["CASADI_FLAGS"]
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # fixed timestamps: the same inputs give the same archive
 
 

@@ -13,11 +13,9 @@ OUT     ?= $(ROOT)/build/fuzz
 # the controller's sources (every *.c there, and its rt/): runtime_c/ unless told otherwise
 CTL_DIR ?= ..
 SAN     := -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
-CFLAGS  := -std=c99 -g -O1 $(SAN) -Wall -Wextra -Werror
+include $(CTL_DIR)/warnings.mk  # WARN, OSQP_FLAGS, CASADI_FLAGS: the policy of every build
+CFLAGS  := -std=c99 -g -O1 $(SAN) $(WARN)
 INC     := -I$(CTL_DIR) -I$(GEN) -I$(OSQP)/inc/public -I$(OSQP)/inc/private
-# The same warning exceptions as runtime_c/Makefile for code we do not write.
-OSQP_FLAGS   := -Wno-missing-field-initializers -Wno-parentheses -Wno-unused-function -Wno-unused-parameter -Wno-empty-body
-CASADI_FLAGS := -Wno-unused-parameter
 # OSQP's linear algebra spends most of a tick in loops whose comparisons are loop bounds: tracing
 # them for libFuzzer (trace-cmp) made ctl_step about 10x slower for no guidance; edge coverage
 # and the sanitizers stay.
