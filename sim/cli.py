@@ -118,6 +118,7 @@ def _variant(args: argparse.Namespace, parser: argparse.ArgumentParser):
 
 def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from sim import experiment, metrics, plots
+    from sim.ctl_library import CtlError
     from sim.progress import ProgressBar
 
     scenario = scenarios.get(args.scenario)
@@ -130,7 +131,10 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     bar = None
     if not args.quiet and duration >= PROGRESS_FROM:
         bar = ProgressBar(f"{scenario.name} ({args.controller}, {duration:g} s)")
-    run = experiment.run(args.scenario, args.controller, variant, duration, progress=bar)
+    try:
+        run = experiment.run(args.scenario, args.controller, variant, duration, progress=bar)
+    except CtlError as exc:  # no library, or one of another spec: what to build, not a traceback
+        parser.exit(2, f"sim run: error: {exc}\n")
     result, log, scenario = run.metrics, run.log, run.scenario
     print(metrics.summary(result))
     if args.json is not None:

@@ -78,8 +78,8 @@ class CBackend(_Backend):
     def __init__(self, spec):
         from sim.ctl_library import CtlLibrary
 
+        self.lib = CtlLibrary()  # first: a missing library says `make lib` before the robot layer is exported
         super().__init__(spec, build(spec, load(spec.robot)))
-        self.lib = CtlLibrary()
         self.spec_hash = self.lib.manifest["spec_hash"]
         if self.lib.manifest["dimensions"]["np"] != self.f.p.size:
             raise RuntimeError("generated/ does not match the spec's parameter layout: run make generate lib")

@@ -76,3 +76,24 @@ def test_run_writes_json_and_plot(tmp_path):
     assert m["duration_s"] == pytest.approx(2.2)
     assert m["box_disp_arm_push_mm"] is not None and m["tau_l_applied_peak_nm"] > 1.0
     assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_c_backend_without_a_library_says_make_lib_before_any_export(monkeypatch, capsys, tmp_path):
+    """`--controller c` before `make lib`: an error naming `make lib`, not the robot layer's
+    export (1 min 44 s on a fresh machine) and then a traceback."""
+    from sim import ctl_library, paper_controller
+
+    monkeypatch.setattr(ctl_library.CtlLibrary.__init__, "__defaults__", (tmp_path / "libctl.so", ROOT / "generated"))
+    monkeypatch.setattr(paper_controller, "load", lambda *a: pytest.fail("the robot layer was exported first"))
+    with pytest.raises(SystemExit) as e:
+        cli.main(["run", "optimized", "--controller", "c", "--duration", "0.01"])
+    assert e.value.code == 2
+    assert f"{tmp_path / 'libctl.so'} not found: run `make lib` first" in capsys.readouterr().err
+
+
+def test_the_system_python_is_told_to_use_the_venv():
+    python = Path("/usr/bin/python3")
+    if not python.exists() or subprocess.run([str(python), "-c", "import numpy"], capture_output=True).returncode == 0:
+        pytest.skip("no system Python without numpy here")
+    r = subprocess.run([str(python), "-m", "sim", "list"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and ".venv/bin/python -m sim" in r.stderr and "make" in r.stderr, r.stderr
