@@ -37,12 +37,14 @@ the limits, QP failures, pass/fail and the reasons; the runs' raw outputs stay i
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -559,6 +561,48 @@ def _summarise(segs: list[Segment], results: list[dict], mode: str, max_slip_mm:
     }
 
 
+HEARTBEAT_S = 30.0  # [s] wall time between progress lines while a run goes
+
+
+def last_logged_time(log_csv: Path) -> float | None:
+    """The robot time `t` [s] of the last complete row of the runtime's log (None: no row yet)."""
+    try:
+        with open(log_csv, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            f.seek(max(0, f.tell() - 4096))
+            tail = f.read()
+    except OSError:
+        return None
+    rows = tail.split(b"\n")[:-1]  # the text after the last newline may be half written
+    for row in reversed(rows):
+        try:
+            return float(row.split(b",")[1])
+        except (IndexError, ValueError):  # the header, or a row cut by the seek
+            continue
+    return None
+
+
+@contextlib.contextmanager
+def heartbeat(echo, label: str, log_csv: Path, duration: float, every: float = HEARTBEAT_S):
+    """Says every `every` s how far a run is (the robot's time in the runtime's log): a soak's run
+    takes many minutes with nothing else to show."""
+    stop, t0 = threading.Event(), time.monotonic()
+
+    def beat():
+        while not stop.wait(every):
+            t = last_logged_time(log_csv)
+            at = "starting" if t is None else f"{t:.0f} of {duration:.0f} s simulated"
+            echo(f"soak: {label}: {at}, {(time.monotonic() - t0) / 60:.1f} min wall")
+
+    thread = threading.Thread(target=beat, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+
+
 def run_soak(
     out: Path | None = ROOT / "results",
     duration: float = 600.0,
@@ -595,7 +639,8 @@ def run_soak(
             + f"; outputs in {folder}"
         )
         try:
-            s, error = run_segment(seg, folder, mode, seed, dict(settings or {}), Path(runtime)), None
+            with heartbeat(echo, f"run {seg.index + 1}", folder / "runtime_log.csv", seg.duration):
+                s, error = run_segment(seg, folder, mode, seed, dict(settings or {}), Path(runtime)), None
         except SessionError as exc:  # a process hung or did not start: analyse what it left
             s, error = Session(folder, None, None, "", ""), str(exc)
         r = analyse_segment(seg, s, Path(runtime), mode)

@@ -106,3 +106,23 @@ def test_an_undeclared_fault_is_an_unexplained_hold_and_fails_the_soak(tmp_path,
     assert any(r.startswith("unexplained safe hold at 5.000 s") for r in report["reasons"])
     assert any("ended at 5.000 s of its 8.000 s" in r for r in report["reasons"])
     assert "FAIL" in capsys.readouterr().out
+
+
+def test_the_progress_line_reads_the_robot_time_of_the_last_complete_log_row(tmp_path):
+    log = tmp_path / "runtime_log.csv"
+    assert soak.last_logged_time(log) is None  # not written yet
+    log.write_text("cycle,t,seq\n")
+    assert soak.last_logged_time(log) is None
+    log.write_text("cycle,t,seq\n" + "".join(f"{k},{k / 10:.3f},{k}\n" for k in range(2000)) + "2000,2")
+    assert soak.last_logged_time(log) == 199.9  # not the half-written row after it
+
+
+def test_a_run_reports_its_progress_while_it_goes(tmp_path):
+    import time
+
+    log = tmp_path / "runtime_log.csv"
+    log.write_text("cycle,t\n5,42.0\n")
+    lines = []
+    with soak.heartbeat(lines.append, "run 1", log, 600.0, every=0.02):
+        time.sleep(0.1)
+    assert lines and lines[0].startswith("soak: run 1: 42 of 600 s simulated, ")
