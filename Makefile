@@ -22,7 +22,7 @@ PLANT_LOOP := build/sim/libplant_loop.so
 include runtime_c/warnings.mk  # WARN: the compiler warning policy of every C build
 MUJOCO_DIR  = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/mujoco))
 
-.PHONY: help setup demo test bench soak envelope-quick envelope models check-models generate check-generated lib check-gen plant-loop fmu runtime bundle exporter fuzz lint format clean
+.PHONY: help setup demo test test-fast bench soak envelope-quick envelope models check-models generate check-generated lib check-gen plant-loop fmu runtime bundle exporter fuzz lint format clean distclean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -30,6 +30,11 @@ help:
 ## setup            create .venv with the pinned dependencies, and clang for the C build tests (idempotent)
 setup: $(STAMP)
 $(STAMP): pyproject.toml
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null || { \
+	  echo "setup: $(PYTHON) is not Python 3.11 (the pinned wheels need it): make setup PYTHON=python3.11"; exit 1; }
+	@if [ -e $(VENV) ] && ! $(VENV)/bin/python -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; then \
+	  echo "setup: $(VENV) was made with another Python than 3.11 (or is broken): remove it (rm -rf $(VENV)) and rerun make setup"; \
+	  exit 1; fi
 	@command -v clang >/dev/null || { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] && \
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq clang >/dev/null); } || \
 	  echo "setup: clang not found and not installable here; the clang build test will fail (install clang)"
@@ -45,17 +50,31 @@ demo: setup models plant-loop
 	$(MAKE) lib
 	$(PY) -m sim.demo
 
-## test             run the test suite (builds the C library first)
+## test             run the whole test suite (builds the C library first)
 test: setup lib plant-loop runtime
 	$(PY) -m pytest -q
 
-## bench            time ctl_step (100k ticks, per block) against qpOASES on the same QPs -> bench/results.json
-bench: setup lib
-	$(PY) bench/run.py
+## test-fast        the unit tests: the suite less those marked slow (C builds, closed loops, runtime sessions)
+test-fast: setup lib plant-loop runtime
+	$(PY) -m pytest -q -m "not slow"
 
-## soak             10 min of push-both with a random seeded schedule through ctl_runtime and the robot server -> results/soak.json
+## bench            time ctl_step (100k ticks, per block) against qpOASES on the same QPs -> results/bench.json (OUT=bench/results.json: the committed numbers)
+# bench/run.py writes bench/results.json: the committed file is kept aside and put back unless
+# OUT names it, so a run on another machine does not rewrite the README's numbers by accident.
+OUT ?= results/bench.json
+bench: setup lib
+	@mkdir -p $(dir $(OUT)) build
+	@cp -p bench/results.json build/bench-committed.json
+	@$(PY) bench/run.py; rc=$$?; \
+	  if [ $$rc = 0 ] && [ "$(abspath $(OUT))" != "$(abspath bench/results.json)" ]; then cp bench/results.json $(OUT); fi; \
+	  if [ "$(abspath $(OUT))" != "$(abspath bench/results.json)" ] || [ $$rc != 0 ]; then \
+	    cp -p build/bench-committed.json bench/results.json; fi; \
+	  [ $$rc = 0 ] && echo "bench: wrote $(OUT)"; exit $$rc
+
+## soak             MINUTES (10) simulated minutes of push-both with a random seeded schedule through ctl_runtime and the robot server -> results/soak.json
+MINUTES ?= 10
 soak: setup lib runtime
-	$(PY) -m sim.soak --minutes 10 --out results
+	$(PY) -m sim.soak --minutes $(MINUTES) --out results
 
 ## envelope-quick   the 28-run campaign campaigns/envelope-quick.toml on 2 workers (a few minutes) -> results/envelope-quick/
 envelope-quick: setup lib
@@ -143,6 +162,12 @@ format: setup
 	$(VENV)/bin/ruff format .
 	$(VENV)/bin/ruff check --fix .
 
-## clean            remove build outputs (keeps .venv)
+## clean            remove build outputs and results/; keeps .venv and the exporter caches (build/exporter, build/robot: 100 s to rebuild)
 clean:
-	rm -rf build results
+	@mkdir -p build
+	find build -mindepth 1 -maxdepth 1 ! -name exporter ! -name robot -exec rm -rf {} +
+	rm -rf results
+
+## distclean        clean, and the exporter caches too (keeps .venv)
+distclean: clean
+	rm -rf build
