@@ -8,6 +8,36 @@ import pytest
 from codegen.robot.functions import load
 from models.walkerx.robot import robot_spec
 
+# What `make test-fast` (pytest -m "not slow") leaves out, in one place: a whole module, or
+# module::test. Each takes seconds to minutes of the 2 cores: C builds (CMake, the bundle, a spec's
+# library, the FMUs, the fuzzers), closed loops in MuJoCo, runtime sessions, the soak. The rest,
+# the unit tests, run in under 3 minutes (`make test` runs everything).
+SLOW = {
+    "test_sim_outcomes.py",  # the paper's six scenarios closed loop
+    "test_codegen_equivalence.py",  # the golden sequence, C against the reference
+    "test_fmu_build.py",
+    "test_fmu_controller.py",
+    "test_fuzz_smoke.py",
+    "test_runtime_loop.py",
+    "test_runtime_faults.py",
+    "test_runtime_object_lost.py",
+    "test_sim_plant_loop.py",
+    "test_sim_sweep.py",
+    "test_soak.py::test_a_short_soak_passes",
+    "test_soak.py::test_an_undeclared_fault_is_an_unexplained_hold_and_fails_the_soak",
+    "test_spec_properties.py::test_any_accepted_spec_generates_builds_and_steps",
+    "test_codegen_build.py::test_cmake_build_with_gcc_and_clang",
+    "test_runtime_bundle.py::test_it_builds_with_only_a_c_compiler_and_make",
+    "test_spec_hash.py::test_another_folder_of_older_files_built_into_the_same_place_rebuilds",
+    "test_spec_hash.py::test_make_lib_builds_an_absolute_gen_into_the_folder_of_its_spec",
+}
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if item.path.name in SLOW or f"{item.path.name}::{item.originalname}" in SLOW:
+            item.add_marker(pytest.mark.slow)
+
 
 @pytest.fixture(scope="session")
 def walkerx_spec():

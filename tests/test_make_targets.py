@@ -93,3 +93,14 @@ def test_the_licence_is_an_spdx_string():
 def test_ci_checks_the_generated_code_before_the_tests():
     lines = [ln.strip() for ln in (ROOT / ".ci" / "run").read_text().splitlines()]
     assert lines.index("make check-generated") < lines.index("make test")
+
+
+def test_every_slow_entry_names_a_test():
+    """conftest.SLOW (what make test-fast leaves out): a renamed test would silently join the fast set."""
+    from conftest import SLOW
+
+    for entry in SLOW:
+        module, _, test = entry.partition("::")
+        path = ROOT / "tests" / module
+        assert path.exists(), entry
+        assert not test or f"def {test}(" in path.read_text(), entry

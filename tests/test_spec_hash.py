@@ -72,7 +72,6 @@ def _runtime_c_make(gen: Path, out: Path) -> subprocess.CompletedProcess:
     return subprocess.run(cmd + [str(out / "libctl.so")], capture_output=True, text=True)
 
 
-@pytest.mark.slow
 def test_another_folder_of_older_files_built_into_the_same_place_rebuilds(tmp_path):
     """Same spec name, same OUT, files older than the objects: timestamps alone said 'up to date'
     and kept the first library; the stamp of GEN's path and hash rebuilds."""
@@ -86,7 +85,6 @@ def test_another_folder_of_older_files_built_into_the_same_place_rebuilds(tmp_pa
     assert _spec_hash(out / "libctl.so") == OTHER
 
 
-@pytest.mark.slow
 def test_make_lib_builds_an_absolute_gen_into_the_folder_of_its_spec(tmp_path):
     gen = _copy_with_hash(tmp_path, OTHER, name="otherx")
     built = ROOT / "build" / "otherx"
