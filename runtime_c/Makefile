@@ -21,7 +21,7 @@ OBJ := $(patsubst %.c,$(OUT)/ctl/%.o,$(notdir $(CTL_SRC))) \
 # the same OUT rebuilds everything, even when its files are older than the objects (a copy, a
 # checkout). cat, echo and sed only, as for RT_STAMP below.
 GEN_ID    := $(abspath $(GEN)) $(shell sed -n 's/^.define CTL_SPEC_HASH "\([0-9a-f]*\)".*/\1/p' $(GEN)/*_config.h 2>/dev/null)
-GEN_STAMP := $(OUT)/gen/source
+GEN_STAMP := $(OUT)/gen-source
 ifneq ($(strip $(GEN_ID)),$(strip $(shell cat $(GEN_STAMP) 2>/dev/null)))
 $(shell mkdir -p $(dir $(GEN_STAMP)) && echo '$(GEN_ID)' > $(GEN_STAMP))
 endif
