@@ -84,7 +84,7 @@ $(OUT)/fuzz_packet_selftest: $(OUT)/obj/fuzz_packet_selftest.o $(RT_OBJ) $(OUT)/
 replay: $(REPLAY)
 $(REPLAY): fuzz_replay.c fuzz_ctl_step.c fuzz_common.h $(HDR) $(LIB)
 	@mkdir -p $(dir $@)
-	$(REPLAY_CC) -std=c99 -O2 -D_DEFAULT_SOURCE -Wall -Wextra -Werror -I$(CTL_DIR) -I$(GEN) -o $@ \
+	$(REPLAY_CC) -std=c99 -O2 -D_DEFAULT_SOURCE $(WARN) -I$(CTL_DIR) -I$(GEN) -o $@ \
 	  fuzz_replay.c fuzz_ctl_step.c $(LIB) -lm
 
 # Each harness for FUZZ_SECONDS on build/fuzz/corpus-<name> (seeded from the committed corpus,
