@@ -9,11 +9,20 @@ SPEC   := models.walkerx.robot:robot_spec
 CTL    := models.walkerx.controller:controller_spec
 GEN    := generated/walkerx
 OSQP   := build/osqp
-LIB    := build/runtime/libctl.so
+# Each generated controller builds into build/<its spec name>/ (GEN may be relative or absolute);
+# build/runtime is a link to the default one's, the path the sim, the tests and deploy/ load.
+DEFAULT_GEN := generated/walkerx
+GEN_ABS     := $(abspath $(GEN))
+SPEC_NAME   := $(patsubst %_config.h,%,$(notdir $(wildcard $(GEN_ABS)/*_config.h)))
+SPEC_HASH   := $(shell sed -n 's/^.define CTL_SPEC_HASH "\([0-9a-f]*\)".*/\1/p' $(GEN_ABS)/*_config.h 2>/dev/null)
+SPEC_OUT    := $(abspath build/$(SPEC_NAME))
+LIB    := $(SPEC_OUT)/libctl.so
+SUBMAKE = $(MAKE) -C runtime_c -j2 GEN=$(GEN_ABS) OSQP=$(abspath $(OSQP)) OUT=$(SPEC_OUT)
 PLANT_LOOP := build/sim/libplant_loop.so
+include runtime_c/warnings.mk  # WARN: the compiler warning policy of every C build
 MUJOCO_DIR  = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/mujoco))
 
-.PHONY: help setup demo test bench soak envelope-quick envelope models check-models generate check-generated lib plant-loop fmu runtime bundle exporter fuzz lint format clean
+.PHONY: help setup demo test test-fast bench soak envelope-quick envelope models check-models generate check-generated lib check-gen plant-loop fmu runtime bundle exporter fuzz lint format clean distclean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -21,6 +30,11 @@ help:
 ## setup            create .venv with the pinned dependencies, clang for the C build tests and valgrind for make bench (idempotent)
 setup: $(STAMP)
 $(STAMP): pyproject.toml
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null || { \
+	  echo "setup: $(PYTHON) is not Python 3.11 (the pinned wheels need it): make setup PYTHON=python3.11"; exit 1; }
+	@if [ -e $(VENV) ] && ! $(VENV)/bin/python -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; then \
+	  echo "setup: $(VENV) was made with another Python than 3.11 (or is broken): remove it (rm -rf $(VENV)) and rerun make setup"; \
+	  exit 1; fi
 	@command -v clang >/dev/null || { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] && \
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq clang >/dev/null); } || \
 	  echo "setup: clang not found and not installable here; the clang build test will fail (install clang)"
@@ -39,17 +53,31 @@ demo: setup models plant-loop
 	$(MAKE) lib
 	$(PY) -m sim.demo
 
-## test             run the test suite (builds the C library first)
+## test             run the whole test suite (builds the C library first)
 test: setup lib plant-loop runtime
 	$(PY) -m pytest -q
 
-## bench            time ctl_step (100k ticks, per block; paced as the runtime) against qpOASES, instruction counts, both qp_solver modes -> bench/results.json
-bench: setup lib
-	$(PY) bench/run.py
+## test-fast        the unit tests: the suite less those marked slow (C builds, closed loops, runtime sessions)
+test-fast: setup lib plant-loop runtime
+	$(PY) -m pytest -q -m "not slow"
 
-## soak             10 min of push-both with a random seeded schedule through ctl_runtime and the robot server -> results/soak.json
+## bench            time ctl_step (100k ticks, per block; paced as the runtime) against qpOASES, instruction counts, both qp_solver modes -> results/bench.json (OUT=bench/results.json: the committed numbers)
+# bench/run.py writes bench/results.json: the committed file is kept aside and put back unless
+# OUT names it, so a run on another machine does not rewrite the README's numbers by accident.
+OUT ?= results/bench.json
+bench: setup lib
+	@mkdir -p $(dir $(OUT)) build
+	@cp -p bench/results.json build/bench-committed.json
+	@$(PY) bench/run.py; rc=$$?; \
+	  if [ $$rc = 0 ] && [ "$(abspath $(OUT))" != "$(abspath bench/results.json)" ]; then cp bench/results.json $(OUT); fi; \
+	  if [ "$(abspath $(OUT))" != "$(abspath bench/results.json)" ] || [ $$rc != 0 ]; then \
+	    cp -p build/bench-committed.json bench/results.json; fi; \
+	  [ $$rc = 0 ] && echo "bench: wrote $(OUT)"; exit $$rc
+
+## soak             MINUTES (10) simulated minutes of push-both with a random seeded schedule through ctl_runtime and the robot server -> results/soak.json
+MINUTES ?= 10
 soak: setup lib runtime
-	$(PY) -m sim.soak --minutes 10 --out results
+	$(PY) -m sim.soak --minutes $(MINUTES) --out results
 
 ## envelope-quick   the 28-run campaign campaigns/envelope-quick.toml on 2 workers (a few minutes) -> results/envelope-quick/
 envelope-quick: setup lib
@@ -77,19 +105,31 @@ generate: setup
 check-generated: check-models
 	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN) --check
 
-## lib              build the C controller (libctl.a, libctl.so) from generated/ + runtime_c/ + OSQP
-lib: $(LIB)
+## lib              build the C controller of GEN (generated/walkerx) -> build/<spec name>/libctl.{a,so}
+# Always handed to runtime_c/Makefile, whose rules (and its stamp of GEN's path and spec) decide
+# what is stale; the library is then checked to carry GEN's spec hash, or removed.
+lib: check-gen $(OSQP)/VERSION
+	$(SUBMAKE)
+	@grep -q "$(SPEC_HASH)" $(LIB) || { echo "lib: $(LIB) does not carry spec $(SPEC_HASH) of $(GEN): removed"; \
+	  rm -f $(LIB) $(SPEC_OUT)/libctl.a; exit 1; }
+	@$(LINK_DEFAULT)
+	@echo "lib: $(LIB) (spec $(SPEC_NAME) $$(echo $(SPEC_HASH) | cut -c1-16))"
+check-gen:
+	@test -n "$(SPEC_NAME)" -a -n "$(SPEC_HASH)" || { echo "lib: $(GEN) holds no generated controller \
+	  (no *_config.h with CTL_SPEC_HASH): run \`make generate\` or pass GEN=<a generated folder>"; exit 1; }
+# build/runtime -> build/<default spec>/ (replacing a folder of the old fixed layout), only when
+# the default spec is the one built: build/runtime always holds the library of DEFAULT_GEN.
+LINK_DEFAULT = $(if $(filter $(GEN_ABS),$(abspath $(DEFAULT_GEN))), \
+  { [ -L build/runtime ] || rm -rf build/runtime; ln -sfn $(SPEC_NAME) build/runtime; })
 $(OSQP)/VERSION: $(STAMP)
 	$(PY) -m codegen.emit.osqp_sources $(OSQP)
-$(LIB): $(OSQP)/VERSION $(wildcard runtime_c/*.c runtime_c/*.h $(GEN)/*.c $(GEN)/*.h)
-	$(MAKE) -C runtime_c -j2 GEN=../$(GEN) OSQP=../$(OSQP) OUT=../build/runtime
 
 ## plant-loop       the sim's closed loop in C around MuJoCo's library from the wheel -> build/sim/libplant_loop.so
 plant-loop: $(PLANT_LOOP)
 $(PLANT_LOOP): sim/plant_loop/plant_loop.c
 	@test -n "$(MUJOCO_DIR)" || { echo "plant-loop: no mujoco wheel in $(VENV): run make setup"; exit 1; }
 	@mkdir -p $(dir $@)
-	$(CC) -std=c99 -D_POSIX_C_SOURCE=200809L -O2 -ffp-contract=off -Wall -Wextra -Werror -fPIC -shared \
+	$(CC) -std=c99 -D_POSIX_C_SOURCE=200809L -O2 -ffp-contract=off $(WARN) -fPIC -shared \
 	  -I$(MUJOCO_DIR)/include -o $@ $< -L$(MUJOCO_DIR) -l:$(notdir $(wildcard $(MUJOCO_DIR)/libmujoco.so.*)) \
 	  -Wl,-rpath,$(abspath $(MUJOCO_DIR)) -lm
 
@@ -97,9 +137,9 @@ $(PLANT_LOOP): sim/plant_loop/plant_loop.c
 fmu: $(OSQP)/VERSION
 	$(PY) -m codegen.emit.fmu_build $(CTL) --name WalkerXController --out build/fmu --osqp $(OSQP)
 
-## runtime          build the 1 kHz controller process build/runtime/ctl_runtime (runtime_c/rt/: loop, UDP, safety)
-runtime: $(LIB)
-	$(MAKE) -C runtime_c -j2 GEN=../$(GEN) OSQP=../$(OSQP) OUT=../build/runtime runtime
+## runtime          build the 1 kHz controller process of GEN -> build/<spec name>/ctl_runtime (runtime_c/rt/: loop, UDP, safety)
+runtime: lib
+	$(SUBMAKE) runtime
 
 ## bundle           deploy tarball for the robot PC (C sources, OSQP, README, build script) -> build/walkerx-runtime.tar.gz
 bundle: runtime
@@ -125,6 +165,12 @@ format: setup
 	$(VENV)/bin/ruff format .
 	$(VENV)/bin/ruff check --fix .
 
-## clean            remove build outputs (keeps .venv)
+## clean            remove build outputs and results/; keeps .venv and the exporter caches (build/exporter, build/robot: 100 s to rebuild)
 clean:
-	rm -rf build results
+	@mkdir -p build
+	find build -mindepth 1 -maxdepth 1 ! -name exporter ! -name robot -exec rm -rf {} +
+	rm -rf results
+
+## distclean        clean, and the exporter caches too (keeps .venv)
+distclean: clean
+	rm -rf build

@@ -6,7 +6,7 @@ GEN     ?= ../generated/walkerx
 OSQP    ?= ../build/osqp
 OUT     ?= ../build/runtime
 OPT     ?= -O3  # measured: ctl_step median 10.8 us vs 12.1 us at -O2 (make bench), no fast-math
-WARN    := -Wall -Wextra -Werror
+include $(dir $(lastword $(MAKEFILE_LIST)))warnings.mk  # WARN, OSQP_FLAGS, CASADI_FLAGS
 CFLAGS  += -std=c99 $(OPT) -fPIC $(WARN)
 INC     := -I. -I$(GEN) -I$(OSQP)/inc/public -I$(OSQP)/inc/private
 
@@ -16,20 +16,27 @@ OSQP_SRC := $(wildcard $(OSQP)/src/*.c)
 OBJ := $(patsubst %.c,$(OUT)/ctl/%.o,$(notdir $(CTL_SRC))) \
        $(patsubst %.c,$(OUT)/gen/%.o,$(notdir $(GEN_SRC))) \
        $(patsubst %.c,$(OUT)/osqp/%.o,$(notdir $(OSQP_SRC)))
-HDR := $(wildcard *.h) $(wildcard $(GEN)/*.h)
+# Every object depends on a stamp naming the generated folder it was built from (its path and
+# spec hash), rewritten (as the Makefile is read) only when that changes: another GEN built into
+# the same OUT rebuilds everything, even when its files are older than the objects (a copy, a
+# checkout). cat, echo and sed only, as for RT_STAMP below.
+GEN_ID    := $(abspath $(GEN)) $(shell sed -n 's/^.define CTL_SPEC_HASH "\([0-9a-f]*\)".*/\1/p' $(GEN)/*_config.h 2>/dev/null)
+GEN_STAMP := $(OUT)/gen-source
+ifneq ($(strip $(GEN_ID)),$(strip $(shell cat $(GEN_STAMP) 2>/dev/null)))
+$(shell mkdir -p $(dir $(GEN_STAMP)) && echo '$(GEN_ID)' > $(GEN_STAMP))
+endif
+HDR := $(wildcard *.h) $(wildcard $(GEN)/*.h) $(GEN_STAMP)
 
+# A recipe that fails removes its half-written target: no old library survives a failed link.
+.DELETE_ON_ERROR:
 .PHONY: all clean
 all: $(OUT)/libctl.a $(OUT)/libctl.so
 
 $(OUT)/ctl/%.o: %.c $(HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(INC) -c $< -o $@
-# Code we do not write keeps -Wall -Wextra -Werror less the warnings its generators trigger by
-# design: OSQP leaves struct fields to their zero default, mixes && with || unbracketed and
-# keeps helpers and parameters its embedded mode does not use;
-# CasADi's functions take work arrays they may not use. Our own code (ctl.c, qp_dual.c) gets no exception.
-OSQP_FLAGS   := -Wno-missing-field-initializers -Wno-parentheses -Wno-unused-function -Wno-unused-parameter -Wno-empty-body
-CASADI_FLAGS := -Wno-unused-parameter
+# Code we do not write keeps WARN less the warnings its generators trigger by design (warnings.mk);
+# our own code (ctl.c, qp_dual.c, rt/) gets no exception.
 $(OUT)/gen/%.o: $(GEN)/%.c $(HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(if $(findstring workspace,$<),$(OSQP_FLAGS)) $(if $(findstring _functions,$<),$(CASADI_FLAGS)) $(INC) -c $< -o $@

@@ -12,7 +12,7 @@ import pytest
 from runtime_fixtures import build
 
 from sim import scenarios
-from sim.runtime_config import config_text
+from sim.runtime_config import config_text, generated_spec_hash
 
 
 def _run(*args, cwd=None) -> subprocess.CompletedProcess:
@@ -44,6 +44,30 @@ def test_a_scenario_config_reads_back_exactly(tmp_path):
     assert "\nmu = 0.125\n" in printed and "q_max = 0.5 1.66" in printed
 
 
+def test_a_config_names_its_spec_and_one_for_another_spec_is_refused(tmp_path):
+    spec_hash = generated_spec_hash()
+    path = tmp_path / "robot.cfg"
+    path.write_text(config_text(None, rt_priority=0))
+    assert f"spec_hash = {spec_hash}\n" in path.read_text()
+    r = _run("--check", path)
+    assert r.returncode == 0 and f"spec {spec_hash}," in r.stdout, r.stderr  # the whole hash
+    other = "0123456789abcdef" * 4
+    path.write_text(config_text(None, spec_hash=other))
+    r = _run("--check", path)
+    assert r.returncode == 2 and f"robot.cfg:3: spec_hash: the config is for spec {other[:16]}" in r.stderr, r.stderr
+    assert f"runs walkerx spec {spec_hash}" in r.stderr
+    assert _run("--check", path, "--set", f"spec_hash={spec_hash}").returncode == 0
+    path.write_text(config_text(None, spec_hash=None))  # no spec_hash: not checked
+    assert "spec_hash" not in path.read_text() and _run("--check", path).returncode == 0
+
+
+def test_the_start_prints_the_spec_hash(tmp_path):
+    path = tmp_path / "robot.cfg"
+    path.write_text(config_text(None, rt_priority=0, lock_memory=0, startup_timeout_s=0.05))
+    r = _run(path)
+    assert r.returncode == 4 and f"ctl_runtime: walkerx spec {generated_spec_hash()}, 127.0.0.1:" in r.stderr, r.stderr
+
+
 BAD = [
     ("K_aa = 1", "robot.cfg:2: K_aa: unknown field"),
     ("K_a = 1 2", "robot.cfg:2: K_a: expected 6 values (or 1 for all), got 2"),
@@ -52,7 +76,7 @@ BAD = [
     ("K_obs[14] = 1", "robot.cfg:2: K_obs[14]: index 14 out of range"),
     ("stale_cycles = 0", "robot.cfg:2: stale_cycles: 0 is outside [1, "),
     ("rx_wait_us = 2.5", "robot.cfg:2: rx_wait_us: '2.5' is not an integer (expected decimal digits, in [0, 900])"),
-    # integers written as strtod reads them, not as integers (issue 17, finding 5)
+    # integers written as strtod would read them (hex, a trailing point, an exponent), not as integers
     ("stale_cycles = 0x10", "robot.cfg:2: stale_cycles: '0x10' is not an integer (expected decimal digits, in [1, "),
     ("stale_cycles = 5.", "robot.cfg:2: stale_cycles: '5.' is not an integer"),
     ("stale_cycles = 1e1", "robot.cfg:2: stale_cycles: '1e1' is not an integer"),

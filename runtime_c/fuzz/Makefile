@@ -13,11 +13,9 @@ OUT     ?= $(ROOT)/build/fuzz
 # the controller's sources (every *.c there, and its rt/): runtime_c/ unless told otherwise
 CTL_DIR ?= ..
 SAN     := -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
-CFLAGS  := -std=c99 -g -O1 $(SAN) -Wall -Wextra -Werror
+include $(CTL_DIR)/warnings.mk  # WARN, OSQP_FLAGS, CASADI_FLAGS: the policy of every build
+CFLAGS  := -std=c99 -g -O1 $(SAN) $(WARN)
 INC     := -I$(CTL_DIR) -I$(GEN) -I$(OSQP)/inc/public -I$(OSQP)/inc/private
-# The same warning exceptions as runtime_c/Makefile for code we do not write.
-OSQP_FLAGS   := -Wno-missing-field-initializers -Wno-parentheses -Wno-unused-function -Wno-unused-parameter -Wno-empty-body
-CASADI_FLAGS := -Wno-unused-parameter
 # OSQP's linear algebra spends most of a tick in loops whose comparisons are loop bounds: tracing
 # them for libFuzzer (trace-cmp) made ctl_step about 10x slower for no guidance; edge coverage
 # and the sanitizers stay.
@@ -86,7 +84,7 @@ $(OUT)/fuzz_packet_selftest: $(OUT)/obj/fuzz_packet_selftest.o $(RT_OBJ) $(OUT)/
 replay: $(REPLAY)
 $(REPLAY): fuzz_replay.c fuzz_ctl_step.c fuzz_common.h $(HDR) $(LIB)
 	@mkdir -p $(dir $@)
-	$(REPLAY_CC) -std=c99 -O2 -D_DEFAULT_SOURCE -Wall -Wextra -Werror -I$(CTL_DIR) -I$(GEN) -o $@ \
+	$(REPLAY_CC) -std=c99 -O2 -D_DEFAULT_SOURCE $(WARN) -I$(CTL_DIR) -I$(GEN) -o $@ \
 	  fuzz_replay.c fuzz_ctl_step.c $(LIB) -lm
 
 # Each harness for FUZZ_SECONDS on build/fuzz/corpus-<name> (seeded from the committed corpus,
