@@ -1,7 +1,9 @@
 /*
  * ctl.c: one controller tick, sequencing the generated functions and the three QP solves.
- * All math is in the generated functions; this file only orders calls, checks statuses and
- * applies the fallbacks (they match codegen/control/reference.py tick for tick).
+ * The controller's math is in the generated functions and the QPs are solved by qp_dual.c (exact,
+ * its answers KKT-checked and its infeasibility proofs checked in the data) with OSQP's generated
+ * solver as the fallback; this file orders the calls, checks statuses and applies the fallbacks
+ * (they match codegen/control/reference.py tick for tick).
  */
 #include "ctl.h"
 
