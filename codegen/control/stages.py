@@ -160,37 +160,22 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
 
     s0 = keep(M @ dq, ix["obs_s"])
     r0 = keep(ca.SX.zeros(n), ix["obs_r"])
-    q_ref = keep(ca.fmin(ca.fmax(q, q_min), q_max), ix["q_ref"])  # commands stay inside the limits
-    x1 = {
-        "initialized": 1.0,
-        "q_ref": q_ref,
-        "v_j": keep(ca.SX.zeros(n), ix["v_j"]),
-        "pid_int": keep(0.0, ix["pid_int"]),
-        "p_a_d": keep(pa, ix["p_a_d"]),
-        "R_a_d": keep(Ra, ix["R_a_d"]),
-        "p_r_d": keep(p_r, ix["p_r_d"]),
-        "R_r_d": keep(R_r, ix["R_r_d"]),
-        "q_d": keep(q, ix["q_d"]),
-        "target": keep(ip["internal_force_min"], ix["target"]),
-        "target_f": keep(ip["internal_force_min"], ix["target_f"]),
-        "rate_f": keep(0.0, ix["rate_f"]),
-        "target_peak": keep(ip["internal_force_min"], ix["target_peak"]),
-        "peak_age": keep(0.0, ix["peak_age"]),
-        "armed": keep(0.0, ix["armed"]),
-        "gap0": keep(0.0, ix["gap0"]),
-        "level": keep(0.0, ix["level"]),
-        "collapsed": keep(0.0, ix["collapsed"]),
-        "lost": keep(0.0, ix["lost"]),
-        "weight_f": keep(0.0, ix["weight_f"]),
-        "weight_anchor": keep(0.0, ix["weight_anchor"]),
-        "weight_settled": keep(0.0, ix["weight_settled"]),
-        "weight_f0": keep(0.0, ix["weight_f0"]),
-        "weight_f0_set": keep(0.0, ix["weight_f0_set"]),
-        "weight_at_grasp": keep(1.0, ix["weight_at_grasp"]),
-        "weight": keep(0.0, ix["weight"]),
-        "W_r_d_rest": keep(ca.SX.zeros(5), ix["W_r_d_rest"]),
-        "need_f": keep(ca.SX.zeros(2), ix["need_f"]),
+    # The first tick's state: the set-points from this reading, the squeeze at its least, the
+    # weight not yet known; every other block starts at zero.
+    reset = {
+        "q_ref": ca.fmin(ca.fmax(q, q_min), q_max),  # commands stay inside the limits
+        "p_a_d": pa,
+        "R_a_d": Ra,
+        "p_r_d": p_r,
+        "R_r_d": R_r,
+        "q_d": q,
+        "target": ip["internal_force_min"],
+        "target_f": ip["internal_force_min"],
+        "target_peak": ip["internal_force_min"],
+        "weight_at_grasp": 1.0,
     }
+    x1 = {b.name: keep(reset.get(b.name, ca.SX.zeros(*b.shape)), ix[b.name]) for b in X.blocks}
+    x1["initialized"] = 1.0
     tau_f = friction_torque(dq, ip["viscous_friction"], ip["coulomb_friction"], ip["coulomb_velocity"])
     r, s_new = momentum_observer(M, Cm, g, tau, tau_f, dq, s0, r0, ip["K_obs"], dt)
     x1["obs_s"], x1["obs_r"] = s_new, r
@@ -199,7 +184,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     xt_r = pose_error(p_r, R_r, x1["p_r_d"], x1["R_r_d"])
     Rb = _blockdiag_rot(R1, R2)
     xdot = Q_inv.T @ (Rb.T @ (J @ dq))  # (6): [xdot_a; xdot_r] from the contact twists
-    b_m, b_M = hqp.velocity_bounds(q, q_ref, q_min, q_max, v_max, ip["max_command_lead"], dt)
+    b_m, b_M = hqp.velocity_bounds(q, x1["q_ref"], q_min, q_max, v_max, ip["max_command_lead"], dt)
     fqp = friction_qp.friction_qp_data(
         G, E, W_a, ip["mu"], ip["lam"], ip["delta_y"], ip["delta_z"], ip["normal_force_max"],
         ip["internal_force_min"], ip["regularisation"], spec.cone_faces,
