@@ -11,12 +11,11 @@ statuses equal, priority violation of the C below 1e-6.
 
 Both qp_solver modes of the spec run it: 'exact-then-osqp' (the committed generated/, built by
 make lib) and 'osqp' (OSQP's embedded solver alone, generated and built into build/osqp-mode by
-codegen/emit/lib_build.py). 'osqp' met the same tolerances on the golden sequence recorded before
-the stable-clamping controller (5.6e-5 rad/s, 1.5e-5 N, statuses equal); on the one recorded with
-it (W_r,d = E w*, the torsion about the normal force-controlled) OSQP reaches its 6000-iteration
-cap on 542 of 9000 friction QPs that the exact solver solves, and the worst ticks are 5.9e-3 rad/s
-and 0.07 N off (p99 4.3e-5 rad/s). Its tolerances below are those measured, with a margin, and
-open in the runtime-hardening issue: a regression of the OSQP-only mode, not of the default.
+codegen/emit/lib_build.py). 'osqp' meets the issue's tolerances for W*_r,dx (1e-3 N; 7.1e-5 N
+measured) and the statuses; on dq_cmd it is within 1e-4 rad/s on all but 18 of the 9000 ticks
+of the golden sequence recorded with W_r,d = E w* (the start-up and 2.36-2.37 s; 6.0e-3 rad/s at
+worst, p99 1.1e-5), which neither a tighter friction (1e-6) nor level-1 (1e-8) eps changes: its
+dq_cmd tolerance is 1e-2 rad/s, a known miss of the OSQP-only mode (the runtime-hardening issue).
 """
 
 from __future__ import annotations
@@ -28,13 +27,11 @@ import pytest
 
 from codegen.control.reference import ReferenceController
 from codegen.control.stages import QP_NAMES
-from codegen.control.status import QP
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = Path(__file__).resolve().parent / "golden" / "closed_loop_inputs.npz"
 TOLERANCE = {"dq_cmd": 1e-4, "internal_force_target": 1e-3, "tau_l_hat": 1e-6}
-OSQP_TOLERANCE = {"dq_cmd": 1e-2, "internal_force_target": 0.1, "tau_l_hat": 1e-6}
-OSQP_CAPPED_MAX = 0.08  # share of ticks whose friction QP OSQP leaves at its cap (measured 6.0 %)
+OSQP_TOLERANCE = {"dq_cmd": 1e-2, "internal_force_target": 1e-3, "tau_l_hat": 1e-6}
 QP_SOLVERS = ("exact-then-osqp", "osqp")
 
 
@@ -92,16 +89,11 @@ def test_field_matches_the_reference(runs, field, request):
     print(f"{field}: max |C - reference| {err.max():.3e} (tolerance {tol:g})")
 
 
-def test_statuses_match(runs, request):
-    capped = 0
+def test_statuses_match(runs):
     for k, (_, info, out) in enumerate(runs):
         ref_qp = [info["qp_status"][name] for name in QP_NAMES]
-        if _osqp_alone(request) and out["qp_status"] == [QP["MAX_ITER"], *ref_qp[1:]] and ref_qp[0] == QP["SOLVED"]:
-            capped += 1  # OSQP alone at its cap where the exact solve has the answer (module doc)
-            continue
         assert out["qp_status"] == ref_qp, f"QP statuses at tick {k}: C {out['qp_status']}, reference {ref_qp}"
         assert out["status"] == info["status"], f"status at tick {k}: C {out['status']}, reference {info['status']}"
-    assert capped <= OSQP_CAPPED_MAX * len(runs), f"OSQP left {capped} of {len(runs)} friction QPs at its cap"
 
 
 def test_priority_is_kept_in_c(runs):

@@ -27,6 +27,11 @@ import scipy.sparse as sp
 #   alternatives: 5e-6/5e-6 reached 1.04e-3 N; 1e-5/3e-6 1.01e-4 rad/s; 2e-6/2e-6 passed the
 #   golden but hit a 10000-iteration cap on 224 ticks of joint-limit.
 # - level 1 at eps 1e-7, level 2 (the null space of J_c, 2 variables) at eps 1e-6.
+# - friction QP rho 1.0 (was OSQP's 0.1): on the golden sequence recorded with W_r,d = E w* and the
+#   force-controlled torsion, OSQP alone at rho 0.1 left 542 of 9000 friction QPs at its 6000
+#   iterations (3.9-4.45 s, the box pushes); with rho 1.0 none, statuses equal to the exact ones,
+#   W*_r,dx within 7.1e-5 N. Without adaptation the tick 3906 QP takes 2075 iterations at rho
+#   0.1, 200 at 1.0, 450 at 10 (Python OSQP, cold).
 _COMMON = {
     "warm_starting": True,
     "polishing": False,
@@ -37,7 +42,7 @@ _COMMON = {
     "verbose": False,
 }
 SETTINGS = {
-    "friction": {**_COMMON, "eps_abs": 1e-5, "eps_rel": 2e-6, "max_iter": 6000},
+    "friction": {**_COMMON, "rho": 1.0, "eps_abs": 1e-5, "eps_rel": 2e-6, "max_iter": 6000},
     "level1": {**_COMMON, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 4000},
     "level2": {**_COMMON, "eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 2000},
 }

@@ -136,7 +136,7 @@
 #define CTL_QP_FRICTION_M 37
 #define CTL_QP_FRICTION_P_NNZ 18
 #define CTL_QP_FRICTION_A_NNZ 132
-#define CTL_QP_FRICTION_RHO 0.1  /* initial ADMM rho (adaptive) */
+#define CTL_QP_FRICTION_RHO 1.0  /* initial ADMM rho (adaptive) */
 #define CTL_QP_LEVEL1_SOLVER level1_solver
 #define CTL_QP_LEVEL1_N 14
 #define CTL_QP_LEVEL1_M 14
