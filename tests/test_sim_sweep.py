@@ -94,9 +94,12 @@ def test_a_run_that_raises_is_a_row_with_its_error():
 
 
 def _start(cmd_args: list[str]) -> subprocess.Popen:
+    # Ctrl-C as at a terminal: a shell's background job (a CI runner's) starts with SIGINT
+    # ignored, the driver would inherit that and Python then never raises KeyboardInterrupt.
     return subprocess.Popen(
         [sys.executable, "-m", "sim", "sweep", *cmd_args, "--quiet"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
 
 
@@ -127,8 +130,8 @@ timeout_s = 120
 [[group]]
 name = "g"
 scenarios = ["push-box"]
-grid = { mu = [0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65] }
-"""  # ten runs of about 1 s each: the Ctrl-C surely comes before the last (a fresh clone once ran all five first)
+grid = { mu = [0.2, 0.3, 0.4, 0.5, 0.6] }
+"""
 SLOW = """
 name = "slow"
 controllers = ["c"]
@@ -197,14 +200,14 @@ def test_interrupted_driver_keeps_finished_rows_and_resume_runs_the_rest(tmp_pat
     text, _ = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "--resume" in text, text
     kept = {p.name: p.read_text() for p in (out / "runs").glob("*.json")}
-    assert 1 <= len(kept) < 10
+    assert 1 <= len(kept) < 5
     assert pq.read_table(out / "results.parquet").num_rows == len(kept)
     assert workers and not any(_alive(w) for w in workers)  # the driver stopped its workers
     proc = _start([str(path), "--workers", "2", "--out", str(out), "--resume"])
     text, _ = proc.communicate(timeout=600)
     assert proc.returncode == 0, text
     rows = pq.read_table(out / "results.parquet").to_pylist()
-    assert len(rows) == 10 and all(r["error"] is None for r in rows)
+    assert len(rows) == 5 and all(r["error"] is None for r in rows)
     assert {p.name: p.read_text() for p in (out / "runs").glob("*.json") if p.name in kept} == kept  # not re-run
 
 
