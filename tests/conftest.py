@@ -21,6 +21,8 @@ SLOW = {
     "test_runtime_loop.py",
     "test_runtime_faults.py",
     "test_runtime_object_lost.py",
+    "test_clamp_edges.py",
+    "test_weight_feedforward.py::test_closed_loop_the_box_keeps_its_height_under_its_loads",
     "test_sim_plant_loop.py",
     "test_sim_sweep.py",
     "test_soak.py::test_a_short_soak_passes",
