@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from runtime_fixtures import build
 
+from sim.rt_protocol import MODE_HOLD, MODE_RUN
 from sim.runtime_session import run_session
 
 DURATION = 4.0  # [s] the 800 g load comes at 3 s
-MODE_RUN, MODE_HOLD, MODE_STOP = 0, 1, 2
 
 
 @pytest.mark.parametrize("variant", [{"mu": 0.10}, {"mu": 0.12}, {"box_mass": 3.0}], ids=str)

@@ -12,8 +12,8 @@ from codegen.control.weight_feedforward import weight_feedforward
 P = {"weight_feedforward": 1, "weight_filter_s": 0.05, "weight_band": 0.5, "weight_min": 1.5,
      "weight_grasp_s": 0.2, "weight_dwell_s": 1.0, "weight_adopt_s": 0.3}  # fmt: skip
 DT = 0.001
-X0 = {"weight_f": 0.0, "weight_anchor": 0.0, "weight_settled": 0.0, "weight_f0": 0.0, "weight_f0_set": 0.0,
-      "weight_at_grasp": 1.0, "weight": 0.0}  # fmt: skip
+X0 = {"weight_f": 0.0, "weight_anchor": 0.0, "weight_settled": 0.0, "weight_f0": 0.0, "weight_at_grasp": 1.0,
+      "weight": 0.0, "armed": 0.0}  # fmt: skip
 
 
 def _run(forces, armed=1.0, x=None, p=P):
@@ -25,6 +25,7 @@ def _run(forces, armed=1.0, x=None, p=P):
         out = weight_feedforward(ca.DM(f), ca.DM(armed), {k: ca.DM(v) for k, v in x.items()},
                                  {k: ca.DM(v) for k, v in p.items()}, DT)  # fmt: skip
         x = {k: float(v) for k, v in out.items() if k != "feed"}
+        x["armed"] = float(armed)  # the grasp's latch, as the stage keeps it
         est.append((x["weight"], float(out["feed"])))
     return x, np.array(est)
 

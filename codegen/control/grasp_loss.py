@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import casadi as ca
 
+from codegen.control.low_pass import low_pass
+
 LEVEL_S = 0.1  # [s] time constant of the squeeze level (a loss drops the squeeze within a few ms)
 
 
@@ -30,7 +32,7 @@ def grasp_loss(squeeze, target, gap, x: dict, p: dict, dt: float) -> dict:
     [N], the contact points' distance [m], the state x and the parameters p (casadi dicts)."""
     was_armed = x["armed"] > 0.5
     arm_now = ca.logic_and(ca.logic_not(was_armed), squeeze >= p["grasp_arm_fraction"] * target)
-    level = x["level"] + dt / LEVEL_S * (squeeze - x["level"])
+    level = low_pass(x["level"], squeeze, LEVEL_S, dt)
     collapsing = ca.logic_and(was_armed, squeeze < p["loss_force_fraction"] * ca.fmin(target, x["level"]))
     collapsed = ca.if_else(collapsing, x["collapsed"] + dt, 0.0)
     closed = ca.logic_and(was_armed, gap < x["gap0"] - p["loss_gap_margin"])

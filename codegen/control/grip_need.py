@@ -30,6 +30,8 @@ from __future__ import annotations
 
 import casadi as ca
 
+from codegen.control.low_pass import low_pass
+
 
 def grip_need(W_c, W_r_x, x: dict, p: dict, dt: float) -> dict:
     """The next need_f (2, per plate, low-passed) and `need` [N], the squeeze the measured
@@ -38,6 +40,5 @@ def grip_need(W_c, W_r_x, x: dict, p: dict, dt: float) -> dict:
     for k in (0, 6):
         f_n, f_t, m_n = -W_c[k], ca.sqrt(W_c[k + 1] ** 2 + W_c[k + 2] ** 2), ca.fabs(W_c[k + 3])
         lacks.append(f_t / p["mu"] + m_n / ca.fmax(p["lam"], 1e-9) - f_n)
-    a = dt / ca.fmax(p["squeeze_filter_s"], dt)
-    need_f = x["need_f"] + a * (ca.vertcat(*lacks) - x["need_f"])
+    need_f = low_pass(x["need_f"], ca.vertcat(*lacks), p["squeeze_filter_s"], dt)
     return {"need_f": need_f, "need": W_r_x + ca.mmax(need_f)}

@@ -49,7 +49,6 @@ def state_layout(n: int) -> Layout:
             Block("weight_anchor", (1, 1), "N", "its value when it last left weight_band"),
             Block("weight_settled", (1, 1), "s", "time it has stayed within weight_band of the anchor"),
             Block("weight_f0", (1, 1), "N", "the vertical force on the plates when the grasp armed"),
-            Block("weight_f0_set", (1, 1), "1", "1 once weight_f0 is taken"),
             Block("weight_at_grasp", (1, 1), "1", "1 until the grasp's weight is known"),
             Block("weight", (1, 1), "N", "the object's estimated weight"),
             Block("need_f", (2, 1), "N", "what each plate's squeeze lacks for its measured load, low-passed"),

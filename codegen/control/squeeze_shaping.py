@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import casadi as ca
 
+from codegen.control.low_pass import low_pass
+
 
 def squeeze_shaping(raw, x: dict, p: dict, dt: float) -> dict:
     """The next target_f, rate_f, target_peak (the shaped target) [N] and peak_age [s] from the
     QP's target `raw` [N], the state x and the parameters p (casadi dicts)."""
-    a = dt / ca.fmax(p["squeeze_filter_s"], dt)
-    target_f = x["target_f"] + a * (raw - x["target_f"])
-    rate_f = x["rate_f"] + a * ((target_f - x["target_f"]) / dt - x["rate_f"])
+    target_f = low_pass(x["target_f"], raw, p["squeeze_filter_s"], dt)
+    rate_f = low_pass(x["rate_f"], (target_f - x["target_f"]) / dt, p["squeeze_filter_s"], dt)
     want = target_f + p["squeeze_lead_s"] * ca.fmax(0.0, rate_f)
     rising = want >= x["target_peak"]
     age = ca.if_else(rising, 0.0, x["peak_age"] + dt)

@@ -33,6 +33,7 @@ from codegen.control.input_check import input_bounds, input_check
 from codegen.control.internal_admittance import internal_admittance, internal_wrench_pid
 from codegen.control.joint_admittance import joint_admittance
 from codegen.control.layout import Block, Layout
+from codegen.control.low_pass import low_pass
 from codegen.control.object_admittance import object_admittance, pose_error
 from codegen.control.observer import friction_torque, momentum_observer
 from codegen.control.signals import input_layout, output_layout, param_layout, state_layout
@@ -238,11 +239,9 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     # zero at the optimum (the plates share the object's moment about the squeeze axis equally;
     # p_12 x f has no component along p_12): taken as zero, so no solver rounding reaches the
     # soft torsion loop (B_r = 0.25 N m s/rad turns 1e-3 N m into 4e-3 rad/s).
-    a = dt / ca.fmax(ip["squeeze_filter_s"], dt)
     Ew_rest = ca.vertcat(Ew[1], Ew[2], 0.0, Ew[4], Ew[5])
-    rest = ca.if_else(
-        ca.logic_and(ok > 0.5, ok < 1.5), xs["W_r_d_rest"] + a * (Ew_rest - xs["W_r_d_rest"]), xs["W_r_d_rest"]
-    )
+    rest_f = low_pass(xs["W_r_d_rest"], Ew_rest, ip["squeeze_filter_s"], dt)
+    rest = ca.if_else(ca.logic_and(ok > 0.5, ok < 1.5), rest_f, xs["W_r_d_rest"])
     use_rest = (ip["internal_wrench_full"] > 0.5) * (ip["constant_mode"] < 0.5)
     W_rd_star, pid_int = internal_wrench_pid(
         target, k1["W_r"], k1["xdot_r"], xs["pid_int"], dt, ip["k_p"], ip["k_i"], ip["k_d"], ip["pid_integral_limit"],

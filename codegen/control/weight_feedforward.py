@@ -27,26 +27,27 @@ from __future__ import annotations
 
 import casadi as ca
 
+from codegen.control.low_pass import low_pass
+
 
 def weight_feedforward(W_a_z, armed, x: dict, p: dict, dt: float) -> dict:
     """The next weight_f, weight_anchor, weight_f0 [N], weight_settled [s], weight_at_grasp,
-    weight [N] from the measured W_a,z [N], whether the grasp is armed (0/1, this tick), the
-    state x and the parameters p (casadi dicts). `feed` is the vertical force [N] to take out
+    weight [N] from the measured W_a,z [N], whether the grasp is armed (0/1, this tick; x["armed"]
+    is the last tick's), the state x and the parameters p (casadi dicts). `feed` is the vertical force [N] to take out
     of W_a (0 when switched off)."""
-    a = dt / ca.fmax(p["weight_filter_s"], dt)
-    f = x["weight_f"] + a * (W_a_z - x["weight_f"])
+    f = low_pass(x["weight_f"], W_a_z, p["weight_filter_s"], dt)
     leaves = ca.fabs(f - x["weight_anchor"]) > p["weight_band"]
     anchor = ca.if_else(leaves, f, x["weight_anchor"])
     settled = ca.if_else(leaves, 0.0, x["weight_settled"] + dt)
     armed_now = armed > 0.5
-    f0 = ca.if_else(x["weight_f0_set"] > 0.5, x["weight_f0"], f)
+    f0 = ca.if_else(x["armed"] > 0.5, x["weight_f0"], f)  # taken on the tick the grasp armed
     lifted = ca.fabs(f - f0) >= p["weight_min"]
     grasp_done = ca.logic_and(settled >= p["weight_grasp_s"] - 0.5 * dt, lifted)
     # at_grasp starts at 1 (the state's reset) and drops once, when the grasp's weight is known
     known = ca.logic_and(armed_now, grasp_done)
     at_grasp = ca.if_else(ca.logic_and(x["weight_at_grasp"] > 0.5, ca.logic_not(known)), 1.0, 0.0)
-    b = dt / ca.fmax(p["weight_adopt_s"], dt)
-    slow = ca.if_else(settled >= p["weight_dwell_s"] - 0.5 * dt, x["weight"] + b * (f - x["weight"]), x["weight"])
+    adopted = low_pass(x["weight"], f, p["weight_adopt_s"], dt)
+    slow = ca.if_else(settled >= p["weight_dwell_s"] - 0.5 * dt, adopted, x["weight"])
     weight = ca.if_else(at_grasp > 0.5, f, slow)
     weight = ca.if_else(armed_now, weight, 0.0)
     return {
@@ -54,7 +55,6 @@ def weight_feedforward(W_a_z, armed, x: dict, p: dict, dt: float) -> dict:
         "weight_anchor": anchor,
         "weight_settled": settled,
         "weight_f0": ca.if_else(armed_now, f0, 0.0),
-        "weight_f0_set": ca.if_else(armed_now, 1.0, 0.0),
         "weight_at_grasp": at_grasp,
         "weight": weight,
         "feed": (p["weight_feedforward"] > 0.5) * weight,

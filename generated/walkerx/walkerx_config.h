@@ -15,7 +15,7 @@
 #define CTL_U_TAU 28  /* 14x1 [N m] */
 #define CTL_U_WRENCH 42  /* 6x2 [N | N m] */
 
-#define CTL_NX 120
+#define CTL_NX 119
 #define CTL_X_INITIALIZED 0  /* 1x1 [1] */
 #define CTL_X_OBS_S 1  /* 14x1 [N m s] */
 #define CTL_X_OBS_R 15  /* 14x1 [N m] */
@@ -41,11 +41,10 @@
 #define CTL_X_WEIGHT_ANCHOR 107  /* 1x1 [N] */
 #define CTL_X_WEIGHT_SETTLED 108  /* 1x1 [s] */
 #define CTL_X_WEIGHT_F0 109  /* 1x1 [N] */
-#define CTL_X_WEIGHT_F0_SET 110  /* 1x1 [1] */
-#define CTL_X_WEIGHT_AT_GRASP 111  /* 1x1 [1] */
-#define CTL_X_WEIGHT 112  /* 1x1 [N] */
-#define CTL_X_NEED_F 113  /* 2x1 [N] */
-#define CTL_X_W_R_D_REST 115  /* 5x1 [N | N m] */
+#define CTL_X_WEIGHT_AT_GRASP 110  /* 1x1 [1] */
+#define CTL_X_WEIGHT 111  /* 1x1 [N] */
+#define CTL_X_NEED_F 112  /* 2x1 [N] */
+#define CTL_X_W_R_D_REST 114  /* 5x1 [N | N m] */
 
 #define CTL_NP 142
 #define CTL_P_K_A 0  /* 6x1 [N/m | N m/rad] */
@@ -110,8 +109,8 @@
 #define CTL_Y_OBJECT_WEIGHT 99  /* 1x1 [N] */
 #define CTL_Y_GRASP_ARMED 100  /* 1x1 [1] */
 
-#define CTL_NC1 621
-#define CTL_NC2 413
+#define CTL_NC1 620
+#define CTL_NC2 412
 
 /* Work area that fits every generated function (casadi's *_work). */
 #define CTL_SZ_ARG 5
