@@ -405,6 +405,9 @@ static void fill_output(CtlOutput* out) {
   out->internal_force_target = out->y[CTL_Y_INTERNAL_FORCE_TARGET];
   out->internal_force = out->y[CTL_Y_INTERNAL_FORCE];
   out->priority_violation = out->y[CTL_Y_PRIORITY_VIOLATION];
+  out->mode = (int)out->y[CTL_Y_MODE];
+  out->mode_status = (int)out->y[CTL_Y_MODE_STATUS];
+  out->mode_answer = (int)out->y[CTL_Y_MODE_ANSWER];
 }
 
 /* The first parameter that is NaN or outside its allowed range (the spec's), or -1; also a
@@ -468,6 +471,10 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   memcpy(s->u + CTL_U_TAU, in->tau, sizeof(in->tau));
   for (j = 0; j < 2; ++j)
     for (k = 0; k < 6; ++k) s->u[CTL_U_WRENCH + 6 * j + k] = in->wrench[j][k];
+  s->u[CTL_U_MODE_REQUEST] = (double)in->mode_request;
+  for (j = 0; j < 2; ++j)
+    for (k = 0; k < 6; ++k) s->u[CTL_U_PREGRASP + 6 * j + k] = in->pregrasp[j][k];
+  memcpy(s->u + CTL_U_MOVE_OFFSET, in->move_offset, sizeof(in->move_offset));
 
   if (!s->owner) {
     hold(s, out);
@@ -491,10 +498,15 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     return out->status;
   }
 
-  call(CTL_FN_SENSE, s, ARGS(s->u, s->x, p), RES(s->c1, s->fP, s->fq, s->fA, s->fl, s->fu));
+  call(CTL_FN_SENSE, s, ARGS(s->u, s->x, p), RES(s->c1, s->fP, s->fq, s->fA, s->fl, s->fu, &s->friction_on));
   PROFILE_MARK(1);
   if (p[CTL_P_CONSTANT_MODE] > 0.5) {
     memset(s->w_opt, 0, sizeof(s->w_opt));
+  } else if (s->friction_on < 0.5) {
+    /* no contact to share a load in this mode (OPEN, APPROACH, CLOSE before both plates touch,
+       RELEASE): QP (9) is not posed, so nothing can be infeasible there */
+    memset(s->w_opt, 0, sizeof(s->w_opt));
+    ok = 3.0;
   } else {
     const int st = solve(s, out, QP_FRICTION, p, s->fP, s->fq, s->fA, s->fl, s->fu, s->w_opt);
     out->qp_status[QP_FRICTION] = st;

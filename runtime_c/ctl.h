@@ -30,6 +30,10 @@ typedef struct {
   double dq[CTL_N];       /* measured joint velocities [rad/s] */
   double tau[CTL_N];      /* measured joint torques [N m] */
   double wrench[2][6];    /* left, right F/T wrenches [N], [N m] */
+  int mode_request;       /* operator request (CTL_REQUEST_*): acts on the tick it changes to nonzero */
+  double pregrasp[2][6];  /* GRASP: left, right contact-frame pre-grasp poses [p; rotation vector],
+                             base axes [m], [rad] */
+  double move_offset[3];  /* LIFT / PLACE: the object's displacement, base axes [m] */
 } CtlInput;
 
 typedef struct {
@@ -52,6 +56,9 @@ typedef struct {
   int qp_exact_steps[3];            /* steps of the exact solve that decided it, solved or proven
                                        infeasible (0: a closed-form shortcut or active-set steps),
                                        or -1 when OSQP solved it, it failed at once or was skipped */
+  int mode;                         /* the active mode (CTL_MODE_*) */
+  int mode_status;                  /* the last request's or mode event's outcome (CTL_MODE_STATUS_*) */
+  int mode_answer;                  /* the request code mode_status answers (0: none yet) */
   double y[CTL_NY];                 /* every output (offsets CTL_Y_*) */
 #ifdef CTL_PROFILE
   /* bench builds only: nanoseconds of check, sense, friction solve, task, level-1 solve,
@@ -75,6 +82,7 @@ typedef struct {
   double dq1_free[CTL_N], z_free[CTL_QP_LEVEL2_N];  /* the levels' optima without bounds */
   double fixed[CTL_N], x_fixed[CTL_N], dq1_act[CTL_N], grad[CTL_N];  /* level 1's active-set step */
   double check_out[2];
+  double friction_on;               /* the sense stage's verdict: QP (9) runs in this tick's mode */
   /* the QP being solved, dense, for the exact solve (qp_dual.h), and its duals */
   double P_dense[QPD_N_MAX * QPD_N_MAX], A_dense[QPD_M_MAX * QPD_N_MAX], dual[QPD_M_MAX];
   QpdWork qpd;

@@ -45,7 +45,8 @@ class ControllerCommand:
     (logged; the servo model is a position servo). internal_force_target: W*_r,dx [N].
     internal_force: the measured internal normal force W_r,x [N]. tau_l_hat: (14,) estimated
     external joint torques from disturbances on the arms [N m]. status: 0 = ok.
-    qp_failures: QP failures this tick (0..3).
+    qp_failures: QP failures this tick (0..3). mode, mode_status: the grasp lifecycle's active
+    mode and its last outcome (codegen/control/grasp_modes.py); -1 from a controller without modes.
     """
 
     q_cmd: np.ndarray
@@ -56,6 +57,8 @@ class ControllerCommand:
     status: int = 0
     status_message: str = "ok"
     qp_failures: int = 0
+    mode: int = -1
+    mode_status: int = 0
 
 
 class Controller(Protocol):
@@ -66,3 +69,7 @@ class Controller(Protocol):
     def reset(self, reading: SensorReading) -> None: ...
 
     def step(self, reading: SensorReading) -> ControllerCommand: ...
+
+    # Controllers with the grasp lifecycle also have
+    #   request(code, pregrasp=None, move_offset=None): the operator's request inputs from the
+    #   next step on (sim/operator.py); code 0 takes a request back.

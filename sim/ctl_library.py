@@ -53,7 +53,10 @@ class CtlLibrary:
         D = ctypes.c_double
 
         class Input(ctypes.Structure):
-            _fields_ = [("t", D), ("q", D * n), ("dq", D * n), ("tau", D * n), ("wrench", (D * 6) * 2)]
+            _fields_ = [
+                ("t", D), ("q", D * n), ("dq", D * n), ("tau", D * n), ("wrench", (D * 6) * 2),
+                ("mode_request", ctypes.c_int), ("pregrasp", (D * 6) * 2), ("move_offset", D * 3),
+            ]  # fmt: skip
 
         class Params(ctypes.Structure):
             _fields_ = [("values", D * dims["np"])]
@@ -64,7 +67,8 @@ class CtlLibrary:
                 ("tau_l_hat", D * n), ("tau_ext_hat", D * n), ("priority_violation", D), ("status", ctypes.c_int),
                 ("bad_input_index", ctypes.c_int), ("bad_param_index", ctypes.c_int), ("qp_status", ctypes.c_int * 3),
                 ("qp_iter", ctypes.c_int * 3),
-                ("qp_exact_steps", ctypes.c_int * 3), ("y", D * dims["ny"]),
+                ("qp_exact_steps", ctypes.c_int * 3), ("mode", ctypes.c_int), ("mode_status", ctypes.c_int),
+                ("mode_answer", ctypes.c_int), ("y", D * dims["ny"]),
             ]  # fmt: skip
 
         self.Input, self.Params, self.Output = Input, Params, Output
@@ -135,6 +139,17 @@ class CController:
         except Exception:
             pass
 
+    def request(self, code: int, pregrasp=None, move_offset=None) -> None:
+        """The operator's request for the next steps (CtlInput.mode_request, grasp_modes.REQUESTS):
+        it acts on the step it changes to nonzero, so set it back to 0 before repeating one.
+        pregrasp (2, 6): GRASP's contact poses [p; rotation vector] left, right; move_offset (3):
+        LIFT's / PLACE's displacement; both kept when None."""
+        self.inp.mode_request = int(code)
+        if pregrasp is not None:
+            np.ctypeslib.as_array(self.inp.pregrasp)[:] = np.reshape(pregrasp, (2, 6))
+        if move_offset is not None:
+            np.ctypeslib.as_array(self.inp.move_offset)[:] = np.reshape(move_offset, 3)
+
     def compute(self, q, dq, tau, wrench, t: float = 0.0) -> int:
         """One ctl_step; returns its status. The output stays in `self.out` (numpy views on it:
         self.y, self.q_cmd, self.dq_cmd, self.tau_l_hat) until the next step."""
@@ -166,4 +181,7 @@ class CController:
             "qp_status": list(out.qp_status),
             "qp_iter": list(out.qp_iter),
             "qp_exact_steps": list(out.qp_exact_steps),
+            "mode": out.mode,
+            "mode_status": out.mode_status,
+            "mode_answer": out.mode_answer,
         }

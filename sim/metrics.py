@@ -199,7 +199,21 @@ def _load_phases(scenario: Scenario, end: float) -> list[tuple[float, float]]:
 
 
 def compute(log: Log, scenario: Scenario) -> dict:
-    """All metrics of one run (see sim/README.md)."""
+    """All metrics of one run (see sim/README.md); a run through the grasp lifecycle (operator
+    requests) adds sim/pick_place_metrics.py's, and its slip and drop are the carry's."""
+    m = _compute(log, scenario)
+    if scenario.operator:
+        from models.walkerx.grasp import BOX_SIZE
+        from sim import pick_place_metrics
+
+        m.update(pick_place_metrics.compute(log, scenario, BOX_SIZE[1] / 2))
+        slips = [v for v in (m["lift_slip_mm"], m["hold_slip_mm"]) if v is not None]
+        m["box_slip_mm"], m["box_slip_final_mm"] = (max(slips) if slips else None), None
+        m["box_dropped_at_s"] = None
+    return m
+
+
+def _compute(log: Log, scenario: Scenario) -> dict:
     t = log.t
     held = t >= scenario.schedule.handover.end
     if held.any():
@@ -327,4 +341,13 @@ def summary(metrics: dict) -> str:
         f" status != 0 in {metrics['status_nonzero_ticks']} ticks",
         "  controller step [us]: median {median:.1f}, p99 {p99:.1f}, max {max:.1f}".format(**metrics["step_time_us"]),
     ]
+    if "grasp_time_s" in metrics:  # the grasp lifecycle's
+        lines += [
+            f"  grasp {f(metrics['grasp_time_s'], '.2f', ' s')} after GRASP, contact peak"
+            f" {f(metrics['contact_peak_ratio'], '.2f', 'x')} the target; lift slip {f(metrics['lift_slip_mm'], '.2f', ' mm')},"
+            f" hold slip {f(metrics['hold_slip_mm'], '.2f', ' mm')}",
+            f"  placed {f(metrics['place_error_mm'], '.2f', ' mm')} from where it was picked; release clearance"
+            f" {f(metrics['release_clearance_mm'], '.1f', ' mm')}; mode failures {metrics['mode_failures']};"
+            " modes " + " > ".join(name for _, name in metrics["modes"]),
+        ]
     return "\n".join(lines)

@@ -22,6 +22,7 @@ def spec_for(scenario):
     s = scenario.controller
     changes = {} if s.K_j is None else {"K_j": (s.K_j,) * len(controller_spec().K_j)}
     changes.update(internal_force_mode=s.internal_force, constant_internal_force=s.internal_force_n, mu=s.mu, lam=s.lam)
+    changes.update(start_clamped=s.start_clamped)
     changes.update(dict(s.params))
     return controller_spec(**changes)
 
@@ -32,9 +33,20 @@ class _Backend:
     def __init__(self, spec, functions):
         self.spec, self.f = spec, functions
         self.step_times: list[float] = []
+        self.operator = {"mode_request": 0.0, "pregrasp": np.zeros((6, 2)), "move_offset": np.zeros(3)}
+
+    def request(self, code: int, pregrasp=None, move_offset=None) -> None:
+        """The operator's request inputs from the next step on (pregrasp (2, 6) left, right;
+        move_offset (3,); both kept when None)."""
+        self.operator["mode_request"] = float(code)
+        if pregrasp is not None:
+            self.operator["pregrasp"] = np.reshape(pregrasp, (2, 6)).T.copy()
+        if move_offset is not None:
+            self.operator["move_offset"] = np.reshape(move_offset, 3).copy()
 
     def _u(self, r: SensorReading) -> np.ndarray:
-        return self.f.u.pack_numeric({"q": r.q, "dq": r.dq, "tau": r.tau, "wrench": np.asarray(r.wrench).T})
+        sensors = {"q": r.q, "dq": r.dq, "tau": r.tau, "wrench": np.asarray(r.wrench).T}
+        return self.f.u.pack_numeric({**sensors, **self.operator})
 
     def _command(self, y: np.ndarray, status: int, qp_failures: int) -> ControllerCommand:
         ys = self.f.y.unpack(y)
@@ -47,6 +59,8 @@ class _Backend:
             status=int(status),
             status_message=message(int(status)),
             qp_failures=int(qp_failures),
+            mode=int(ys["mode"][0]),
+            mode_status=int(ys["mode_status"][0]),
         )
 
 
@@ -62,6 +76,7 @@ class ReferenceBackend(_Backend):
 
     def reset(self, reading: SensorReading) -> None:
         self.x = self.ctl.initial_state()
+        self.request(0, np.zeros((2, 6)), np.zeros(3))
 
     def step(self, reading: SensorReading) -> ControllerCommand:
         t0 = time.perf_counter()
@@ -92,6 +107,10 @@ class CBackend(_Backend):
 
     def reset(self, reading: SensorReading) -> None:
         self.ctl.reset()
+        self.ctl.request(0, np.zeros((2, 6)), np.zeros(3))
+
+    def request(self, code: int, pregrasp=None, move_offset=None) -> None:
+        self.ctl.request(code, pregrasp, move_offset)
 
     def step(self, reading: SensorReading) -> ControllerCommand:
         c = self.ctl
@@ -109,6 +128,8 @@ class CBackend(_Backend):
             status=status,
             status_message=message(status),
             qp_failures=sum(1 for s in out.qp_status if s not in (0, 4)),
+            mode=out.mode,
+            mode_status=out.mode_status,
         )
 
     def close(self) -> None:

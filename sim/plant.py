@@ -25,6 +25,7 @@ SCENE = ROOT / "models" / "walkerx" / "walkerx_scene.xml"
 URDF = ROOT / "models" / "walkerx" / "walkerx.urdf"
 KEYFRAME = "grasp"
 SUPPORT = "object_support"  # the hand-over weld that holds the box until it is released
+TABLE_GEOM = "table_top"  # the table under the box, in collision only for a start from the table
 CONTROL_DT = 0.001  # [s]
 
 
@@ -53,6 +54,7 @@ class Plant:
             self.key = self.model.key(KEYFRAME).id
             self.support = self.model.eq(SUPPORT).id
             self.box = self.model.body("object").id
+            self.table = self.model.geom(TABLE_GEOM).id
         except KeyError as exc:
             raise PlantError(f"{scene.name}: {exc}") from exc
         self.qadr = np.array([self.model.jnt_qposadr[j.id] for j in joints])
@@ -64,11 +66,24 @@ class Plant:
         """Time of the controller tick [s] (exact multiple of control_dt)."""
         return self.ticks * self.control_dt
 
-    def reset(self) -> None:
-        """Keyframe `grasp`: plates on the box faces, servos at the grasp, box on its support weld."""
-        mujoco.mj_resetDataKeyframe(self.model, self.data, self.key)
-        self.data.xfrc_applied[:] = 0.0
-        mujoco.mj_forward(self.model, self.data)
+    def reset(self, arms: np.ndarray | None = None) -> None:
+        """Keyframe `grasp`: plates on the box faces, servos at the grasp, box on its support weld.
+        With `arms` (14,) [rad]: the arms and servos there instead, the box resting on the table
+        (its collision on), no weld (a start from open hands)."""
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, self.key)
+        on_table = arms is not None
+        # the broadphase prunes by the body's masks too (compiled as the OR of its geoms')
+        table_body = m.geom_bodyid[self.table]
+        m.geom_contype[self.table] = m.geom_conaffinity[self.table] = 1 if on_table else 0
+        m.body_contype[table_body] = m.body_conaffinity[table_body] = 1 if on_table else 0
+        if on_table:
+            arms = np.asarray(arms, dtype=float)
+            d.qpos[self.qadr] = arms
+            d.ctrl[self.actuators] = arms
+            d.eq_active[self.support] = 0
+        d.xfrc_applied[:] = 0.0
+        mujoco.mj_forward(m, d)
         self.ticks = 0
 
     def tick(self, q_cmd: np.ndarray, before_step: Callable[[mujoco.MjData, float], None] | None = None) -> None:

@@ -8,6 +8,8 @@
   one column per disturbance case), the true ones dashed; disturbance windows shaded.
 - fig7 (joint-limit): the left arm's joint positions with the upper limit of joint 6 as a
   red dashed line (paper Fig. 7).
+- pick-place (the grasp lifecycle): the controller's mode with the operator's requests, the
+  squeeze target and the pads' true normal forces, the box's height and the plates' gap.
 """
 
 from __future__ import annotations
@@ -116,7 +118,42 @@ def fig7(log: Log, scenario: Scenario, path: Path) -> None:
     plt.close(fig)
 
 
-FIGURES = {"fig3": fig3, "fig5": fig5, "fig7": fig7}
+def pick_place(log: Log, scenario: Scenario, path: Path) -> None:
+    from codegen.control.grasp_modes import MODES
+
+    fig, axes = plt.subplots(4, 1, figsize=(7, 8), sharex=True, gridspec_kw={"height_ratios": [1.2, 2, 1.5, 1.5]})
+    ax = axes[0]
+    ax.step(log.t, log.mode, where="post", color="k", lw=1.2)
+    ax.set_yticks(range(len(MODES)), MODES, fontsize=7)
+    ax.set_ylabel("mode")
+    for r in scenario.operator:
+        if r.at <= log.t[-1]:
+            for a in axes:
+                a.axvline(r.at, color="0.6", lw=0.8, ls=":")
+            ax.annotate(r.request, (r.at, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -9),
+                        textcoords="offset points", fontsize=7, color="0.3")  # fmt: skip
+    ax = axes[1]
+    ax.plot(log.t, log.internal_force_target, color="tab:red", lw=1.2, ls="--", label=r"squeeze target $W^*_{r,dx}$")
+    ax.plot(log.t, log.grip_force[:, 0], color="tab:blue", lw=1.0, label="left pad force (true)")
+    ax.plot(log.t, log.grip_force[:, 1], color="tab:green", lw=1.0, ls=":", label="right pad force (true)")
+    ax.set_ylabel("force [N]")
+    ax.legend(loc="upper right", fontsize=7)
+    axes[2].plot(log.t, (log.box_pos[:, 2] - log.box_pos[0, 2]) * 1e3, color="tab:brown", lw=1.2)
+    axes[2].set_ylabel("box height [mm]")
+    axes[3].plot(log.t, log.plate_gap * 1e3, color="tab:purple", lw=1.2)
+    axes[3].set_ylabel("plate gap [mm]")
+    axes[3].set_xlabel("t [s]")
+    for a in axes:
+        _shade(a, log, log.box_push, "tab:orange", None)
+        _shade(a, log, log.arm_push, "tab:purple", None)
+        a.grid(alpha=0.3)
+    axes[0].set_title(f"{scenario.name} ({log.controller}): modes, squeeze, box height, plate gap")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+FIGURES = {"fig3": fig3, "fig5": fig5, "fig7": fig7, "pick-place": pick_place}
 
 
 def plot(log: Log, scenario: Scenario, path: Path | str) -> Path:

@@ -20,6 +20,7 @@ from codegen.control.status import message
 from sim import plant_loop
 from sim.controller import NJ, Controller
 from sim.disturbances import LOADS, Disturbances
+from sim.operator import open_posture, request_ticks
 from sim.plant import Plant
 from sim.scenarios import Scenario
 from sim.sensors import NO_NOISE, SensorNoise, Sensors
@@ -38,11 +39,13 @@ class Log:
     tau_l_hat (n, 14) [N m]; tau_l_true (n, 14) [N m] (J^T W of the arm pushes);
     status, qp_failures (n,); step_time (n,) [s] wall time of controller.step;
     box_pos (n, 3) box centre [m] (world); box_rel (n, 3) box centre minus the midpoint of the
-    two contact sites [m]; grip_force (n, 2) true normal force of each pad on the box [N];
+    two contact sites [m]; contact_pos (n, 2, 3) the left and right contact sites [m] (world);
+    grip_force (n, 2) true normal force of each pad on the box [N];
     load_pos (n, 2, 3) [m]; box_push, arm_push (n,) bool: a push of that kind is acting;
     saturated (n,) bool: some servo is at its force limit; plate_gap (n,) [m]: distance
     between the two contact sites; q_servo (n, 14) [rad]: the command the servos received this
-    tick (q_cmd of latency_ms ticks before). object_stiffness: the controller's K_a (6,) if it
+    tick (q_cmd of latency_ms ticks before); mode, mode_status (n,): the controller's grasp
+    lifecycle (-1: a controller without modes); request (n,): the operator's request input. object_stiffness: the controller's K_a (6,) if it
     lets the object sag under loads, no weight feed-forward (the metrics remove that designed sag
     with it); latency_ms: the loop's added latency.
     """
@@ -154,18 +157,21 @@ def run(
         gravity=float(-m.opt.gravity[2]),
     )
 
-    plant.reset()
+    plant.reset(None if scenario.start_opening is None else open_posture(scenario.start_opening))
     dist.reset()
     sensors.reset_noise()
     reading = sensors.read(d, 0.0)
     controller.reset(reading)
+    requests = request_ticks(scenario.operator, plant.control_dt)
+    if requests and not hasattr(controller, "request"):
+        raise ValueError(f"{scenario.name} needs a controller with the grasp modes; {log.controller} has none")
     every = max(1, n // 200)
     reason = plant_loop.unavailable(controller) if loop != "python" else "loop='python'"
     if reason is None:
         progress_at = sorted(set(range(0, n, every)) | {n - 1})
         raw: dict[str, np.ndarray] = {}
         plant_loop.run_ticks(controller, plant, sensors, dist, grip, sites, loads, variant.latency_ms, n, raw,
-                             progress_at, progress)  # fmt: skip
+                             progress_at, progress, requests)  # fmt: skip
         for k in np.flatnonzero(raw["status"]):  # what the Python loop lists (CBackend's messages)
             text = message(int(raw["status"][k]))
             if not log.status_messages or log.status_messages[-1] != text:
@@ -175,13 +181,13 @@ def run(
     else:
         _log.debug("closed loop in Python: %s", reason)
         raw = _python_loop(controller, plant, sensors, dist, grip, sites, loads, variant.latency_ms, n, reading,
-                           arm_pushes, every, progress, log.status_messages)  # fmt: skip
-    _assemble(log, raw, n, plant, dist, frc_lo, frc_hi, arm_pushes)
+                           arm_pushes, every, progress, log.status_messages, requests)  # fmt: skip
+    _assemble(log, raw, n, plant, dist, frc_lo, frc_hi, arm_pushes, requests)
     return log
 
 
 def _python_loop(controller, plant, sensors, dist, grip, sites, loads, latency, n, reading, arm_pushes, every,
-                 progress, messages: list[str]) -> dict[str, np.ndarray]:  # fmt: skip
+                 progress, messages: list[str], requests=()) -> dict[str, np.ndarray]:  # fmt: skip
     """The reference loop: ticks 0..n-1 from the reset state, the first reading taken. Returns the
     per-tick arrays _assemble makes the Log of (the C loop, sim/plant_loop, fills the same)."""
     d = plant.data
@@ -193,10 +199,14 @@ def _python_loop(controller, plant, sensors, dist, grip, sites, loads, latency, 
     q_cmd, tau_l_hat, q_servo = np.zeros((n, NJ)), np.zeros((n, NJ)), np.zeros((n, NJ))
     # Commands on their way to the servos: the one applied this tick was computed latency_ms ago.
     in_flight = deque([d.ctrl[plant.actuators].copy()] * latency)
+    pending = deque(requests)
     for k in range(n):
         t = plant.t
         if k > 0:
             reading = sensors.read(d, t)
+        while pending and pending[0].tick <= k:
+            r = pending.popleft()
+            controller.request(r.code, r.pregrasp, r.move_offset)
         t0 = time.perf_counter()
         cmd = controller.step(reading)
         step_time.append(time.perf_counter() - t0)
@@ -232,6 +242,8 @@ def _python_loop(controller, plant, sensors, dist, grip, sites, loads, latency, 
         tau_l_true=np.array(tau_l_true) if arm_pushes else np.zeros((n, NJ)),
         status=np.array([c.status for c in commands], dtype=int),
         qp_failures=np.array([c.qp_failures for c in commands], dtype=int),
+        mode=np.array([c.mode for c in commands], dtype=int),
+        mode_status=np.array([c.mode_status for c in commands], dtype=int),
         step_time=np.array(step_time),
         site_pos=np.array(site_pos)[:, sites],
         load_pos=np.array(body_pos)[:, loads],
@@ -242,7 +254,17 @@ def _python_loop(controller, plant, sensors, dist, grip, sites, loads, latency, 
     )
 
 
-def _assemble(log: Log, raw: dict, n: int, plant: Plant, dist: Disturbances, frc_lo, frc_hi, arm_pushes) -> None:
+def _request_series(requests, n: int) -> np.ndarray:
+    """(n,) the request code in the controller's input at each tick."""
+    out = np.zeros(n, dtype=int)
+    for r in requests:
+        if r.tick < n:
+            out[r.tick :] = r.code
+    return out
+
+
+def _assemble(log: Log, raw: dict, n: int, plant: Plant, dist: Disturbances, frc_lo, frc_hi, arm_pushes,
+              requests=()) -> None:  # fmt: skip
     """The Log's arrays from a loop's per-tick arrays."""
     t = np.arange(n) * plant.control_dt  # = plant.t of each tick
     site_pos, f = raw["site_pos"], raw["actuator_force"]
@@ -260,8 +282,12 @@ def _assemble(log: Log, raw: dict, n: int, plant: Plant, dist: Disturbances, frc
         tau_l_true=raw["tau_l_true"],
         status=raw["status"].astype(int),
         qp_failures=raw["qp_failures"].astype(int),
+        mode=raw["mode"].astype(int),
+        mode_status=raw["mode_status"].astype(int),
+        request=_request_series(requests, n),
         step_time=raw["step_time"],
         box_pos=site_pos[:, 0],
+        contact_pos=site_pos[:, 1:3],
         box_rel=site_pos[:, 0] - 0.5 * (site_pos[:, 1] + site_pos[:, 2]),
         grip_force=raw["grip_force"],
         grip_contacts=raw["grip_contacts"].astype(int),

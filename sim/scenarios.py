@@ -18,6 +18,10 @@ settles until `FIRST_EVENT`, before any load or disturbance comes.
 | push-arms-same | 20 N pulls on both forearms at once, up together, then down together |
 | push-arms-opposite | 20 N pulls on both forearms at once, left up with right down, then the reverse |
 | loads-push | the optimized loads, each set down during a 5 N downward push on the box |
+| pick-place | from open hands (5 cm each side) and the box on the table: GRASP, LIFT 5 cm, hold 3 s with a box push and an arm pull, PLACE, RELEASE |
+
+pick-place is the whole task from open hands instead: the controller starts in OPEN, the box
+rests on the table, and an operator's requests (sim/operator.py) drive the modes.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from sim.disturbances import Handover, LoadPlacement, Pulse, Push, Schedule
+from sim.operator import OperatorRequest, contact_poses
 
 SQUEEZE = 1.0  # [s] squeeze build-up, box on its weld
 HANDOVER_RAMP = 0.5  # [s] the box's weight fades in after the release
@@ -47,6 +52,8 @@ class ControllerSettings:
     mu, lam: the friction coefficients the controller assumes (safe values; the true ones in the
     scene are 0.2 and 0.0133 m). squeeze_s: time over which the squeeze is to build up [s].
     K_j: the joint-admittance stiffness (14) for every joint [N m/rad]; None keeps the spec's.
+    start_clamped: 1 the controller starts in CLAMP on the box between its plates (the paper's
+    scenarios, with the hand-over), 0 in OPEN (a grasp from open hands).
     params: ((spec field name, value), ...) set last, over everything above (a variant's --set).
     """
 
@@ -56,6 +63,7 @@ class ControllerSettings:
     lam: float = 0.01
     squeeze_s: float = SQUEEZE
     K_j: float | None = None
+    start_clamped: int = 1
     params: tuple = ()
 
 
@@ -75,8 +83,12 @@ class Scenario:
     duration: float  # [s]
     schedule: Schedule
     phases: tuple[Phase, ...]
-    figure: str  # 'fig3', 'fig5' or 'fig7': the plot style of this scenario
+    figure: str  # 'fig3', 'fig5', 'fig7' or 'pick-place': the plot style of this scenario
     controller: ControllerSettings = field(default_factory=ControllerSettings)
+    # None: the hand-over start (plates on the box, the box on its weld); a distance [m]: the
+    # plates that far out from the box faces, the box resting on the table, no weld.
+    start_opening: float | None = None
+    operator: tuple[OperatorRequest, ...] = ()
 
 
 def _start_phases(first_event: float = FIRST_EVENT) -> tuple[Phase, ...]:
@@ -267,6 +279,44 @@ def _joint_limit() -> Scenario:
     )
 
 
+# pick-place: the whole task from open hands, the operator deciding when.
+PICK_OPENING = 0.05  # [m] each plate from its box face at the start
+PREGRASP_OPENING = 0.012  # [m] the pre-grasp poses, each plate from its face
+LIFT_M = 0.05  # [m]
+PICK_GRASP_AT, PICK_LIFT_AT, PICK_PLACE_AT, PICK_RELEASE_AT, PICK_END = 0.2, 2.5, 8.3, 11.0, 13.5
+NO_HANDOVER = Handover(release=0.0, ramp=0.0)  # the box is free from the start
+
+
+def _pick_place() -> Scenario:
+    operator = (
+        OperatorRequest(PICK_GRASP_AT, "GRASP", pregrasp=contact_poses(PREGRASP_OPENING)),
+        OperatorRequest(PICK_LIFT_AT, "LIFT", move_offset=(0.0, 0.0, LIFT_M)),
+        OperatorRequest(PICK_PLACE_AT, "PLACE", move_offset=(0.0, 0.0, -LIFT_M)),
+        OperatorRequest(PICK_RELEASE_AT, "RELEASE"),
+    )
+    hold_from = 5.0  # the lift's profile (2.3 s at the spec's move_speed) is over
+    box = _box_pushes([Pulse(hold_from + 0.2, BOX_RAMP, 0.5)], "x")
+    arm = _arm_pushes([Pulse(hold_from + 1.5, ARM_RAMP, 0.5)], (_ARM_CASES[0],))
+    phases = (
+        Phase("grasp", PICK_GRASP_AT, PICK_LIFT_AT),
+        Phase("lift", PICK_LIFT_AT, hold_from),
+        Phase("hold", hold_from, PICK_PLACE_AT),
+        Phase("place", PICK_PLACE_AT, PICK_RELEASE_AT),
+        Phase("release", PICK_RELEASE_AT, PICK_END),
+    )
+    return Scenario(
+        "pick-place",
+        "from open hands: GRASP, LIFT 5 cm, hold 3 s with a 5 N box push and a 20 N arm pull, PLACE, RELEASE",
+        PICK_END,
+        Schedule(NO_HANDOVER, pushes=tuple(box + arm)),
+        phases,
+        "pick-place",
+        ControllerSettings(start_clamped=0),
+        start_opening=PICK_OPENING,
+        operator=operator,
+    )
+
+
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
@@ -287,6 +337,7 @@ SCENARIOS: dict[str, Scenario] = {
         _pull_both_arms("push-arms-same", opposite=False),
         _pull_both_arms("push-arms-opposite", opposite=True),
         _loads_push(),
+        _pick_place(),
     )
 }
 

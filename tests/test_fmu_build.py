@@ -71,6 +71,7 @@ def test_binary_exports_only_the_fmi_api(fmus, fmi, tmp_path):
 def _simulate(fmu: Path, out: Path) -> np.ndarray:
     cmd = [_fmpy(), "simulate", str(fmu), "--input-file", str(GOLDEN / "fmu_reference_in.csv")]
     cmd += ["--output-file", str(out), "--output-interval", "0.001", "--stop-time", "0.2"]
+    cmd += ["--start-values"] + [str(v) for kv in _reference_script().START_VALUES.items() for v in kv]
     r = subprocess.run(cmd, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     return read_csv(str(out))

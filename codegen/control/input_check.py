@@ -4,7 +4,8 @@
                                 element of u (its offset in the input layout), -1 if none
 
 Ranges: q within the position limits widened by q_slack; |dq| <= dq_factor * velocity limit;
-|tau| <= tau_factor * effort; |f| <= force_max [N], |m| <= moment_max [N m] per F/T axis.
+|tau| <= tau_factor * effort; |f| <= force_max [N], |m| <= moment_max [N m] per F/T axis; the
+mode request a known code, the pre-grasp poses and the LIFT / PLACE offset within reach.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from codegen.control.grasp_modes import REQUESTS
 from codegen.control.layout import Layout
 
 Q_SLACK = 0.2  # [rad]
@@ -19,6 +21,12 @@ DQ_FACTOR = 10.0
 TAU_FACTOR = 5.0
 FORCE_MAX = 1000.0  # [N]
 MOMENT_MAX = 100.0  # [N m]
+# The operator's inputs: request codes of grasp_modes.REQUESTS; pre-grasp positions within
+# POSE_REACH of the base per axis, rotation vectors within ROTATION_MAX per axis; offsets within
+# OFFSET_MAX per axis (the spec's move_offset_max is the finer guard).
+POSE_REACH = 5.0  # [m]
+ROTATION_MAX = 2 * np.pi  # [rad]
+OFFSET_MAX = 1.0  # [m]
 _FINITE = 1e300
 
 
@@ -35,6 +43,10 @@ def input_bounds(U: Layout, q_min, q_max, v_max, effort) -> tuple[np.ndarray, np
     put("tau", -TAU_FACTOR * effort, TAU_FACTOR * effort)
     wlim = np.tile(np.r_[[FORCE_MAX] * 3, [MOMENT_MAX] * 3], 2)
     put("wrench", -wlim, wlim)
+    put("mode_request", 0, len(REQUESTS) - 1)
+    plim = np.tile(np.r_[[POSE_REACH] * 3, [ROTATION_MAX] * 3], 2)
+    put("pregrasp", -plim, plim)
+    put("move_offset", -OFFSET_MAX, OFFSET_MAX)
     return lo, hi
 
 

@@ -131,12 +131,14 @@ class ReferenceController:
             return self.hold_output(u, x), x.copy(), info
         status = STATUS["OK"]
 
-        c1, *fqp = f.sense(u, x, p)
+        c1, *fqp, friction_on = f.sense(u, x, p)
         c1 = np.array(c1).ravel()
         info["c1"] = c1
         constant = p[f.p.offset("constant_mode")] > 0.5
         if constant:
             w, ok = np.zeros(12), 0.0
+        elif float(friction_on) < 0.5:  # no contact in this mode: QP (9) is not posed (as ctl.c)
+            w, ok = np.zeros(12), 3.0
         else:
             w, qs, text = self.qp["friction"].solve(*fqp)
             info["qp"]["friction"] = {"data": fqp, "x": w, "text": text}

@@ -16,6 +16,9 @@ def input_layout(n: int) -> Layout:
             Block("dq", (n, 1), "rad/s", "measured joint velocities"),
             Block("tau", (n, 1), "N m", "measured joint torques"),
             Block("wrench", (6, 2), "N | N m", "F/T wrenches [f; m], sensor frames, left then right"),
+            Block("mode_request", (1, 1), "1", "operator request: 0 none, 1 GRASP, 2 LIFT, 3 PLACE, 4 RELEASE, 5 STOP"),
+            Block("pregrasp", (6, 2), "m | rad", "GRASP's pre-grasp contact poses [p; rotation vector], base axes, left then right"),
+            Block("move_offset", (3, 1), "m", "LIFT's / PLACE's displacement of the object, base axes"),
         ],
     )
 
@@ -53,6 +56,19 @@ def state_layout(n: int) -> Layout:
             Block("weight", (1, 1), "N", "the object's estimated weight"),
             Block("need_f", (2, 1), "N", "what each plate's squeeze lacks for its measured load, low-passed"),
             Block("W_r_d_rest", (5, 1), "N | N m", "W_r,d's shear and moments from QP (9), low-passed"),
+            Block("mode", (1, 1), "1", "the active mode (grasp_modes.MODES)"),
+            Block("mode_status", (1, 1), "1", "the last request's or mode event's outcome (grasp_modes.MODE_STATUS)"),
+            Block("mode_answer", (1, 1), "1", "the request mode_status answers"),
+            Block("last_request", (1, 1), "1", "last tick's mode_request (a request acts when it changes)"),
+            Block("mode_t", (1, 1), "s", "time in the active mode"),
+            Block("goal", (6, 2), "m | rad", "the accepted GRASP's pre-grasp poses"),
+            Block("move_from", (3, 1), "m", "the object reference where LIFT / PLACE started"),
+            Block("move_offset", (3, 1), "m", "the accepted LIFT / PLACE offset"),
+            Block("move_time", (1, 1), "s", "duration of the LIFT / PLACE profile"),
+            Block("touched", (2, 1), "1", "CLOSE: each plate has read contact"),
+            Block("ramp_t", (1, 1), "s", "CLOSE: time since both plates touched"),
+            Block("release_from", (1, 1), "N", "the squeeze target when RELEASE started"),
+            Block("place_weight", (1, 1), "N", "the weight carried when PLACE started"),
         ],
     )
 
@@ -76,6 +92,9 @@ def output_layout(n: int) -> Layout:
             Block("plate_gap", (1, 1), "m", "distance between the two contact points"),
             Block("object_weight", (1, 1), "N", "the object's estimated weight (fed forward in (8))"),
             Block("grasp_armed", (1, 1), "1", "1 once the squeeze has reached its target (loss detection armed)"),
+            Block("mode", (1, 1), "1", "the active mode: 0 OPEN, 1 APPROACH, 2 CLOSE, 3 CLAMP, 4 LIFT, 5 PLACE, 6 RELEASE"),
+            Block("mode_status", (1, 1), "1", "outcome of the last request or mode event (grasp_modes.MODE_STATUS)"),
+            Block("mode_answer", (1, 1), "1", "the request code mode_status answers (0: none yet)"),
         ],
     )
 
@@ -91,6 +110,9 @@ TUNABLE_SCALARS = (
     "loss_gap_margin", "weight_feedforward", "weight_filter_s", "weight_band", "weight_min", "weight_grasp_s",
     "weight_dwell_s", "weight_adopt_s", "internal_wrench_full",
     "squeeze_for_measured", "joint_damping_measured",
+    "start_clamped", "approach_speed", "approach_rate", "approach_gain", "approach_tol", "approach_tol_rad",
+    "approach_time_max", "close_speed", "close_travel", "contact_force", "squeeze_ramp_s", "move_speed",
+    "move_offset_max", "place_speed", "place_extra", "place_load", "release_ramp_s", "release_gap", "release_load_max",
 )  # fmt: skip
 
 

@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
+from codegen.control.grasp_modes import DEFAULT_TRANSITIONS, validate_transitions
 from codegen.robot.spec import RobotSpec
 
 
@@ -123,6 +124,30 @@ class ControllerSpec:
     weight_grasp_s: float = _f(0.2, "s", 0, 10, "settled this long after the grasp: the weight is known")
     weight_dwell_s: float = _f(1.0, "s", 0, 100, "settled this long after a change: a new load, not a push")
     weight_adopt_s: float = _f(0.3, "s", 0, 100, "time constant of adopting a new load's weight", lo_open=True)
+    # The grasp lifecycle (codegen/control/grasp_modes.py): the mode the controller starts in,
+    # the transitions the operator's requests may take and the modes' speeds, tolerances and guards.
+    start_clamped: int = _f(
+        0, "1", 0, 1, "1: start in CLAMP on an object already between the plates (a hand-over), 0: OPEN", integer=True
+    )
+    mode_transitions: tuple = DEFAULT_TRANSITIONS  # (request, from mode, to mode), grasp_modes.py
+    approach_speed: float = _f(0.15, "m/s", 0, 1, "APPROACH: most speed of a contact frame", lo_open=True)
+    approach_rate: float = _f(0.5, "rad/s", 0, 5, "APPROACH: most angular speed of a contact frame", lo_open=True)
+    approach_gain: float = _f(10.0, "1/s", 0, 100, "APPROACH: contact-frame velocity per pose error", lo_open=True)
+    approach_tol: float = _f(0.002, "m", 0, 0.1, "APPROACH: at the pre-grasp pose within this", lo_open=True)
+    approach_tol_rad: float = _f(0.02, "rad", 0, 1, "APPROACH: and within this angle", lo_open=True)
+    approach_time_max: float = _f(5.0, "s", 0, 100, "APPROACH: not at the poses after this: stop", lo_open=True)
+    close_speed: float = _f(0.025, "m/s", 0, 0.5, "CLOSE and RELEASE: plate speed along its normal", lo_open=True)
+    close_travel: float = _f(0.05, "m", 0, 0.5, "CLOSE: no contact on both plates after this travel: stop", lo_open=True)
+    contact_force: float = _f(1.5, "N", 0, 100, "CLOSE: a plate's normal force that counts as contact", lo_open=True)
+    squeeze_ramp_s: float = _f(0.3, "s", 0, 10, "CLOSE: the squeeze ramps to its target over this", lo_open=True)
+    move_speed: float = _f(0.04, "m/s", 0, 1, "LIFT and PLACE: peak speed of the object reference", lo_open=True)
+    move_offset_max: float = _f(0.3, "m", 0, 1, "LIFT and PLACE: the longest offset accepted", lo_open=True)
+    place_speed: float = _f(0.01, "m/s", 0, 0.5, "PLACE: speed on along the offset past its profile", lo_open=True)
+    place_extra: float = _f(0.02, "m", 0, 0.5, "PLACE: no touch-down this far past the offset: stop")
+    place_load: float = _f(0.5, "N", 0, 100, "PLACE ends at touch-down: the plates carry at most this", lo_open=True)
+    release_ramp_s: float = _f(0.5, "s", 0, 10, "RELEASE: the squeeze ramps to zero over this", lo_open=True)
+    release_gap: float = _f(0.03, "m", 0, 0.5, "RELEASE: each plate then opens this far", lo_open=True)
+    release_load_max: float = _f(1.0, "N", 0, 1000, "RELEASE only while the plates carry at most this vertically")
     internal_force_mode: str = "optimized"  # 'optimized' (QP (9)) or 'constant'
     constant_internal_force: float = _f(12.0, "N", 0, 10000, "W*_r,dx in 'constant' mode")
     # Joint limits used by (15), (16) and the command clamp, shrunk by a margin [rad].
@@ -184,6 +209,9 @@ class ControllerSpec:
                     raise SpecError(f"{label}: {v!r} is not an integer; allowed {allowed}")
         if self.internal_force_mode not in ("optimized", "constant"):
             raise SpecError(f"internal_force_mode: {self.internal_force_mode!r}, allowed 'optimized' or 'constant'")
+        problem = validate_transitions(self.mode_transitions)
+        if problem:
+            raise SpecError(f"mode_transitions: {problem}")
         if self.qp_solver not in QP_SOLVERS:
             raise SpecError(f"qp_solver: {self.qp_solver!r}, allowed " + " or ".join(repr(v) for v in QP_SOLVERS))
         if self.internal_force_min > self.normal_force_max:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from codegen.control import friction_qp, hqp
+from codegen.control import friction_qp, grasp_modes, hqp
 from codegen.control.contact_wrench import contact_wrench
 from codegen.control.grasp_loss import grasp_loss
 from codegen.control.grasp_map import grasp_matrices, object_pose
@@ -77,6 +77,33 @@ class ControllerFunctions:
         return {"friction": (self.sense, 1), "level1": (self.task, 1), "level2": (self.nullspace, 0)}
 
 
+# The mode machine's state blocks (grasp_modes.transition returns them).
+MODE_STATE = ("mode", "mode_status", "mode_answer", "last_request", "mode_t", "goal", "move_from", "move_offset",
+              "move_time", "touched", "ramp_t", "release_from", "place_weight", "p_a_d")  # fmt: skip
+# The clamp's states that a new grasp starts afresh (the first tick's, and CLOSE's once both
+# plates touch) and that the modes without a clamp keep at these values.
+CLAMP_FRESH_ZERO = ("pid_int", "rate_f", "peak_age", "armed", "gap0", "level", "collapsed", "weight_f0", "weight",
+                    "need_f", "W_r_d_rest")  # fmt: skip
+
+
+def _clamp_fresh(ip) -> dict:
+    """The clamp's states at the start of a grasp: the squeeze at its least, the weight not yet known."""
+    out = {name: 0.0 for name in CLAMP_FRESH_ZERO}
+    least = ip["internal_force_min"]
+    out.update({"target": least, "target_f": least, "target_peak": least, "weight_at_grasp": 1.0})
+    return out
+
+
+def _grasp_seat(ip, pa, Ra, p_r, R_r, q) -> dict:
+    """A grasp's set-points from this reading, and the clamp's states afresh."""
+    return {**_clamp_fresh(ip), "p_a_d": pa, "R_a_d": Ra, "p_r_d": p_r, "R_r_d": R_r, "q_d": q}
+
+
+def _shaped(value, X: Layout, name: str):
+    """value (a scalar is broadcast) in the shape of state block `name`."""
+    return ca.SX.zeros(*X.block(name).shape) + value
+
+
 def _blockdiag_rot(R1, R2):
     """diag(R1, R1, R2, R2): contact-frame twists/wrenches of both contacts -> base axes."""
     return ca.diagcat(R1, R1, R2, R2)
@@ -114,6 +141,12 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             Block("b_m", (n, 1)),
             Block("b_M", (n, 1)),
             Block("gap", (1, 1)),
+            Block("clamp", (1, 1)),
+            Block("ramp", (1, 1)),
+            Block("release", (1, 1)),
+            Block("xdot_free", (12, 1)),
+            Block("xdot_a_d", (6, 1)),
+            Block("touched_now", (2, 1)),
         ],
     )
     C2 = Layout(
@@ -132,6 +165,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             Block("tau_ext", (n, 1)),
             Block("tau_l", (n, 1)),
             Block("lost_now", (1, 1)),
+            Block("touched_now", (2, 1)),
             Block("gap", (1, 1)),
         ],
     )
@@ -162,21 +196,24 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     s0 = keep(M @ dq, ix["obs_s"])
     r0 = keep(ca.SX.zeros(n), ix["obs_r"])
     # The first tick's state: the set-points from this reading, the squeeze at its least, the
-    # weight not yet known; every other block starts at zero.
+    # weight not yet known, the start mode; every other block starts at zero.
+    seat = _grasp_seat(ip, pa, Ra, p_r, R_r, q)
     reset = {
+        **seat,
         "q_ref": ca.fmin(ca.fmax(q, q_min), q_max),  # commands stay inside the limits
-        "p_a_d": pa,
-        "R_a_d": Ra,
-        "p_r_d": p_r,
-        "R_r_d": R_r,
-        "q_d": q,
-        "target": ip["internal_force_min"],
-        "target_f": ip["internal_force_min"],
-        "target_peak": ip["internal_force_min"],
-        "weight_at_grasp": 1.0,
+        "mode": ca.if_else(ip["start_clamped"] > 0.5, grasp_modes.MODE["CLAMP"], grasp_modes.MODE["OPEN"]),
     }
-    x1 = {b.name: keep(reset.get(b.name, ca.SX.zeros(*b.shape)), ix[b.name]) for b in X.blocks}
+    x1 = {b.name: keep(_shaped(reset.get(b.name, 0.0), X, b.name), ix[b.name]) for b in X.blocks}
     x1["initialized"] = 1.0
+    meas = {"press": ca.vertcat(-W_c[0], -W_c[6]), "p1": p1, "R1": R1, "p2": p2, "R2": R2, "pa": pa,
+            "weight_f": x1["weight_f"]}  # fmt: skip
+    mode = grasp_modes.transition(iu, x1, ip, dt, spec.mode_transitions, meas)
+    x1.update({b: mode[b] for b in MODE_STATE})
+    # Both plates touching in CLOSE: the clamp's set-points from this grasp, its states afresh.
+    for name, value in seat.items():
+        x1[name] = ca.if_else(mode["reseat"], _shaped(value, X, name), x1[name])
+    x1["lost"] = ca.if_else(mode["clear_loss"], 0.0, x1["lost"])
+    x1["armed"] = ca.if_else(mode["clear_loss"], 0.0, x1["armed"])
     tau_f = friction_torque(dq, ip["viscous_friction"], ip["coulomb_friction"], ip["coulomb_velocity"])
     r, s_new = momentum_observer(M, Cm, g, tau, tau_f, dq, s0, r0, ip["K_obs"], dt)
     x1["obs_s"], x1["obs_r"] = s_new, r
@@ -209,31 +246,59 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "b_m": b_m,
             "b_M": b_M,
             "gap": ca.norm_2(p2 - p1),
+            "clamp": mode["clamp"],
+            "ramp": mode["ramp"],
+            "release": mode["release"],
+            "xdot_free": mode["xdot_free"],
+            "xdot_a_d": mode["xdot_a_d"],
+            "touched_now": mode["touched_now"],
         }  # fmt: skip
     )
-    sense = ca.Function("sense", [u, x, p], _dense_vectors([c1, *fqp]), ["u", "x", "p"], ["c1", *QP_OUT], {"cse": True})
+    sense = ca.Function(
+        "sense", [u, x, p], _dense_vectors([c1, *fqp, mode["friction"]]), ["u", "x", "p"], ["c1", *QP_OUT, "friction"],
+        {"cse": True},
+    )  # fmt: skip
 
     # ---- task --------------------------------------------------------------------------
     u, p, c1s = U.sym(), P.sym(), C1.sym()
     w, ok = ca.SX.sym("w", 12), ca.SX.sym("ok")
     iu, ip, k1 = U.unpack(u), P.unpack(p), C1.unpack(c1s)
     xs = X.unpack(k1["x"])
+    mode = xs["mode"]
+    clamp = k1["clamp"] > 0.5
+    in_close, in_release = grasp_modes.is_mode(mode, "CLOSE"), grasp_modes.is_mode(mode, "RELEASE")
     Ew = k1["E"] @ w  # the internal wrench of QP (9)'s contact wrenches
     optimized = ca.fmax(Ew[0], ip["internal_force_min"])
     # ok: 1 QP (9) solved; 2 infeasible (more load than the safe cones hold below normal_force_max):
-    # the best the plates can do is their most, normal_force_max; 0 failed otherwise: keep the last
-    from_qp = ca.if_else(ok > 1.5, ip["normal_force_max"], ca.if_else(ok > 0.5, optimized, xs["target_f"]))
+    # the best the plates can do is their most, normal_force_max; 0 failed otherwise, or 3 not run
+    # in this mode: keep the last
+    solved, infeasible = ca.logic_and(ok > 0.5, ok < 1.5), ca.logic_and(ok > 1.5, ok < 2.5)
+    from_qp = ca.if_else(infeasible, ip["normal_force_max"], ca.if_else(solved, optimized, xs["target_f"]))
     need = grip_need(k1["W_c"], k1["W_r"][0], xs, ip, dt)
     # armed: once the squeeze is established (before that its own rise reads as a lack)
     from_qp = ca.if_else(ip["squeeze_for_measured"] * xs["armed"] > 0.5, ca.fmax(from_qp, need["need"]), from_qp)
     shaped = squeeze_shaping(ca.fmin(from_qp, ip["normal_force_max"]), xs, ip, dt)
+    # CLOSE ramps towards the QP's target low-passed, without the lead and the held peak: the
+    # plates' impact on the object reads as a load for a few ms, which they would hold for
+    # squeeze_hold_s.
+    shaped["target_peak"] = ca.if_else(in_close, shaped["target_f"], shaped["target_peak"])
+    shaped["peak_age"] = ca.if_else(in_close, 0.0, shaped["peak_age"])
     target = ca.if_else(ip["constant_mode"] > 0.5, ip["constant_internal_force"], shaped["target_peak"])
     target = ca.fmin(target, ip["normal_force_max"])
     # each plate's own normal force (contact x is the normal out of the object: pressing is f_x < 0)
     pressing = ca.fmin(-k1["W_c"][0], -k1["W_c"][6])
-    grasp = grasp_loss(pressing, target, k1["gap"], xs, ip, dt)
+    # Loss detection arms once CLOSE's ramp is over (the impact of the plates bounces for a few ms):
+    # until then no squeeze reaches the target it is asked to reach.
+    ramping = ca.logic_and(in_close, k1["ramp"] < 1.0)
+    grasp = grasp_loss(pressing, ca.if_else(ramping, ca.inf, target), k1["gap"], xs, ip, dt)
+    grasp["lost"] = ca.if_else(in_release, xs["lost"], grasp["lost"])  # RELEASE lets the squeeze go on purpose
     held = 1 - grasp["lost"]  # on a loss: no squeeze, no relative or object motion (the arms hold)
-    target = held * target
+    # CLOSE ramps the squeeze up from contact to the target; RELEASE ramps it down to zero.
+    scale = ca.if_else(in_close, k1["ramp"], ca.if_else(in_release, k1["release"], 1.0))
+    commanded = ca.if_else(
+        in_close, ca.fmax(ip["contact_force"], scale * target), ca.if_else(in_release, scale * xs["release_from"], target)
+    )
+    commanded = held * clamp * commanded
     # The rest of W_r,d = E w* (internal shear and moments): the tangential load sharing QP (9)
     # counted on, low-passed like the target and held while the QP has no answer. Its torsion is
     # zero at the optimum (the plates share the object's moment about the squeeze axis equally;
@@ -244,15 +309,23 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     rest = ca.if_else(ca.logic_and(ok > 0.5, ok < 1.5), rest_f, xs["W_r_d_rest"])
     use_rest = (ip["internal_wrench_full"] > 0.5) * (ip["constant_mode"] < 0.5)
     W_rd_star, pid_int = internal_wrench_pid(
-        target, k1["W_r"], k1["xdot_r"], xs["pid_int"], dt, ip["k_p"], ip["k_i"], ip["k_d"], ip["pid_integral_limit"],
-        use_rest * rest,
+        commanded, k1["W_r"], k1["xdot_r"], xs["pid_int"], dt, ip["k_p"], ip["k_i"], ip["k_d"], ip["pid_integral_limit"],
+        use_rest * scale * rest,
     )  # fmt: skip
     W_rd_star, pid_int = held * W_rd_star, held * pid_int
     xdot_r_c = held * internal_admittance(k1["W_r"], W_rd_star, k1["xt_r"], ip["K_r"], ip["B_r"])
     weight = weight_feedforward(k1["W_a"][2], grasp["armed"], xs, ip, dt)
-    W_a_less_weight = k1["W_a"] - ca.vertcat(0.0, 0.0, weight["feed"], 0.0, 0.0, 0.0)
-    xdot_a_c = held * object_admittance(W_a_less_weight, k1["xt_a"], ip["K_a"], ip["B_a"])
-    xdot_cmd = _blockdiag_rot(k1["R1"], k1["R2"]) @ (k1["Q"].T @ ca.vertcat(xdot_a_c, xdot_r_c))
+    # LIFT and PLACE track their profile: the load the plates carry is followed, not complied
+    # with (the table takes it over in PLACE); after PLACE the weight is to be found again.
+    moving, placing = grasp_modes.is_mode(mode, "LIFT", "PLACE"), grasp_modes.is_mode(mode, "PLACE")
+    weight["weight"] = ca.if_else(ca.logic_and(moving, grasp["armed"] > 0.5), weight["weight_f"], weight["weight"])
+    weight["weight_at_grasp"] = ca.if_else(placing, 1.0, weight["weight_at_grasp"])
+    weight["weight_f0"] = ca.if_else(placing, weight["weight_f"], weight["weight_f0"])
+    feed = (ip["weight_feedforward"] > 0.5) * weight["weight"]
+    W_a_less_weight = k1["W_a"] - ca.vertcat(0.0, 0.0, feed, 0.0, 0.0, 0.0)
+    xdot_a_c = held * (object_admittance(W_a_less_weight, k1["xt_a"], ip["K_a"], ip["B_a"]) + k1["xdot_a_d"])
+    xdot_clamp = _blockdiag_rot(k1["R1"], k1["R2"]) @ (k1["Q"].T @ ca.vertcat(xdot_a_c, xdot_r_c))
+    xdot_cmd = ca.if_else(clamp, xdot_clamp, k1["xdot_free"])
     # Keep J_c's structural zeros (left contact rows do not depend on right joints, and so on).
     Js = _with_sparsity(k1["J_c"], J.sparsity())
     l1 = hqp.level1_data(Js, xdot_cmd, k1["b_m"], k1["b_M"], ip["rho"])
@@ -262,10 +335,13 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         iu["dq"], ip["joint_damping_measured"],
     )  # fmt: skip
     x2 = dict(xs)
-    x2.update({"pid_int": pid_int, "v_j": v_j, "target": target, "W_r_d_rest": rest, "need_f": need["need_f"]})
+    x2.update({"pid_int": pid_int, "v_j": v_j, "target": commanded, "W_r_d_rest": rest, "need_f": need["need_f"]})
     x2.update({k: grasp[k] for k in ("armed", "gap0", "level", "collapsed", "lost")})
     x2.update({k: shaped[k] for k in ("target_f", "rate_f", "target_peak", "peak_age")})
     x2.update({k: v for k, v in weight.items() if k != "feed"})
+    # The modes without a clamp keep its states as a new grasp starts them (the loss stays latched).
+    for name, value in _clamp_fresh(ip).items():
+        x2[name] = ca.if_else(clamp, x2[name], _shaped(value, X, name))
     c2 = C2.pack(
         {
             "x": X.pack(x2),
@@ -274,13 +350,14 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "b_M": k1["b_M"],
             "dq_c": v_j,
             "N": hqp.null_basis(Js, len(rs.left_joints)),
-            "target": target,
+            "target": commanded,
             "W_r": k1["W_r"],
             "W_r_d_star": W_rd_star,
             "W_c": k1["W_c"],
             "tau_ext": k1["tau_ext"],
             "tau_l": k1["tau_l"],
             "lost_now": grasp["lost"] * (1 - xs["lost"]),
+            "touched_now": k1["touched_now"],
             "gap": k1["gap"],
         }  # fmt: skip
     )
@@ -320,7 +397,13 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     dqs = dq1 + _with_sparsity(k2["N"], _null_sparsity(n, len(rs.left_joints))) @ z
     # The tick the object is lost the command restarts from the measured pose: the servos' lead
     # under the squeeze (their deflection) would otherwise close the plates on each other.
-    q_base = ca.if_else(k2["lost_now"] > 0.5, ca.fmin(ca.fmax(U.unpack(u)["q"], q_min), q_max), xs["q_ref"])
+    q_meas = ca.fmin(ca.fmax(U.unpack(u)["q"], q_min), q_max)
+    q_base = ca.if_else(k2["lost_now"] > 0.5, q_meas, xs["q_ref"])
+    # A plate's first contact in CLOSE: its arm's command restarts from the measured pose too (the
+    # servos' lead while closing would otherwise go on pressing the plate in).
+    n_left = len(rs.left_joints)
+    arm_touched = ca.vertcat(ca.repmat(k2["touched_now"][0], n_left, 1), ca.repmat(k2["touched_now"][1], n - n_left, 1))
+    q_base = ca.if_else(arm_touched > 0.5, q_meas, q_base)
     q_cmd = ca.fmin(ca.fmax(q_base + dt * dqs, q_min), q_max)
     x3 = dict(xs)
     x3["q_ref"] = q_cmd
@@ -344,6 +427,9 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "plate_gap": k2["gap"],
             "object_weight": xs["weight"],
             "grasp_armed": xs["armed"],
+            "mode": xs["mode"],
+            "mode_status": xs["mode_status"],
+            "mode_answer": xs["mode_answer"],
         }  # fmt: skip
     )
     command = ca.Function(

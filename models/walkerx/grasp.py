@@ -1,4 +1,5 @@
-"""The nominal clamping posture: both contact frames on the side faces of the box.
+"""The nominal clamping posture: both contact frames on the side faces of the box, and the open
+postures around it (the plates moved out along their normals: pick-place's start).
 
 Solved on the URDF with Pinocchio by bounded least squares, first near a relaxed arm posture,
 then exactly on the faces, then rounded to 1e-6 rad so that the written files are stable.
@@ -25,8 +26,19 @@ RELAXED = {  # j1..j7 [rad], left arm; the right one is its mirror
 }
 
 
-def grasp_posture(urdf_text: str, joint_names: list[str]) -> np.ndarray:
-    """Joint angles [rad] (in `joint_names` order) that put both contact frames on the box faces."""
+def contact_targets(opening: float = 0.0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """side -> (position [m], rotation) of its contact frame on the box face, moved `opening` [m]
+    out of the box along the frame's x axis (the plate normal out of the object)."""
+    out = {}
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        p = BOX_CENTRE + np.array([0.0, sign * BOX_SIZE[1] / 2, 0.0])
+        out[side] = (p + opening * CONTACT_ROTATION[side][:, 0], CONTACT_ROTATION[side])
+    return out
+
+
+def grasp_posture(urdf_text: str, joint_names: list[str], opening: float = 0.0) -> np.ndarray:
+    """Joint angles [rad] (in `joint_names` order) that put both contact frames on the box faces,
+    or `opening` [m] out from them along their normals."""
     model = pin.buildModelFromXML(urdf_text)
     data = model.createData()
     idx = [model.joints[model.getJointId(n)].idx_q for n in joint_names]
@@ -34,10 +46,7 @@ def grasp_posture(urdf_text: str, joint_names: list[str]) -> np.ndarray:
     for side in ("left", "right"):
         for k in range(7):
             relaxed[idx[joint_names.index(f"{side}_j{k + 1}")]] = RELAXED[side][k]
-    targets = {}
-    for side, sign in (("left", 1.0), ("right", -1.0)):
-        p = BOX_CENTRE + np.array([0.0, sign * BOX_SIZE[1] / 2, 0.0])
-        targets[model.getFrameId(f"{side}_contact")] = pin.SE3(CONTACT_ROTATION[side], p)
+    targets = {model.getFrameId(f"{side}_contact"): pin.SE3(R, p) for side, (p, R) in contact_targets(opening).items()}
     lo, hi = model.lowerPositionLimit + 0.05, model.upperPositionLimit - 0.05
 
     def pose_error(q: np.ndarray) -> np.ndarray:

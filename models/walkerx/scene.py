@@ -50,6 +50,13 @@ LOADS = (  # name, mass [kg], full size x, y, z [m], parked position [m]
 )
 LOAD_FRICTION = 1.0  # load-box and load-load (the box geom keeps MuJoCo's default 1)
 LOAD_SOLREF = (0.005, 1.0)
+# The table under the box (pick-place starts with the box resting on it): a static body whose
+# top is the box's bottom face at the grasp. Out of collision in the file (contype 0): the
+# paper's scenarios start with the box on its hand-over weld and never touch it; the simulation
+# turns its collision on for a start from the table (sim/plant.py).
+TABLE = "table"
+TABLE_SIZE = (0.30, 0.40, 0.03)  # full x, y, z [m]
+TABLE_FRICTION = 0.6  # box on table
 # The hand-over: a weld of the box to the world, active in the keyframe, that holds the box in
 # place while the plates build up their squeeze; the simulator releases it (a person letting go).
 SUPPORT = "object_support"
@@ -118,7 +125,12 @@ def scene_xml(
             f' friction="{num(LOAD_FRICTION)} 0.005 0.0001" solref="{nums(LOAD_SOLREF)}" rgba="0.3 0.5 0.8 1"/>',
             "    </body>",
         ]
+    table_pos = np.asarray(box_pos, float) - np.array([0.0, 0.0, half[2] + TABLE_SIZE[2] / 2])
     out += [
+        f'    <body name="{TABLE}" pos="{nums(table_pos)}">',
+        f'      <geom name="{TABLE}_top" type="box" size="{nums(np.asarray(TABLE_SIZE) / 2)}" contype="0" conaffinity="0"'
+        f' friction="{num(TABLE_FRICTION)} 0.005 0.0001" rgba="0.55 0.45 0.35 1"/>',
+        "    </body>",
         "  </worldbody>",
         "  <equality>",
         f'    <weld name="{SUPPORT}" body1="object" active="true" solref="0.002 1"/>',

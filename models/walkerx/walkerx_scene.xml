@@ -124,6 +124,9 @@
       <inertial pos="0 0 0" mass="0.2" diaginertia="0.00044166666666666676 0.0001816666666666667 0.0005933333333333334"/>
       <geom name="load_200g_geom" type="box" size="0.05 0.08 0.015" mass="0" friction="1.0 0.005 0.0001" solref="0.005 1.0" rgba="0.3 0.5 0.8 1"/>
     </body>
+    <body name="table" pos="0.225 0 -0.19">
+      <geom name="table_top" type="box" size="0.15 0.2 0.015" contype="0" conaffinity="0" friction="0.6 0.005 0.0001" rgba="0.55 0.45 0.35 1"/>
+    </body>
   </worldbody>
   <equality>
     <weld name="object_support" body1="object" active="true" solref="0.002 1"/>

@@ -97,6 +97,14 @@ static void fill_input(const FmuInstance* inst, CtlInput* in) {
   memcpy(in->tau, inst->u + CTL_U_TAU, sizeof(in->tau));
   for (j = 0; j < 2; ++j)
     for (k = 0; k < 6; ++k) in->wrench[j][k] = inst->u[CTL_U_WRENCH + 6 * j + k];
+  /* a request code that is not an integer (or NaN) reaches the input check as such: it holds */
+  in->mode_request = inst->u[CTL_U_MODE_REQUEST] == inst->u[CTL_U_MODE_REQUEST] &&
+                             fabs(inst->u[CTL_U_MODE_REQUEST]) < 1e6
+                         ? (int)floor(inst->u[CTL_U_MODE_REQUEST] + 0.5)
+                         : -1;
+  for (j = 0; j < 2; ++j)
+    for (k = 0; k < 6; ++k) in->pregrasp[j][k] = inst->u[CTL_U_PREGRASP + 6 * j + k];
+  memcpy(in->move_offset, inst->u + CTL_U_MOVE_OFFSET, sizeof(in->move_offset));
 }
 
 static void take_statuses(FmuInstance* inst, int status) {

@@ -252,6 +252,11 @@ static void to_input(const double* u, double t, CtlInput* in) {
   memcpy(in->dq, u + CTL_U_DQ, sizeof(in->dq));
   memcpy(in->tau, u + CTL_U_TAU, sizeof(in->tau));
   for (k = 0; k < 12; ++k) in->wrench[k / 6][k % 6] = u[CTL_U_WRENCH + k];
+  in->mode_request = u[CTL_U_MODE_REQUEST] == u[CTL_U_MODE_REQUEST] && fabs(u[CTL_U_MODE_REQUEST]) < 1e6
+                         ? (int)u[CTL_U_MODE_REQUEST]
+                         : -1;
+  for (k = 0; k < 12; ++k) in->pregrasp[k / 6][k % 6] = u[CTL_U_PREGRASP + k];
+  memcpy(in->move_offset, u + CTL_U_MOVE_OFFSET, sizeof(in->move_offset));
 }
 
 static int pick_param(FuzzReader* r) {

@@ -76,6 +76,10 @@ static void flatten(const CtlInput* in, double* u) {
   memcpy(u + CTL_U_TAU, in->tau, sizeof(in->tau));
   for (j = 0; j < 2; ++j)
     for (k = 0; k < 6; ++k) u[CTL_U_WRENCH + 6 * j + k] = in->wrench[j][k];
+  u[CTL_U_MODE_REQUEST] = (double)in->mode_request;
+  for (j = 0; j < 2; ++j)
+    for (k = 0; k < 6; ++k) u[CTL_U_PREGRASP + 6 * j + k] = in->pregrasp[j][k];
+  memcpy(u + CTL_U_MOVE_OFFSET, in->move_offset, sizeof(in->move_offset));
 }
 
 /* The index of the first non-finite value, or -1. */
@@ -86,10 +90,11 @@ static int first_not_finite(const double* u) {
   return -1;
 }
 
-/* The first value outside its plausible range, or -1. */
+/* The first sensor value outside its plausible range, or -1 (the operator's request and its
+   poses are the controller's to check: a bad one holds it with INPUT_OUT_OF_RANGE). */
 static int first_out_of_range(const RtSafety* s, const double* u) {
   int i;
-  for (i = 0; i < CTL_NU; ++i) {
+  for (i = 0; i < CTL_U_WRENCH + 12; ++i) {
     double lo, hi;
     if (i < CTL_U_DQ) {
       lo = ctl_q_min[i] - s->q_margin, hi = ctl_q_max[i] + s->q_margin;

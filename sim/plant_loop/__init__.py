@@ -59,6 +59,8 @@ class PlLoop(ctypes.Structure):
         ("step_time", DP), ("site_pos", DP), ("load_pos", DP), ("actuator_force", DP), ("grip_force", DP),
         ("q_servo", DP), ("status", IP), ("qp_failures", IP), ("grip_contacts", IP),
         ("event", EVENT), ("qfrc", DP),
+        ("nreq", I), ("next_req", I), ("req_tick", IP), ("out_mode", I), ("out_mode_status", I),
+        ("mode", IP), ("mode_status", IP),
     ]  # fmt: skip
 
 
@@ -95,10 +97,11 @@ def _ip(a: np.ndarray):
 
 def run_ticks(
     controller, plant, sensors, dist, grip, sites, loads, latency: int, n: int, raw: dict, progress_at: list[int],
-    progress: Callable[[float], None] | None,
+    progress: Callable[[float], None] | None, requests=(),
 ) -> None:  # fmt: skip
     """Run ticks 0..n-1 from the plant's reset state (controller reset, Disturbances reset,
     noise not yet drawn) and fill `raw` with the per-tick arrays (runner._assemble's names).
+    requests: the operator's request ticks (sim/operator.RequestTick), set before their tick's step.
     progress((k + 1) / n) after each tick k of progress_at."""
     m, d = plant.model, plant.data
     ctl = controller.ctl
@@ -112,6 +115,7 @@ def run_ticks(
     L.out_q_cmd, L.out_tau_l_hat = Out.q_cmd.offset, Out.tau_l_hat.offset
     L.out_ift, L.out_if = Out.internal_force_target.offset, Out.internal_force.offset
     L.out_status, L.out_qp_status = Out.status.offset, Out.qp_status.offset
+    L.out_mode, L.out_mode_status = Out.mode.offset, Out.mode_status.offset
     if Inp.q.size != 8 * NJ or Inp.wrench.size != 8 * 12:
         raise RuntimeError("plant loop: the controller's input does not have 14 joints and 2 wrenches")
 
@@ -187,7 +191,7 @@ def run_ticks(
     for name, shape in f64.items():
         raw[name] = np.zeros((n, *shape))
     raw["tau_l_true"] = np.zeros((n, NJ))
-    for name, shape in {"status": (), "qp_failures": (), "grip_contacts": (2,)}.items():
+    for name, shape in {"status": (), "qp_failures": (), "grip_contacts": (2,), "mode": (), "mode_status": ()}.items():
         raw[name] = np.zeros((n, *shape), dtype=np.intc)
     L.q, L.q_meas, L.dq_meas, L.tau_meas, L.wrench, L.q_cmd = (
         _dp(raw[k]) for k in ("q", "q_meas", "dq_meas", "tau_meas", "wrench", "q_cmd")
@@ -197,6 +201,9 @@ def run_ticks(
     L.step_time, L.site_pos, L.load_pos = _dp(raw["step_time"]), _dp(raw["site_pos"]), _dp(raw["load_pos"])
     L.actuator_force, L.grip_force, L.q_servo = _dp(raw["actuator_force"]), _dp(raw["grip_force"]), _dp(raw["q_servo"])
     L.status, L.qp_failures, L.grip_contacts = _ip(raw["status"]), _ip(raw["qp_failures"]), _ip(raw["grip_contacts"])
+    L.mode, L.mode_status = _ip(raw["mode"]), _ip(raw["mode_status"])
+    req_tick = np.array([r.tick for r in requests], dtype=np.intc)
+    L.nreq, L.next_req, L.req_tick = len(requests), 0, _ip(req_tick)
     qfrc = np.zeros(m.nv)
     L.qfrc = _dp(qfrc)
 
@@ -207,8 +214,11 @@ def run_ticks(
         try:
             if kind == 0:
                 dist.release(d)
-            else:
+            elif kind == 1:
                 dist.place(d, sched.loads[index])
+            else:
+                r = requests[index]
+                ctl.request(r.code, r.pregrasp, r.move_offset)
         except BaseException as exc:  # noqa: BLE001 (raised after the C call returns)
             errors.append(exc)
 

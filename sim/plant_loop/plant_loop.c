@@ -7,7 +7,8 @@
  * plant's physics substeps, the disturbance forces (sim/disturbances.py) set before each one.
  * Expressions follow the Python's operation order (build with -ffp-contract=off) so the two
  * loops agree to the last bit. The noise is drawn in Python and handed over as arrays; the
- * discrete events (weld release, load placement) call back into Python, which does them.
+ * discrete events (weld release, load placement, the operator's requests) call back into
+ * Python, which does them.
  * The controller is reached only through the function pointer and the structs it is given.
  */
 #include <math.h>
@@ -22,7 +23,8 @@
 #define PL_MAX_LOADS 8
 
 typedef int (*PlStepFn)(void* state, const void* params, void* in, void* out);
-/* kind 0: release the support weld; kind 1: place load placement `index` */
+/* kind 0: release the support weld; kind 1: place load placement `index`; kind 2: set the
+   operator's request inputs of request tick `index` (before that tick's controller step) */
 typedef void (*PlEventFn)(int kind, int index);
 
 typedef struct {
@@ -77,6 +79,11 @@ typedef struct {
   int *status, *qp_failures, *grip_contacts;
   PlEventFn event;
   double* qfrc;               /* (nv) scratch for mj_applyFT */
+  /* the operator: request ticks (ascending), the next one due (state, updated) */
+  int nreq, next_req;
+  const int* req_tick;
+  int out_mode, out_mode_status;  /* byte offsets of the int fields in out */
+  int *mode, *mode_status;
 } PlLoop;
 
 #define AT(base, off) ((double*)((char*)(base) + (off)))
@@ -223,6 +230,7 @@ int pl_run(PlLoop* L, const mjModel* m, mjData* d, int k0, int k1) {
     memcpy(AT(L->in, L->in_dq), L->dq_meas + PL_NJ * k, PL_NJ * sizeof(double));
     memcpy(AT(L->in, L->in_tau), L->tau_meas + PL_NJ * k, PL_NJ * sizeof(double));
     memcpy(AT(L->in, L->in_wrench), L->wrench + 12 * k, 12 * sizeof(double));
+    while (L->next_req < L->nreq && L->req_tick[L->next_req] <= k) L->event(2, L->next_req++);
     double t0 = now();
     int status = L->step(L->state, L->params, L->in, L->out);
     L->step_time[k] = now() - t0;
@@ -231,6 +239,8 @@ int pl_run(PlLoop* L, const mjModel* m, mjData* d, int k0, int k1) {
     L->ift[k] = *AT(L->out, L->out_ift);
     L->ifc[k] = *AT(L->out, L->out_if);
     L->status[k] = status;
+    L->mode[k] = *(const int*)((char*)L->out + L->out_mode);
+    L->mode_status[k] = *(const int*)((char*)L->out + L->out_mode_status);
     const int* qs = (const int*)((char*)L->out + L->out_qp_status);
     int fails = 0;
     for (int i = 0; i < 3; i++) fails += qs[i] != 0 && qs[i] != 4;

@@ -5,7 +5,8 @@
 Input: the first TICKS ticks (0.2 s: the squeeze build-up, every QP active) of the recorded
 closed-loop inputs (closed_loop_inputs.npz), one row per tick at t = k * 1 ms, one column per
 FMU input (names from codegen/emit/fmu_description.py). Output: what the generated C
-(build/runtime/libctl.so, the spec's default parameters) answers to them, in the layout of
+(build/runtime/libctl.so, the spec's default parameters but START_VALUES: the recorded run starts
+clamped on the box) answers to them, in the layout of
 `fmpy simulate --output-interval 0.001`: the row at t = 0 is the FMU's output before its first
 step (ctl_step of a state that has not run: hold the measured q), the row at t = (k + 1) ms is
 ctl_step's output of tick k. Both files ship in the FMUs (documentation/reference/); the tests
@@ -28,6 +29,9 @@ HERE = Path(__file__).resolve().parent
 INPUT, OUTPUT = HERE / "fmu_reference_in.csv", HERE / "fmu_reference_out.csv"
 TICKS = 200
 DT = 0.001
+# Parameters the reference sets (`fmpy simulate --start-values start_clamped 1`): the recorded
+# inputs are a clamp's from its first tick, where the spec's default starts with open hands.
+START_VALUES = {"start_clamped": 1}
 # The outputs the reference records (the FMU's main outputs and its statuses).
 RECORDED = ("q_cmd", "dq_cmd", "internal_force_target", "internal_force", "tau_l_hat", "status", "qp_status")
 
@@ -45,12 +49,14 @@ def _row(t: float, values) -> str:
 
 
 def reference_inputs(spec) -> tuple[list, np.ndarray]:
-    """(the FMU's input variables, (TICKS, 54) inputs in their order) from the recorded run."""
+    """(the FMU's input variables, (TICKS, nu) inputs in their order) from the recorded run: the
+    sensors; no operator request (its inputs zero)."""
     g = dict(np.load(HERE / "closed_loop_inputs.npz"))
+    inputs = [v for v in variables(spec) if v.causality == "input"]
     u = np.concatenate(
         [g["q"][:TICKS], g["dq"][:TICKS], g["tau"][:TICKS], g["wrench"][:TICKS].reshape(TICKS, 12)], axis=1
     )
-    inputs = [v for v in variables(spec) if v.causality == "input"]
+    u = np.concatenate([u, np.zeros((TICKS, len(inputs) - u.shape[1]))], axis=1)
     assert [v.offset for v in inputs] == list(range(u.shape[1]))
     return inputs, u
 
@@ -74,11 +80,13 @@ def reference_outputs(spec, lib: CtlLibrary, u: np.ndarray) -> list[list]:
     blank = ctypes.create_string_buffer(lib.state_size)
     params, inp, out = lib.Params(), lib.Input(), lib.Output()
     lib.lib.ctl_default_params(ctypes.byref(params))
+    for name, value in START_VALUES.items():
+        params.values[lib.layouts["p"][name][0]] = value
     inp.q[:], inp.dq[:], inp.tau[:] = u[0, :n], u[0, n : 2 * n], u[0, 2 * n : 3 * n]
     inp.wrench[0][:], inp.wrench[1][:] = u[0, 42:48], u[0, 48:54]
     lib.lib.ctl_step(blank, ctypes.byref(params), ctypes.byref(inp), ctypes.byref(out))
     rows = [[0.0] + pick({"y": np.array(out.y), "status": out.status, "qp_status": list(out.qp_status)})]
-    ctl = lib.controller()
+    ctl = lib.controller(np.array(params.values))
     try:
         for k in range(ticks):
             res = ctl.step(u[k, :n], u[k, n : 2 * n], u[k, 2 * n : 3 * n], u[k, 42:].reshape(2, 6), k * DT)
