@@ -29,6 +29,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # bench this checkout, not the one the venv's editable install points to
+from codegen.control.signals import pack_input  # noqa: E402
 from sim import sequences  # noqa: E402
 
 BUILD = ROOT / "build" / "bench"
@@ -234,7 +235,7 @@ def reference_step_us(cf, g, n=1000) -> dict:
     x = ref.initial_state()
     times = []
     for k in range(n):
-        u = cf.u.pack_numeric({"q": g["q"][k], "dq": g["dq"][k], "tau": g["tau"][k], "wrench": g["wrench"][k].T})
+        u = pack_input(cf.u, {"q": g["q"][k], "dq": g["dq"][k], "tau": g["tau"][k], "wrench": g["wrench"][k].T})
         t0 = time.perf_counter_ns()
         _, x, _ = ref.step(u, x)
         times.append(time.perf_counter_ns() - t0)

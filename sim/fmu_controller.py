@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.control.signals import param_layout, param_values
+from codegen.control.signals import input_layout, param_layout, param_values
 from codegen.control.status import message
 from sim.controller import ControllerCommand, SensorReading
 
@@ -81,8 +81,12 @@ class FmuController:
             self.param_vrs += [byname[n].valueReference for n in names]
         by_kind = {c: [v for v in self.md.modelVariables if v.causality == c] for c in ("input", "output")}
         self.input_vrs = [v.valueReference for v in by_kind["input"]]
-        if len(self.input_vrs) != 54:
-            raise FmuControllerError(f"{path.name} has {len(self.input_vrs)} inputs, expected 54 (q, dq, tau, wrench)")
+        u = input_layout(len(spec.robot.joints))
+        if len(self.input_vrs) != u.size:
+            blocks = ", ".join(b.name for b in u.blocks)
+            raise FmuControllerError(f"{path.name} has {len(self.input_vrs)} inputs, expected {u.size} ({blocks})")
+        # the operator's inputs after the sensors' 54: mode_request, pregrasp (left, right), move_offset
+        self.operator = np.zeros(u.size - u.offset("mode_request"))
         real_out = [v for v in by_kind["output"] if v.type in ("Real", "Float64")]
         self.output_vrs = [v.valueReference for v in real_out]
         self.output_index = {v.name: k for k, v in enumerate(real_out)}
@@ -156,8 +160,17 @@ class FmuController:
         except Exception as exc:
             raise FmuControllerError(f"FMU {what} failed: {exc}; FMU log: {' | '.join(self.messages[-3:])}") from exc
 
+    def request(self, code: int, pregrasp=None, move_offset=None) -> None:
+        """The operator's request inputs from the next step on (pregrasp (2, 6) left, right;
+        move_offset (3,); both kept when None; code 0 takes a request back)."""
+        self.operator[0] = float(code)
+        if pregrasp is not None:
+            self.operator[1:13] = np.reshape(pregrasp, 12)
+        if move_offset is not None:
+            self.operator[13:16] = np.reshape(move_offset, 3)
+
     def _set_inputs(self, r: SensorReading) -> None:
-        u = np.concatenate([r.q, r.dq, r.tau, np.asarray(r.wrench, float).reshape(12)])
+        u = np.concatenate([r.q, r.dq, r.tau, np.asarray(r.wrench, float).reshape(12), self.operator])
         if self.fmi == 2:
             self._slave.setReal(self.input_vrs, list(u))
         else:
@@ -176,6 +189,7 @@ class FmuController:
         if self._started:
             self._try(s.reset, "reset")
         self._t, self._ticks = 0.0, 0
+        self.operator[:] = 0.0
 
         def init():
             if self.fmi == 2:
@@ -224,6 +238,8 @@ class FmuController:
             status=out["status"],
             status_message=message(out["status"]),
             qp_failures=sum(1 for q in out["qp_status"] if q not in (0, 4)),
+            mode=int(y[idx["mode"]]),
+            mode_status=int(y[idx["mode_status"]]),
         )
 
     def close(self) -> None:

@@ -344,7 +344,8 @@ def summary(metrics: dict) -> str:
     if "grasp_time_s" in metrics:  # the grasp lifecycle's
         lines += [
             f"  grasp {f(metrics['grasp_time_s'], '.2f', ' s')} after GRASP, contact peak"
-            f" {f(metrics['contact_peak_ratio'], '.2f', 'x')} the target; lift slip {f(metrics['lift_slip_mm'], '.2f', ' mm')},"
+            f" {f(metrics['contact_peak_ratio'], '.2f', 'x')} the target;"
+            f" lift slip {f(metrics['lift_slip_mm'], '.2f', ' mm')},"
             f" hold slip {f(metrics['hold_slip_mm'], '.2f', ' mm')}",
             f"  placed {f(metrics['place_error_mm'], '.2f', ' mm')} from where it was picked; release clearance"
             f" {f(metrics['release_clearance_mm'], '.1f', ' mm')}; mode failures {metrics['mode_failures']};"

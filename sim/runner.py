@@ -45,7 +45,8 @@ class Log:
     saturated (n,) bool: some servo is at its force limit; plate_gap (n,) [m]: distance
     between the two contact sites; q_servo (n, 14) [rad]: the command the servos received this
     tick (q_cmd of latency_ms ticks before); mode, mode_status (n,): the controller's grasp
-    lifecycle (-1: a controller without modes); request (n,): the operator's request input. object_stiffness: the controller's K_a (6,) if it
+    lifecycle (-1: a controller without modes); request (n,): the operator's request input.
+    object_stiffness: the controller's K_a (6,) if it
     lets the object sag under loads, no weight feed-forward (the metrics remove that designed sag
     with it); latency_ms: the loop's added latency.
     """

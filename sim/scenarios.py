@@ -18,7 +18,7 @@ settles until `FIRST_EVENT`, before any load or disturbance comes.
 | push-arms-same | 20 N pulls on both forearms at once, up together, then down together |
 | push-arms-opposite | 20 N pulls on both forearms at once, left up with right down, then the reverse |
 | loads-push | the optimized loads, each set down during a 5 N downward push on the box |
-| pick-place | from open hands (5 cm each side) and the box on the table: GRASP, LIFT 5 cm, hold 3 s with a box push and an arm pull, PLACE, RELEASE |
+| pick-place | from open hands (5 cm each side), the box on the table: GRASP, LIFT 5 cm, hold 3 s, PLACE, RELEASE |
 
 pick-place is the whole task from open hands instead: the controller starts in OPEN, the box
 rests on the table, and an operator's requests (sim/operator.py) drive the modes.

@@ -15,6 +15,8 @@ from models.walkerx.robot import robot_spec
 SLOW = {
     "test_sim_outcomes.py",  # the paper's six scenarios closed loop
     "test_codegen_equivalence.py",  # the golden sequence, C against the reference
+    "test_mode_equivalence.py",  # the pick-place sequence, C against the reference in every mode
+    "test_pick_place.py",  # the whole task from open hands, closed loop (C, noise seeds, FMU)
     "test_fmu_build.py",
     "test_fmu_controller.py",
     "test_fuzz_smoke.py",
@@ -83,3 +85,25 @@ def fmus():
     root = Path(__file__).resolve().parents[1]
     gen, build_dir = root / "generated" / "walkerx", root / "build"
     return build(controller_spec(), "WalkerXController", build_dir / "fmu", gen, build_dir / "osqp")
+
+
+@pytest.fixture(scope="session")
+def squeeze_wrench(walkerx, grasp_q):
+    """F/T readings at the grasp of plates squeezing with F [N] and holding `mass` [kg] by
+    friction: the box pushes each plate outwards (base +-y) and drags it down, through the
+    contact point; expressed at the sensor origin in sensor axes."""
+    placements = [
+        [np.array(v) for v in walkerx.frame[f](grasp_q)]
+        for f in ("left_ft", "left_contact", "right_ft", "right_contact")
+    ]
+
+    def wrench(F, mass):
+        w = np.zeros((6, 2))
+        for k, sign in enumerate((1.0, -1.0)):
+            (p_s, R_s), (p_c, _) = placements[2 * k], placements[2 * k + 1]
+            f = np.array([0.0, sign * F, -mass * 9.81 / 2])
+            m = np.cross(p_c.ravel() - p_s.ravel(), f)
+            w[:, k] = np.r_[R_s.T @ f, R_s.T @ m]
+        return w
+
+    return wrench

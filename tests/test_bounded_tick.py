@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from codegen.control.reference import ReferenceController
+from codegen.control.signals import pack_input
 from codegen.control.stages import QP_NAMES
 from codegen.control.status import QP, STATUS
 from sim import sequences
@@ -32,7 +33,7 @@ def overloaded_runs(controller_functions):
     rows = []
     try:
         for k in range(TICKS):
-            u = f.u.pack_numeric({"q": h["q"][k], "dq": h["dq"][k], "tau": h["tau"][k], "wrench": h["wrench"][k].T})
+            u = pack_input(f.u, {"q": h["q"][k], "dq": h["dq"][k], "tau": h["tau"][k], "wrench": h["wrench"][k].T})
             y, _, info = ref.step(u, c.state_vector())  # one step of each from the C state
             out = c.step(h["q"][k], h["dq"][k], h["tau"][k], h["wrench"][k], h["t"][k])
             rows.append((f.y.unpack(y), info, out))

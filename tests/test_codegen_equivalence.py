@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 
 from codegen.control.reference import ReferenceController
+from codegen.control.signals import pack_input
 from codegen.control.stages import QP_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,7 +62,7 @@ def runs(request, controller_functions):
     rows = []
     try:
         for k in range(len(g["t"])):
-            u = f.u.pack_numeric({"q": g["q"][k], "dq": g["dq"][k], "tau": g["tau"][k], "wrench": g["wrench"][k].T})
+            u = pack_input(f.u, {"q": g["q"][k], "dq": g["dq"][k], "tau": g["tau"][k], "wrench": g["wrench"][k].T})
             x = c.state_vector()
             y, _, info = ref.step(u, x)
             out = c.step(g["q"][k], g["dq"][k], g["tau"][k], g["wrench"][k], g["t"][k])
@@ -140,7 +141,7 @@ def test_bad_inputs_hold_the_same_way(controller_functions):
             if k in bad:
                 block, i, v = bad[k]
                 {"q": q, "tau": tau}.get(block, w.reshape(-1))[i] = v
-            u = f.u.pack_numeric({"q": q, "dq": dq, "tau": tau, "wrench": w.T})
+            u = pack_input(f.u, {"q": q, "dq": dq, "tau": tau, "wrench": w.T})
             y, x, info = ref.step(u, x)
             out = c.step(q, dq, tau, w)
             assert out["status"] == info["status"], k

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from codegen.control.reference import ReferenceController
+from codegen.control.signals import pack_input
 from codegen.control.status import QP, STATUS
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / "closed_loop_inputs.npz"
@@ -50,7 +51,7 @@ def test_a_parameter_out_of_range_holds_names_it_and_recovers(ctl, golden, contr
     assert _tick(ctl, g, 300)["bad_param_index"] == index
     # the reference holds the same way
     ref = ReferenceController(f, bad)
-    u = f.u.pack_numeric({"q": g["q"][300], "dq": g["dq"][300], "tau": g["tau"][300], "wrench": g["wrench"][300].T})
+    u = pack_input(f.u, {"q": g["q"][300], "dq": g["dq"][300], "tau": g["tau"][300], "wrench": g["wrench"][300].T})
     y, x_next, info = ref.step(u, x_before)
     assert info["status"] == STATUS["PARAM_OUT_OF_RANGE"] and info["bad_param"] == index
     assert np.array_equal(f.y.unpack(y)["q_cmd"].ravel(), q_last) and np.array_equal(x_next, x_before)

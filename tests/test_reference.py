@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from codegen.control.reference import ReferenceController
-from codegen.control.signals import param_values
+from codegen.control.signals import pack_input, param_values
 from codegen.control.stages import build
 from codegen.control.status import QP, STATUS
 from models.walkerx.controller import constant_12n_spec
@@ -19,36 +19,15 @@ def ref(controller_functions):
 
 def _u(f, q, dq=None, tau=None, wrench=None):
     n = len(q)
-    return f.u.pack_numeric(
+    return pack_input(
+        f.u,
         {
             "q": q,
             "dq": np.zeros(n) if dq is None else dq,
             "tau": np.zeros(n) if tau is None else tau,
             "wrench": np.zeros((6, 2)) if wrench is None else wrench,
-        }
+        },
     )
-
-
-@pytest.fixture(scope="module")
-def squeeze_wrench(walkerx, grasp_q):
-    """F/T readings at the grasp of plates squeezing with F [N] and holding `mass` [kg] by
-    friction: the box pushes each plate outwards (base +-y) and drags it down, through the
-    contact point; expressed at the sensor origin in sensor axes."""
-    placements = [
-        [np.array(v) for v in walkerx.frame[f](grasp_q)]
-        for f in ("left_ft", "left_contact", "right_ft", "right_contact")
-    ]
-
-    def wrench(F, mass):
-        w = np.zeros((6, 2))
-        for k, sign in enumerate((1.0, -1.0)):
-            (p_s, R_s), (p_c, _) = placements[2 * k], placements[2 * k + 1]
-            f = np.array([0.0, sign * F, -mass * 9.81 / 2])
-            m = np.cross(p_c.ravel() - p_s.ravel(), f)
-            w[:, k] = np.r_[R_s.T @ f, R_s.T @ m]
-        return w
-
-    return wrench
 
 
 def test_ticks_are_within_limits_and_keep_priority(ref, controller_functions, grasp_q, squeeze_wrench):

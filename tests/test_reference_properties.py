@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from codegen.control.input_check import input_bounds
 from codegen.control.reference import ReferenceController
-from codegen.control.signals import param_layout, param_values
+from codegen.control.signals import pack_input, param_layout, param_values
 from codegen.control.status import QP, STATUS
 from models.walkerx.controller import controller_spec
 
@@ -106,7 +106,7 @@ def sensor_input(draw, f, q0):
     dq = vec(n, 0.5)
     tau = vec(n, 1.0) * 0.5 * f.robot.limits.effort
     wrench = (vec(12, 1.0) * np.tile([50.0] * 3 + [5.0] * 3, 2)).reshape(6, 2, order="F")  # [N], [N m]
-    return f.u.pack_numeric({"q": q, "dq": dq, "tau": tau, "wrench": wrench})
+    return pack_input(f.u, {"q": q, "dq": dq, "tau": tau, "wrench": wrench})
 
 
 # ---- good ticks ---------------------------------------------------------------------------------
@@ -139,7 +139,7 @@ def test_ticks_near_the_grasp_are_finite_within_limits_and_keep_priority(ref, co
 
 def _grasp_input(f, q):
     n = f.robot.n
-    return f.u.pack_numeric({"q": q, "dq": np.zeros(n), "tau": np.zeros(n), "wrench": np.zeros((6, 2))})
+    return pack_input(f.u, {"q": q, "dq": np.zeros(n), "tau": np.zeros(n), "wrench": np.zeros((6, 2))})
 
 
 def _unbounded_tunables():

@@ -125,9 +125,10 @@ def transition(u: dict, x: dict, p: dict, dt: float, table, meas: dict) -> dict:
     p1, R1, p2, R2 the contact frames, pa the object position, weight_f the vertical load
     the plates carried last tick [N]. Returns the state blocks of the mode machine and
     clamp (1: the clamping controller runs), friction (1: QP (9) runs), reseat (1: the grasp's
-    set-points are taken this tick), touched_now (2: a plate's first contact in CLOSE), xdot_free (12) the contact twists [v1; w1; v2; w2] of the
-    modes without a clamp, xdot_a_d (6) the object reference's twist, p_a_d its position,
-    ramp (the CLOSE ramp's fraction), release (the RELEASE squeeze's remaining fraction).
+    set-points are taken this tick), touched_now (2: a plate's first contact in CLOSE), xdot_free
+    (12) the contact twists [v1; w1; v2; w2] of the modes without a clamp, xdot_a_d (6) the
+    object reference's twist, p_a_d its position, ramp (the CLOSE ramp's fraction), release (the
+    RELEASE squeeze's remaining fraction).
     """
     m0 = x["mode"]
     t_mode = x["mode_t"] + dt
@@ -214,9 +215,7 @@ def transition(u: dict, x: dict, p: dict, dt: float, table, meas: dict) -> dict:
     goal = ca.if_else(grasp, u["pregrasp"], x["goal"])
     move_from = ca.if_else(start_move, x["p_a_d"], x["move_from"])
     move_offset = ca.if_else(start_move, offset, x["move_offset"])
-    move_time = ca.if_else(
-        start_move, ca.fmax(MIN_MOVE_S, 1.875 * ca.norm_2(offset) / p["move_speed"]), x["move_time"]
-    )
+    move_time = ca.if_else(start_move, ca.fmax(MIN_MOVE_S, 1.875 * ca.norm_2(offset) / p["move_speed"]), x["move_time"])
     place_weight = ca.if_else(on("PLACE"), x["weight"], ca.if_else(is_mode(m, "PLACE"), x["place_weight"], 0.0))
     release_from = ca.if_else(on("RELEASE"), x["target"], x["release_from"])
     in_close_now = is_mode(m, "CLOSE")

@@ -17,10 +17,27 @@ def input_layout(n: int) -> Layout:
             Block("tau", (n, 1), "N m", "measured joint torques"),
             Block("wrench", (6, 2), "N | N m", "F/T wrenches [f; m], sensor frames, left then right"),
             Block("mode_request", (1, 1), "1", "operator request: 0 none, 1 GRASP, 2 LIFT, 3 PLACE, 4 RELEASE, 5 STOP"),
-            Block("pregrasp", (6, 2), "m | rad", "GRASP's pre-grasp contact poses [p; rotation vector], base axes, left then right"),
+            Block(
+                "pregrasp",
+                (6, 2),
+                "m | rad",
+                "GRASP's pre-grasp contact poses [p; rotation vector], base axes, left then right",
+            ),
             Block("move_offset", (3, 1), "m", "LIFT's / PLACE's displacement of the object, base axes"),
         ],
     )
+
+
+# The operator's blocks of the input (the grasp lifecycle's requests); zero: no request.
+OPERATOR_INPUTS = ("mode_request", "pregrasp", "move_offset")
+
+
+def pack_input(U: Layout, values: dict):
+    """The input vector u of `values` (the sensor blocks at least); operator blocks not given are
+    zero (no request)."""
+    import numpy as np
+
+    return U.pack_numeric({b.name: np.zeros(b.shape) for b in U.blocks if b.name in OPERATOR_INPUTS} | values)
 
 
 def state_layout(n: int) -> Layout:
@@ -92,7 +109,9 @@ def output_layout(n: int) -> Layout:
             Block("plate_gap", (1, 1), "m", "distance between the two contact points"),
             Block("object_weight", (1, 1), "N", "the object's estimated weight (fed forward in (8))"),
             Block("grasp_armed", (1, 1), "1", "1 once the squeeze has reached its target (loss detection armed)"),
-            Block("mode", (1, 1), "1", "the active mode: 0 OPEN, 1 APPROACH, 2 CLOSE, 3 CLAMP, 4 LIFT, 5 PLACE, 6 RELEASE"),
+            Block(
+                "mode", (1, 1), "1", "the active mode: 0 OPEN, 1 APPROACH, 2 CLOSE, 3 CLAMP, 4 LIFT, 5 PLACE, 6 RELEASE"
+            ),
             Block("mode_status", (1, 1), "1", "outcome of the last request or mode event (grasp_modes.MODE_STATUS)"),
             Block("mode_answer", (1, 1), "1", "the request code mode_status answers (0: none yet)"),
         ],

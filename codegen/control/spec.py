@@ -137,7 +137,9 @@ class ControllerSpec:
     approach_tol_rad: float = _f(0.02, "rad", 0, 1, "APPROACH: and within this angle", lo_open=True)
     approach_time_max: float = _f(5.0, "s", 0, 100, "APPROACH: not at the poses after this: stop", lo_open=True)
     close_speed: float = _f(0.025, "m/s", 0, 0.5, "CLOSE and RELEASE: plate speed along its normal", lo_open=True)
-    close_travel: float = _f(0.05, "m", 0, 0.5, "CLOSE: no contact on both plates after this travel: stop", lo_open=True)
+    close_travel: float = _f(
+        0.05, "m", 0, 0.5, "CLOSE: no contact on both plates after this travel: stop", lo_open=True
+    )
     contact_force: float = _f(1.5, "N", 0, 100, "CLOSE: a plate's normal force that counts as contact", lo_open=True)
     squeeze_ramp_s: float = _f(0.3, "s", 0, 10, "CLOSE: the squeeze ramps to its target over this", lo_open=True)
     move_speed: float = _f(0.04, "m/s", 0, 1, "LIFT and PLACE: peak speed of the object reference", lo_open=True)

@@ -296,7 +296,9 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     # CLOSE ramps the squeeze up from contact to the target; RELEASE ramps it down to zero.
     scale = ca.if_else(in_close, k1["ramp"], ca.if_else(in_release, k1["release"], 1.0))
     commanded = ca.if_else(
-        in_close, ca.fmax(ip["contact_force"], scale * target), ca.if_else(in_release, scale * xs["release_from"], target)
+        in_close,
+        ca.fmax(ip["contact_force"], scale * target),
+        ca.if_else(in_release, scale * xs["release_from"], target),
     )
     commanded = held * clamp * commanded
     # The rest of W_r,d = E w* (internal shear and moments): the tangential load sharing QP (9)
@@ -309,8 +311,8 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     rest = ca.if_else(ca.logic_and(ok > 0.5, ok < 1.5), rest_f, xs["W_r_d_rest"])
     use_rest = (ip["internal_wrench_full"] > 0.5) * (ip["constant_mode"] < 0.5)
     W_rd_star, pid_int = internal_wrench_pid(
-        commanded, k1["W_r"], k1["xdot_r"], xs["pid_int"], dt, ip["k_p"], ip["k_i"], ip["k_d"], ip["pid_integral_limit"],
-        use_rest * scale * rest,
+        commanded, k1["W_r"], k1["xdot_r"], xs["pid_int"], dt, ip["k_p"], ip["k_i"], ip["k_d"],
+        ip["pid_integral_limit"], use_rest * scale * rest,
     )  # fmt: skip
     W_rd_star, pid_int = held * W_rd_star, held * pid_int
     xdot_r_c = held * internal_admittance(k1["W_r"], W_rd_star, k1["xt_r"], ip["K_r"], ip["B_r"])

@@ -128,8 +128,8 @@ def scene_xml(
     table_pos = np.asarray(box_pos, float) - np.array([0.0, 0.0, half[2] + TABLE_SIZE[2] / 2])
     out += [
         f'    <body name="{TABLE}" pos="{nums(table_pos)}">',
-        f'      <geom name="{TABLE}_top" type="box" size="{nums(np.asarray(TABLE_SIZE) / 2)}" contype="0" conaffinity="0"'
-        f' friction="{num(TABLE_FRICTION)} 0.005 0.0001" rgba="0.55 0.45 0.35 1"/>',
+        f'      <geom name="{TABLE}_top" type="box" size="{nums(np.asarray(TABLE_SIZE) / 2)}"'
+        f' contype="0" conaffinity="0" friction="{num(TABLE_FRICTION)} 0.005 0.0001" rgba="0.55 0.45 0.35 1"/>',
         "    </body>",
         "  </worldbody>",
         "  <equality>",

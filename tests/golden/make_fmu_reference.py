@@ -89,7 +89,7 @@ def reference_outputs(spec, lib: CtlLibrary, u: np.ndarray) -> list[list]:
     ctl = lib.controller(np.array(params.values))
     try:
         for k in range(ticks):
-            res = ctl.step(u[k, :n], u[k, n : 2 * n], u[k, 2 * n : 3 * n], u[k, 42:].reshape(2, 6), k * DT)
+            res = ctl.step(u[k, :n], u[k, n : 2 * n], u[k, 2 * n : 3 * n], u[k, 42:54].reshape(2, 6), k * DT)
             rows.append([(k + 1) * DT] + pick(res))
     finally:
         ctl.close()
