@@ -46,7 +46,7 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/pip install -q -e ".[dev,ray]"
 	touch $(STAMP)
 
-## demo             model summary; generate (if stale) and build the C; run optimized and push-both with it
+## demo             model summary; generate (if stale) and build the C; run optimized, push-both and pick-place with it
 demo: setup models plant-loop
 	$(PY) -m codegen.robot.summary $(SPEC)
 	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN) --check >/dev/null 2>&1 || $(MAKE) generate

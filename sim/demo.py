@@ -1,9 +1,10 @@
-"""`python -m sim.demo`: the paper's two headline experiments against the generated C.
+"""`python -m sim.demo`: the paper's two headline experiments and the whole task against the generated C.
 
-Runs `optimized` (Fig. 3b: the friction-QP squeeze holds the box through 1.4 kg) and
-`push-both` (Fig. 5, last column: box pushes and arm pulls at once) closed loop with the `c`
-backend (build/runtime/libctl.so), prints one metrics table and writes, per scenario,
-results/SCENARIO.json (the metrics) and results/SCENARIO.png (its figure).
+Runs `optimized` (Fig. 3b: the friction-QP squeeze holds the box through 1.4 kg),
+`push-both` (Fig. 5, last column: box pushes and arm pulls at once) and `pick-place` (from open
+hands: grasp, lift, hold, place, release) closed loop with the `c` backend
+(build/runtime/libctl.so), prints one metrics table (and the pick-place line) and writes, per
+scenario, results/SCENARIO.json (the metrics) and results/SCENARIO.png (its figure).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from pathlib import Path
 
 from sim import controllers, metrics, plots, runner, scenarios
 
-DEMO_SCENARIOS = ("optimized", "push-both")
+DEMO_SCENARIOS = ("optimized", "push-both", "pick-place")
 OUT = Path(__file__).resolve().parent.parent / "results"
 
 
@@ -39,6 +40,15 @@ def table(results: list[dict]) -> str:
             f"{_fmt(m['tau_l_hat_peak_nm'], '.2f'):>11}{_fmt(m['tau_l_applied_peak_nm'], '.2f'):>9}"
             f"{m['q6_max_rad']:>8.3f}{m['qp_failures']:>9d}{m['step_time_us']['median']:>9.1f}"
         )
+    for m in results:
+        if "grasp_time_s" in m:  # the grasp lifecycle's own metrics
+            lines.append(
+                f"{m['scenario']}: grasp {_fmt(m['grasp_time_s'], '.2f')} s, contact peak"
+                f" {_fmt(m['contact_peak_ratio'], '.2f')}x target, lift slip {_fmt(m['lift_slip_mm'], '.2f')} mm,"
+                f" placed {_fmt(m['place_error_mm'], '.2f')} mm off, release clearance"
+                f" {_fmt(m['release_clearance_mm'], '.1f')} mm, dropped {m['box_dropped']},"
+                f" mode failures {m['mode_failures']}"
+            )
     return "\n".join(lines)
 
 

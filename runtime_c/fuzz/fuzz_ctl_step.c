@@ -176,12 +176,23 @@ int LLVMFuzzerInitialize(int* argc, char*** argv) {
     const double m = k % 6 < 3 ? 1000.0 : 100.0;
     u_lo[CTL_U_WRENCH + k] = -m, u_hi[CTL_U_WRENCH + k] = m;
   }
+  /* the operator's inputs (codegen/control/input_check.py): a request code 0..5, pre-grasp
+     positions within 5 m and rotation vectors within 2 pi per axis, offsets within 1 m */
+  u_lo[CTL_U_MODE_REQUEST] = 0.0, u_hi[CTL_U_MODE_REQUEST] = 5.0;
+  for (k = 0; k < 12; ++k) {
+    const double m = k % 6 < 3 ? 5.0 : 6.283185307179586;
+    u_lo[CTL_U_PREGRASP + k] = -m, u_hi[CTL_U_PREGRASP + k] = m;
+  }
+  for (k = 0; k < 3; ++k) u_lo[CTL_U_MOVE_OFFSET + k] = -1.0, u_hi[CTL_U_MOVE_OFFSET + k] = 1.0;
   /* the spec's ranges, as generated (ctl_param_lo/hi/lo_open): FUZZ_PARAMS=spec stays inside them */
   for (k = 0; k < CTL_NP; ++k) {
     p_lo[k] = ctl_param_lo_open[k] ? nextafter(ctl_param_lo[k], INFINITY) : ctl_param_lo[k];
     p_hi[k] = ctl_param_hi[k] < INFINITY ? ctl_param_hi[k] : DBL_MAX;
   }
   ctl_default_params(&defaults);
+  /* the anchors are readings of a clamp: the controller starts in CLAMP on them (the spec's
+     default, OPEN, would pose no friction QP); the requests the inputs carry reach the other modes */
+  defaults.values[CTL_P_START_CLAMPED] = 1.0;
   if (ctl_init(&state, &defaults) != CTL_INIT_OK) FUZZ_FAIL("ctl_init with the default parameters failed");
   return 0;
 }
@@ -225,7 +236,18 @@ static void decode_near(FuzzReader* r, const Anchor* a, double* u) {
   for (k = 0; k < 12; ++k) u[CTL_U_WRENCH + k] = a->wrench[k] + (k % 6 < 3 ? af : am) * fr_unit(r);
 }
 
-/* the previous tick's input, moved a little (the controller's state evolves over the ticks) */
+/* How far channel k drifts: the sensors by their scales; the operator's poses and offsets
+   little (they are set, not measured); its request code is set, not drifted (decode_drift). */
+static double drift_amplitude(int k, double aq, double adq, double atau, double aw) {
+  if (k < CTL_U_DQ) return aq;
+  if (k < CTL_U_TAU) return adq;
+  if (k < CTL_U_WRENCH) return atau;
+  if (k < CTL_U_MODE_REQUEST) return aw;
+  return k == CTL_U_MODE_REQUEST ? 0.0 : 1e-3 * aw;
+}
+
+/* the previous tick's input, moved a little (the controller's state evolves over the ticks); a
+   chosen request channel takes a code 0..6 (6: none such) */
 static void decode_drift(FuzzReader* r, double* u) {
   const uint8_t s = fr_u8(r);
   const double aq = amplitude(s, 0.01), adq = amplitude(s, 0.2), atau = amplitude(s, 2.0), aw = amplitude(s, 10.0);
@@ -233,16 +255,26 @@ static void decode_drift(FuzzReader* r, double* u) {
   const int n = fr_u8(r) % 8; /* how many channels move (0: all, a little) */
   if (n == 0) {
     for (k = 0; k < CTL_NU; ++k) {
-      const double a = k < CTL_U_DQ ? aq : k < CTL_U_TAU ? adq : k < CTL_U_WRENCH ? atau : aw;
+      const double a = drift_amplitude(k, aq, adq, atau, aw);
       if (is_finite_double(u[k])) u[k] += a * fr_unit(r);
     }
     return;
   }
   for (k = 0; k < n; ++k) {
     idx = fr_u8(r) % CTL_NU;
-    const double a = idx < CTL_U_DQ ? aq : idx < CTL_U_TAU ? adq : idx < CTL_U_WRENCH ? atau : aw;
-    u[idx] += 16.0 * a * fr_unit(r);
+    if (idx == CTL_U_MODE_REQUEST) {
+      u[idx] = (double)(fr_u8(r) % 7);
+      continue;
+    }
+    u[idx] += 16.0 * drift_amplitude(idx, aq, adq, atau, aw) * fr_unit(r);
   }
+}
+
+/* CtlInput.mode_request is an int: the code a value decodes to (-1, out of range, when it has
+   none), written back into u so that the expectations below judge what the controller gets. */
+static void request_as_int(double* u) {
+  const double v = u[CTL_U_MODE_REQUEST];
+  u[CTL_U_MODE_REQUEST] = v == v && fabs(v) < 1e6 ? (double)(int)v : -1.0;
 }
 
 static void to_input(const double* u, double t, CtlInput* in) {
@@ -252,9 +284,7 @@ static void to_input(const double* u, double t, CtlInput* in) {
   memcpy(in->dq, u + CTL_U_DQ, sizeof(in->dq));
   memcpy(in->tau, u + CTL_U_TAU, sizeof(in->tau));
   for (k = 0; k < 12; ++k) in->wrench[k / 6][k % 6] = u[CTL_U_WRENCH + k];
-  in->mode_request = u[CTL_U_MODE_REQUEST] == u[CTL_U_MODE_REQUEST] && fabs(u[CTL_U_MODE_REQUEST]) < 1e6
-                         ? (int)u[CTL_U_MODE_REQUEST]
-                         : -1;
+  in->mode_request = (int)u[CTL_U_MODE_REQUEST]; /* integral already (request_as_int) */
   for (k = 0; k < 12; ++k) in->pregrasp[k / 6][k % 6] = u[CTL_U_PREGRASP + k];
   memcpy(in->move_offset, u + CTL_U_MOVE_OFFSET, sizeof(in->move_offset));
 }
@@ -467,7 +497,7 @@ int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static CtlParams params;
   static CtlOutput out, prev, good;
   static CtlInput in;
-  double u[CTL_NU];
+  double u[CTL_NU] = {0}; /* what an anchor does not set (the operator's inputs) starts at none */
   double t = 0.0;
   int tick, n_ticks, k, ret, prev_valid = 0, good_valid = 0, initialised = 1;
   const Anchor* anchor;
@@ -522,6 +552,7 @@ int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (params_in_spec) clamp_params_to_spec(&params);
     /* time: normally one period on */
     t = (op & 0x80) ? fr_f64(&r) : t + CTL_DT;
+    request_as_int(u);
     to_input(u, t, &in);
     /* the controller's life cycle */
     if (op & 0x10) {

@@ -186,15 +186,16 @@ static void check_safety(const RtState* st) {
   static RtSafety safety;
   const CtlInput* in = &st->in;
   const int servos = (st->robot_flags & 1u) != 0;
+  const int sensors = CTL_U_WRENCH + 12; /* the state packet's values; the operator's are not in it */
   double u[CTL_NU];
   int k, nf = -1, out = -1, ok;
   memcpy(u + CTL_U_Q, in->q, sizeof(in->q));
   memcpy(u + CTL_U_DQ, in->dq, sizeof(in->dq));
   memcpy(u + CTL_U_TAU, in->tau, sizeof(in->tau));
   memcpy(u + CTL_U_WRENCH, in->wrench, sizeof(in->wrench));
-  for (k = 0; k < CTL_NU && nf < 0; ++k)
+  for (k = 0; k < sensors && nf < 0; ++k)
     if (!(fabs(u[k]) <= 1e308)) nf = k;
-  for (k = 0; k < CTL_NU && out < 0 && nf < 0; ++k)
+  for (k = 0; k < sensors && out < 0 && nf < 0; ++k)
     if (u[k] < u_lo[k] || u[k] > u_hi[k]) out = k;
   rt_safety_init(&safety, &config);
   ok = rt_safety_check_input(&safety, st);
