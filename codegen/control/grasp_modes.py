@@ -16,8 +16,9 @@ between them, in one tick of the generated controller (casadi, evaluated in `sen
 | LIFT     | CLAMP with the object reference moved by the request's offset on a quintic profile  |
 |          | (peak speed move_speed), then CLAMP                                                 |
 | PLACE    | the same profile, then on along the offset at place_speed for at most place_extra:  |
-|          | it ends at touch-down, the plates carrying at most place_load (the object reference |
-|          | then where the object is), -> CLAMP; with no touch-down -> CLAMP, NOT_PLACED        |
+|          | it ends at touch-down, the plates carrying at most place_load for place_dwell_s (a  |
+|          | slip's dip is shorter; the object reference then where the object is), -> CLAMP;    |
+|          | with no touch-down -> CLAMP, NOT_PLACED                                             |
 | RELEASE  | the squeeze ramps to zero over release_ramp_s, then the plates open along their     |
 |          | normals by release_gap at close_speed -> OPEN                                       |
 
@@ -158,6 +159,7 @@ def transition(u: dict, x: dict, p: dict, dt: float, table, meas: dict) -> dict:
     opening_t = t_mode - p["release_ramp_s"]
     # the object carried at PLACE's start, and now no more than place_load: it stands on something
     unloaded = ca.logic_and(x["place_weight"] > 2 * p["place_load"], meas["weight_f"] <= p["place_load"])
+    unloaded_t = ca.if_else(ca.logic_and(is_mode(m0, "PLACE"), unloaded), x["unloaded_t"] + dt, 0.0)
 
     m, status = m0, x["mode_status"]
 
@@ -174,7 +176,7 @@ def transition(u: dict, x: dict, p: dict, dt: float, table, meas: dict) -> dict:
     event(ca.logic_and(in_close, ca.logic_and(both < 0.5, travel > p["close_travel"])), "OPEN", "NO_CONTACT")
     event(ca.logic_and(in_close, ca.logic_and(ramp_t >= p["squeeze_ramp_s"] - 0.5 * dt, x["armed"] > 0.5)), "CLAMP")
     in_place = is_mode(m0, "PLACE")
-    touchdown = ca.logic_and(in_place, unloaded)
+    touchdown = ca.logic_and(in_place, unloaded_t >= p["place_dwell_s"] - 0.5 * dt)
     event(ca.logic_and(is_mode(m0, "LIFT"), move_tau >= 1.0), "CLAMP")
     event(touchdown, "CLAMP")
     event(ca.logic_and(in_place, ca.logic_and(ca.logic_not(touchdown), descent > p["place_extra"])), "CLAMP",
@@ -271,6 +273,7 @@ def transition(u: dict, x: dict, p: dict, dt: float, table, meas: dict) -> dict:
         "ramp_t": ramp_t,
         "release_from": release_from,
         "place_weight": place_weight,
+        "unloaded_t": ca.if_else(is_mode(m, "PLACE"), unloaded_t, 0.0),
         "p_a_d": p_a_d,
         "clear_loss": grasp,
         "clamp": clamp,

@@ -86,6 +86,7 @@ def state_layout(n: int) -> Layout:
             Block("ramp_t", (1, 1), "s", "CLOSE: time since both plates touched"),
             Block("release_from", (1, 1), "N", "the squeeze target when RELEASE started"),
             Block("place_weight", (1, 1), "N", "the weight carried when PLACE started"),
+            Block("unloaded_t", (1, 1), "s", "PLACE: how long the plates have carried at most place_load"),
         ],
     )
 
@@ -131,7 +132,7 @@ TUNABLE_SCALARS = (
     "squeeze_for_measured", "joint_damping_measured",
     "start_clamped", "approach_speed", "approach_rate", "approach_gain", "approach_tol", "approach_tol_rad",
     "approach_time_max", "close_speed", "close_travel", "contact_force", "squeeze_ramp_s", "move_speed",
-    "move_offset_max", "place_speed", "place_extra", "place_load", "release_ramp_s", "release_gap", "release_load_max",
+    "move_offset_max", "place_speed", "place_extra", "place_load", "place_dwell_s", "release_ramp_s", "release_gap", "release_load_max",
 )  # fmt: skip
 
 

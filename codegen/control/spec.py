@@ -147,6 +147,7 @@ class ControllerSpec:
     place_speed: float = _f(0.01, "m/s", 0, 0.5, "PLACE: speed on along the offset past its profile", lo_open=True)
     place_extra: float = _f(0.02, "m", 0, 0.5, "PLACE: no touch-down this far past the offset: stop")
     place_load: float = _f(0.5, "N", 0, 100, "PLACE ends at touch-down: the plates carry at most this", lo_open=True)
+    place_dwell_s: float = _f(0.05, "s", 0, 10, "PLACE: ... for this long (a slip's dip in the load is shorter)")
     release_ramp_s: float = _f(0.5, "s", 0, 10, "RELEASE: the squeeze ramps to zero over this", lo_open=True)
     release_gap: float = _f(0.03, "m", 0, 0.5, "RELEASE: each plate then opens this far", lo_open=True)
     release_load_max: float = _f(1.0, "N", 0, 1000, "RELEASE only while the plates carry at most this vertically")

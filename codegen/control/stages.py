@@ -79,7 +79,7 @@ class ControllerFunctions:
 
 # The mode machine's state blocks (grasp_modes.transition returns them).
 MODE_STATE = ("mode", "mode_status", "mode_answer", "last_request", "mode_t", "goal", "move_from", "move_offset",
-              "move_time", "touched", "ramp_t", "release_from", "place_weight", "p_a_d")  # fmt: skip
+              "move_time", "touched", "ramp_t", "release_from", "place_weight", "unloaded_t", "p_a_d")  # fmt: skip
 # The clamp's states that a new grasp starts afresh (the first tick's, and CLOSE's once both
 # plates touch) and that the modes without a clamp keep at these values.
 CLAMP_FRESH_ZERO = ("pid_int", "rate_f", "peak_age", "armed", "gap0", "level", "collapsed", "weight_f0", "weight",
