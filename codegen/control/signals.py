@@ -132,7 +132,8 @@ TUNABLE_SCALARS = (
     "squeeze_for_measured", "joint_damping_measured",
     "start_clamped", "approach_speed", "approach_rate", "approach_gain", "approach_tol", "approach_tol_rad",
     "approach_time_max", "close_speed", "close_travel", "contact_force", "squeeze_ramp_s", "move_speed",
-    "move_offset_max", "place_speed", "place_extra", "place_load", "place_dwell_s", "release_ramp_s", "release_gap", "release_load_max",
+    "move_offset_max", "place_speed", "place_extra", "place_load", "place_dwell_s", "release_ramp_s", "release_gap",
+    "release_load_max",
 )  # fmt: skip
 
 
