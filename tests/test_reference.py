@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -14,7 +16,9 @@ from models.walkerx.controller import constant_12n_spec
 
 @pytest.fixture(scope="module")
 def ref(controller_functions):
-    return ReferenceController(controller_functions)
+    """The reference started clamped (start_clamped = 1): these ticks are a clamp's from the first."""
+    f = controller_functions
+    return ReferenceController(f, f.p.pack_numeric(param_values(f.spec) | {"start_clamped": 1}))
 
 
 def _u(f, q, dq=None, tau=None, wrench=None):
@@ -90,7 +94,7 @@ def test_infeasible_load_squeezes_with_normal_force_max(ref, controller_function
 
 
 def test_constant_mode_targets_12_newton(walkerx, grasp_q, squeeze_wrench):
-    f = build(constant_12n_spec(), walkerx)
+    f = build(dataclasses.replace(constant_12n_spec(), start_clamped=1), walkerx)
     ref = ReferenceController(f)
     y, _, info = ref.step(_u(f, grasp_q, wrench=squeeze_wrench(5.0, 1.2)), ref.initial_state())
     assert f.y.unpack(y)["internal_force_target"][0] == 12.0

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim import metrics, scenarios
+from sim import metrics, pick_place_metrics, scenarios
 from sim.runner import Log
 
 README = Path(__file__).resolve().parent.parent / "sim" / "README.md"
@@ -127,7 +127,7 @@ def test_keys_are_the_documented_ones():
     for row in table.splitlines():
         if row.startswith("| `"):
             documented |= set(re.findall(r"`([a-z0-9_]+)`", row.split("|")[1]))
-    assert documented == set(metrics.KEYS)
+    assert documented == set(metrics.KEYS) | set(pick_place_metrics.KEYS)
     for key in (
         "box_slip_mm",
         "box_dropped",

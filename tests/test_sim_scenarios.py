@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import pytest
 
+from models.walkerx.controller import controller_spec
 from sim import scenarios
 from sim.paper_controller import spec_for
 from sim.scenarios import FIRST_EVENT, SQUEEZE, UnknownScenarioError
 
 NAMES = ["constant-12n", "optimized", "push-box", "push-arm", "push-both", "joint-limit"]
-NAMES += ["push-arms-same", "push-arms-opposite", "loads-push"]
+NAMES += ["push-arms-same", "push-arms-opposite", "loads-push", "pick-place"]
 
 
 def test_names_are_fixed():
@@ -24,7 +25,10 @@ def test_unknown_scenario_names_the_known_ones():
         assert name in str(e.value)
 
 
-@pytest.mark.parametrize("name", NAMES)
+HANDOVER_NAMES = [n for n in NAMES if n != "pick-place"]
+
+
+@pytest.mark.parametrize("name", HANDOVER_NAMES)
 def test_squeeze_first_then_events_inside_the_run(name):
     s = scenarios.get(name)
     h = s.schedule.handover
@@ -36,6 +40,19 @@ def test_squeeze_first_then_events_inside_the_run(name):
     starts = [ph.start for ph in s.phases]
     assert starts == sorted(starts) and s.phases[0].start == 0.0 and s.phases[-1].end <= s.duration
     assert s.figure in ("fig3", "fig5", "fig7")
+
+
+def test_pick_place_starts_open_and_its_disturbances_come_while_the_box_is_held():
+    s = scenarios.get("pick-place")
+    assert s.start_opening == scenarios.PICK_OPENING and s.controller.start_clamped == 0
+    assert [r.request for r in s.operator] == ["GRASP", "LIFT", "PLACE", "RELEASE"]
+    lift, place = (next(r.at for r in s.operator if r.request == name) for name in ("LIFT", "PLACE"))
+    lift_end = lift + 1.875 * scenarios.LIFT_M / controller_spec().move_speed  # the quintic's duration
+    for p in s.schedule.pushes:
+        assert lift_end < p.pulse.start and p.pulse.end < place, p.label
+    assert s.schedule.handover.ramp == 0.0 and s.figure == "pick-place"
+    starts = [ph.start for ph in s.phases]
+    assert starts == sorted(starts) and s.phases[-1].end <= s.duration
 
 
 def test_what_each_scenario_does():

@@ -501,7 +501,8 @@ def test_fewer_than_two_ft_frames_is_rejected(ft_frames):
 
 def test_a_left_and_a_right_ft_frame_generate(tmp_path):
     spec = _spec(robot=dataclasses.replace(ROBOT, ft_frames=("left_ft", "right_ft")))
-    assert _generates(spec, tmp_path)["dimensions"]["nu"] == 3 * len(ROBOT.joints) + 12  # q, dq, tau, 2 wrenches
+    # q, dq, tau, 2 wrenches; the operator's request, 2 pre-grasp poses and an offset
+    assert _generates(spec, tmp_path)["dimensions"]["nu"] == 3 * len(ROBOT.joints) + 12 + 1 + 12 + 3
 
 
 @pytest.mark.parametrize("value", [math.inf, True, "a"])

@@ -146,7 +146,6 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             Block("release", (1, 1)),
             Block("xdot_free", (12, 1)),
             Block("xdot_a_d", (6, 1)),
-            Block("touched_now", (2, 1)),
         ],
     )
     C2 = Layout(
@@ -165,7 +164,6 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             Block("tau_ext", (n, 1)),
             Block("tau_l", (n, 1)),
             Block("lost_now", (1, 1)),
-            Block("touched_now", (2, 1)),
             Block("gap", (1, 1)),
         ],
     )
@@ -222,7 +220,16 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     xt_r = pose_error(p_r, R_r, x1["p_r_d"], x1["R_r_d"])
     Rb = _blockdiag_rot(R1, R2)
     xdot = Q_inv.T @ (Rb.T @ (J @ dq))  # (6): [xdot_a; xdot_r] from the contact twists
+    # A plate's first contact in CLOSE: its arm's command steps back towards the measured pose
+    # (the servos' lead while closing would go on pressing the plate in), by at most one tick at
+    # the velocity limit, and this tick's bounds keep the whole step within it.
+    n_left = len(rs.left_joints)
+    touched_now = mode["touched_now"]
+    arm_touched = ca.vertcat(ca.repmat(touched_now[0], n_left, 1), ca.repmat(touched_now[1], n - n_left, 1))
+    back = arm_touched * ca.fmin(ca.fmax(q - x1["q_ref"], -v_max * dt), v_max * dt)
+    x1["q_ref"] = x1["q_ref"] + back
     b_m, b_M = hqp.velocity_bounds(q, x1["q_ref"], q_min, q_max, v_max, ip["max_command_lead"], dt)
+    b_m, b_M = ca.fmax(b_m, -v_max - back / dt), ca.fmin(b_M, v_max - back / dt)
     fqp = friction_qp.friction_qp_data(
         G, E, W_a, ip["mu"], ip["lam"], ip["delta_y"], ip["delta_z"], ip["normal_force_max"],
         ip["internal_force_min"], ip["regularisation"], spec.cone_faces,
@@ -251,7 +258,6 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "release": mode["release"],
             "xdot_free": mode["xdot_free"],
             "xdot_a_d": mode["xdot_a_d"],
-            "touched_now": mode["touched_now"],
         }  # fmt: skip
     )
     sense = ca.Function(
@@ -359,7 +365,6 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "tau_ext": k1["tau_ext"],
             "tau_l": k1["tau_l"],
             "lost_now": grasp["lost"] * (1 - xs["lost"]),
-            "touched_now": k1["touched_now"],
             "gap": k1["gap"],
         }  # fmt: skip
     )
@@ -401,11 +406,6 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     # under the squeeze (their deflection) would otherwise close the plates on each other.
     q_meas = ca.fmin(ca.fmax(U.unpack(u)["q"], q_min), q_max)
     q_base = ca.if_else(k2["lost_now"] > 0.5, q_meas, xs["q_ref"])
-    # A plate's first contact in CLOSE: its arm's command restarts from the measured pose too (the
-    # servos' lead while closing would otherwise go on pressing the plate in).
-    n_left = len(rs.left_joints)
-    arm_touched = ca.vertcat(ca.repmat(k2["touched_now"][0], n_left, 1), ca.repmat(k2["touched_now"][1], n - n_left, 1))
-    q_base = ca.if_else(arm_touched > 0.5, q_meas, q_base)
     q_cmd = ca.fmin(ca.fmax(q_base + dt * dqs, q_min), q_max)
     x3 = dict(xs)
     x3["q_ref"] = q_cmd

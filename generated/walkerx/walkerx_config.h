@@ -149,8 +149,8 @@
 #define CTL_Y_MODE_STATUS 102  /* 1x1 [1] */
 #define CTL_Y_MODE_ANSWER 103  /* 1x1 [1] */
 
-#define CTL_NC1 673
-#define CTL_NC2 444
+#define CTL_NC1 671
+#define CTL_NC2 442
 
 /* Work area that fits every generated function (casadi's *_work). */
 #define CTL_SZ_ARG 5
