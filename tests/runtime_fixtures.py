@@ -64,6 +64,7 @@ class RtCommand(ctypes.Structure):
         ("t_send_ns", ctypes.c_uint64), ("t_state_ns", ctypes.c_uint64),
         ("q_cmd", D * N), ("dq_cmd", D * N), ("tau_l_hat", D * N),
         ("internal_force_target", D), ("internal_force", D),
+        ("grasp_mode", ctypes.c_uint32), ("grasp_status", ctypes.c_uint32),
     ]  # fmt: skip
 
 

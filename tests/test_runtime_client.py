@@ -84,7 +84,7 @@ REASON = {r["name"]: int(r["code"]) for r in TABLES["safety_reason"]}
 
 def test_the_readme_tables_are_the_c_protocol():
     # the sizes, and fields that tile each packet without gaps or overlaps
-    assert (STATE.size, COMMAND.size, HELLO.size) == (472, 404, 28)
+    assert (STATE.size, COMMAND.size, HELLO.size) == (472, 412, 28)
     for layout in (STATE, COMMAND, HELLO):
         end = 0
         for name, (offset, code, count) in sorted(layout.fields.items(), key=lambda f: f[1][0]):
@@ -106,11 +106,13 @@ def test_the_readme_tables_are_the_c_protocol():
     c = RtCommand(seq=9, state_seq=8, mode=3, safety_reason=15, ctl_status=-2, t_send_ns=2**40, t_state_ns=7)
     c.q_cmd[:], c.dq_cmd[:], c.tau_l_hat[:] = rng.normal(size=(3, 14))
     c.internal_force_target, c.internal_force = 45.5, -1.25
+    c.grasp_mode, c.grasp_status = 6, 8
     buf = ctypes.create_string_buffer(COMMAND.size)
     assert lib.rt_encode_command(ctypes.byref(c), buf) == COMMAND.size
     d = COMMAND.decode(buf.raw)
     assert (d["seq"], d["state_seq"], d["mode"], d["safety_reason"], d["ctl_status"]) == (9, 8, 3, 15, -2)
     assert (d["t_send_ns"], d["t_state_ns"], d["internal_force_target"], d["internal_force"]) == (2**40, 7, 45.5, -1.25)
+    assert (d["grasp_mode"], d["grasp_status"]) == (6, 8)
     np.testing.assert_array_equal(d["q_cmd"], np.array(c.q_cmd))
     # the codes
     names = [lib.rt_safety_reason_name(k).decode() for k in range(len(REASON) + 1)]

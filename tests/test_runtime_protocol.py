@@ -54,7 +54,7 @@ class Receiver:
 def test_layout_sizes_match_the_header():
     lib = rt_lib()
     assert ctypes.sizeof(RtRx) == lib.rt_rx_size()
-    assert (proto.STATE_SIZE, proto.COMMAND_SIZE, proto.HELLO_SIZE) == (472, 404, 28)
+    assert (proto.STATE_SIZE, proto.COMMAND_SIZE, proto.HELLO_SIZE) == (472, 412, 28)
 
 
 @pytest.mark.parametrize("n", [0, 1, 7, 472, 1000])
@@ -82,6 +82,7 @@ def test_c_encodes_what_python_decodes():
     vals = rng.normal(size=(3, N))
     c.q_cmd[:], c.dq_cmd[:], c.tau_l_hat[:] = vals
     c.internal_force_target, c.internal_force = 45.5, -1.25
+    c.grasp_mode, c.grasp_status = 3, 5
     buf = ctypes.create_string_buffer(proto.COMMAND_SIZE)
     assert lib.rt_encode_command(ctypes.byref(c), buf) == proto.COMMAND_SIZE
     d = proto.decode_command(buf.raw)
@@ -90,6 +91,7 @@ def test_c_encodes_what_python_decodes():
     for name, want in zip(("q_cmd", "dq_cmd", "tau_l_hat"), vals):
         np.testing.assert_array_equal(getattr(d, name), want, err_msg=name)
     assert (d.internal_force_target, d.internal_force) == (45.5, -1.25)
+    assert (d.grasp_mode, d.grasp_status) == (3, 5)
     # and the robot side's own encoder agrees byte for byte with C's
     s = RtState(seq=3, t_sample_ns=5, t_send_ns=6, robot_flags=1)
     s.input.q[:], s.input.dq[:], s.input.tau[:] = vals

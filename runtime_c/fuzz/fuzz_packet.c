@@ -146,7 +146,7 @@ int LLVMFuzzerInitialize(int* argc, char*** argv) {
   (void)argc, (void)argv;
   FUZZ_CHECK(rt_crc32(check, 9) == 0xCBF43926u && ref_crc32(check, 9) == 0xCBF43926u,
              "CRC-32 of \"123456789\" is not 0xCBF43926");
-  FUZZ_CHECK(RT_STATE_SIZE == 472 && RT_COMMAND_SIZE == 404 && RT_HELLO_SIZE == 28 && CTL_N == 14,
+  FUZZ_CHECK(RT_STATE_SIZE == 472 && RT_COMMAND_SIZE == 412 && RT_HELLO_SIZE == 28 && CTL_N == 14,
              "packet sizes differ from protocol.h's table");
   rt_config_defaults(&config);
   for (k = 0; k < CTL_NU; ++k) {
@@ -338,6 +338,7 @@ static void mode_encoders(FuzzReader* r) {
   c.ctl_status = (int32_t)fr_u32(r), c.t_send_ns = fr_u64(r), c.t_state_ns = fr_u64(r);
   for (k = 0; k < CTL_N; ++k) c.q_cmd[k] = fr_f64(r), c.dq_cmd[k] = fr_f64(r), c.tau_l_hat[k] = fr_f64(r);
   c.internal_force_target = fr_f64(r), c.internal_force = fr_f64(r);
+  c.grasp_mode = fr_u32(r), c.grasp_status = fr_u32(r);
   n = rt_encode_command(&c, b);
   FUZZ_CHECK(n == RT_COMMAND_SIZE, "rt_encode_command returned %zu", n);
   FUZZ_CHECK(rd32(b) == RT_PROTO_MAGIC && rd16(b + 4) == RT_PROTO_VERSION && rd16(b + 6) == RT_MSG_COMMAND &&
@@ -352,6 +353,7 @@ static void mode_encoders(FuzzReader* r) {
                "COMMAND round trip: joint %d differs", k);
   FUZZ_CHECK(same_bits(rdf(b + 384), c.internal_force_target) && same_bits(rdf(b + 392), c.internal_force),
              "COMMAND round trip: internal forces differ");
+  FUZZ_CHECK(rd32(b + 400) == c.grasp_mode && rd32(b + 404) == c.grasp_status, "COMMAND round trip: grasp mode differs");
   rt_rx_init(&rx);
   memset(&sh, 0, sizeof(sh));
   FUZZ_CHECK(feed(&rx, &sh, b, n) == RT_RX_BAD_TYPE, "the STATE receiver did not reject a COMMAND as bad_type");

@@ -36,6 +36,11 @@ static const Field fields[] = {
     {"robot_port", F_INT, OFF(robot_port), 1, 1, 65535, "", "the robot's UDP port"},
     {"local_address", F_TEXT, OFF(local_address), 64, 0, 0, "", "the address the runtime binds"},
     {"local_port", F_INT, OFF(local_port), 1, 0, 65535, "", "the UDP port the runtime binds (0: any free one)"},
+    {"operator_port", F_INT, OFF(operator_port), 1, 0, 65535, "",
+     "the UDP port on local_address for the operator's requests (GRASP, LIFT, PLACE, RELEASE, STOP; README "
+     "'The operator'); 0: no operator socket"},
+    {"operator_address", F_TEXT, OFF(operator_address), 64, 0, 0, "",
+     "the IPv4 address operator requests must come from (any port); others are counted and dropped"},
     {"sync", F_SYNC, OFF(sync), 1, 0, 0, "",
      "deadline: 1 kHz on absolute deadlines, newest state at each wake-up; lockstep: wait for every state (simulation)"},
     {"rx_wait_us", F_INT, OFF(rx_wait_us), 1, 0, 900, "us", "deadline mode: how long to wait for a state after waking"},
@@ -86,6 +91,8 @@ void rt_config_defaults(RtConfig* c) {
   c->robot_port = 47000;
   strcpy(c->local_address, "127.0.0.1");
   c->local_port = 0;
+  c->operator_port = 0;
+  strcpy(c->operator_address, "127.0.0.1");
   c->sync = RT_SYNC_DEADLINE;
   c->rx_wait_us = 300;
   c->lockstep_wait_ms = 50;
@@ -423,6 +430,13 @@ int rt_config_validate(const RtConfig* c, char* err, size_t n) {
                 origin(c, "spec_hash", o, sizeof(o)), c->spec_hash, CTL_ROBOT_NAME, CTL_SPEC_HASH);
   if (validate_address(c, "robot_address", c->robot_address, err, n) != 0) return -1;
   if (validate_address(c, "local_address", c->local_address, err, n) != 0) return -1;
+  if (validate_address(c, "operator_address", c->operator_address, err, n) != 0) return -1;
+  if (c->operator_port != 0 && c->operator_port == c->local_port)
+    return fail(err, n, "%soperator_port: %d is local_port's, the robot link's (allowed: 0 or another port)",
+                origin(c, "operator_port", o, sizeof(o)), c->operator_port);
+  if (c->operator_port != 0 && c->operator_port == c->robot_port && strcmp(c->robot_address, c->local_address) == 0)
+    return fail(err, n, "%soperator_port: %d is robot_port on the same address, the robot's (allowed: 0 or another "
+                "port)", origin(c, "operator_port", o, sizeof(o)), c->operator_port);
   for (k = 0; k < CTL_N; ++k)
     if (validate_limits(c, k, err, n) != 0) return -1;
   if (c->link_loss_max > c->link_window)

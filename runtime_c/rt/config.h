@@ -29,6 +29,9 @@ typedef struct {
   int robot_port;
   char local_address[64];
   int local_port;
+  /* the operator's requests (operator.h): a socket of their own on local_address (0: none) */
+  int operator_port;
+  char operator_address[64];
   /* loop */
   int period_us;
   int sync;             /* RT_SYNC_* */

@@ -13,7 +13,7 @@
 
 static void write_header(FILE* f) {
   int k;
-  fprintf(f, "cycle,t,seq,fresh,state,mode,ctl_status");
+  fprintf(f, "cycle,t,seq,fresh,state,mode,ctl_status,grasp_mode,grasp_status,mode_request");
   for (k = 0; k < CTL_N; ++k) fprintf(f, ",q_%d", k);
   for (k = 0; k < CTL_N; ++k) fprintf(f, ",dq_%d", k);
   for (k = 0; k < CTL_N; ++k) fprintf(f, ",tau_%d", k);
@@ -29,8 +29,8 @@ static void write_values(FILE* f, const double* v, int n) {
 }
 
 static void write_record(FILE* f, const RtLogRecord* r) {
-  fprintf(f, "%llu,%.9f,%u,%d,%s,%d,%d", r->cycle, r->t, (unsigned)r->seq, r->fresh, rt_safety_state_name(r->state),
-          r->mode, r->ctl_status);
+  fprintf(f, "%llu,%.9f,%u,%d,%s,%d,%d,%d,%d,%d", r->cycle, r->t, (unsigned)r->seq, r->fresh,
+          rt_safety_state_name(r->state), r->mode, r->ctl_status, r->grasp_mode, r->grasp_status, r->mode_request);
   write_values(f, r->q, CTL_N);
   write_values(f, r->dq, CTL_N);
   write_values(f, r->tau, CTL_N);
@@ -47,6 +47,14 @@ static void report_transitions(RtLog* log) {
   while (log->printed < n) {
     rt_safety_describe(log->safety, log->printed++, line, sizeof(line));
     fprintf(stderr, "ctl_runtime: safety: %s\n", line);
+  }
+  if (!log->op) return;
+  {
+    const int m = RT_LOAD_ACQUIRE(&((RtOperator*)log->op)->n_events);
+    while (log->op_printed < m) {
+      rt_mode_event_describe(&log->op->events[log->op_printed++], line, sizeof(line));
+      fprintf(stderr, "ctl_runtime: mode: %s\n", line);
+    }
   }
 }
 
@@ -79,11 +87,12 @@ static void* writer(void* arg) {
   return 0;
 }
 
-int rt_log_start(RtLog* log, const char* path, const RtSafety* safety) {
+int rt_log_start(RtLog* log, const char* path, const RtSafety* safety, const RtOperator* op) {
   log->head = log->tail = 0;
   log->dropped = log->written = 0;
   log->safety = safety;
-  log->printed = 0;
+  log->op = op;
+  log->printed = log->op_printed = 0;
   log->stop = 0;
   log->file = 0;
   if (path && path[0]) {

@@ -1,8 +1,8 @@
 /*
  * log_ring.h: the input/output log. The loop copies one record per cycle into a single-producer
  * single-consumer ring (never blocks: a full ring drops the record and counts it); a normal-
- * priority thread drains it into a CSV file and prints the safety layer's transitions to stderr
- * as they happen.
+ * priority thread drains it into a CSV file and prints the safety layer's transitions and the
+ * grasp mode changes to stderr as they happen.
  */
 #ifndef RT_LOG_RING_H
 #define RT_LOG_RING_H
@@ -12,6 +12,7 @@
 #include <stdio.h>
 
 #include "ctl.h"
+#include "operator.h"
 #include "safety.h"
 
 typedef struct {
@@ -20,6 +21,7 @@ typedef struct {
   uint32_t seq;      /* its sequence number */
   int fresh;         /* 1: the controller stepped on a fresh state this cycle */
   int state, mode, ctl_status;
+  int grasp_mode, grasp_status, mode_request; /* the controller's mode, its status, the request put in */
   double q[CTL_N], dq[CTL_N], tau[CTL_N], wrench[12];
   double q_cmd[CTL_N], dq_cmd[CTL_N]; /* as sent */
   double internal_force_target, internal_force;
@@ -34,12 +36,14 @@ typedef struct {
   unsigned long long dropped, written;
   FILE* file;
   const RtSafety* safety;
-  int printed, stop, started;
+  const RtOperator* op;
+  int printed, op_printed, stop, started;
   pthread_t thread;
 } RtLog;
 
-/* Starts the writer thread; path "" writes no CSV (the thread still reports transitions). */
-int rt_log_start(RtLog* log, const char* path, const RtSafety* safety);
+/* Starts the writer thread; path "" writes no CSV (the thread still reports the safety
+   transitions and the grasp mode changes of op, if not 0, on stderr). */
+int rt_log_start(RtLog* log, const char* path, const RtSafety* safety, const RtOperator* op);
 /* The loop's call: copies the record in, or counts it dropped. Returns 0 if queued. */
 int rt_log_push(RtLog* log, const RtLogRecord* r);
 /* Drains what is queued, prints pending transitions, joins the thread and closes the file. */

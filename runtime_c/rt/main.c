@@ -8,7 +8,9 @@
  * newest robot state (deadline mode: what has arrived, waiting at most rx_wait_us; lockstep
  * mode: wait for it, up to lockstep_wait_ms); check it; ctl_step; check its output; filter the
  * command (limits, rate) and send it; queue a log record. The safety layer (safety.h) decides
- * what is commanded when anything goes wrong; SIGINT/SIGTERM lead into its safe hold too.
+ * what is commanded when anything goes wrong; SIGINT/SIGTERM lead into its safe hold too. The
+ * operator's requests (operator.h, operator_port) are taken every cycle and while waiting for a
+ * state, and go into the input of the next tick.
  *
  * Exit codes: 0 the run ended by duration_s or a signal; 2 bad configuration or arguments (an
  * unwritable stats_json or log_csv included); 3 a fault tripped the safe hold; 4 no robot (socket
@@ -32,6 +34,7 @@
 #include "config.h"
 #include "ctl.h"
 #include "log_ring.h"
+#include "operator.h"
 #include "protocol.h"
 #include "safety.h"
 #include "timing.h"
@@ -45,6 +48,8 @@ static RtSafety safety;
 static RtRx rx;
 static RtUdp udp;
 static RtLog rt_log;
+static RtOperator op;
+static unsigned long long ctl_ticks; /* ctl_step calls so far */
 static RtHist h_period, h_latency, h_rx_wait, h_compute, h_step;
 
 static volatile sig_atomic_t got_signal = 0;
@@ -134,15 +139,39 @@ static int drain(int fresh) {
   return fresh;
 }
 
-/* Waits for a fresh state until the time until_ns. */
+/* What the operator is told: the last tick's controller output, the safety state now. */
+static void op_view(RtOpView* v, const CtlOutput* o, unsigned long long tick) {
+  v->grasp_mode = o->mode;
+  v->grasp_status = o->mode_status;
+  v->mode_answer = o->mode_answer;
+  v->ctl_status = o->status;
+  v->safety_state = safety.state;
+  v->safety_reason = safety.reason;
+  v->state_seq = rx.have_last ? rx.last.seq : 0;
+  v->t_state_ns = rx.have_last ? rx.last.t_sample_ns : 0;
+  v->tick = tick;
+}
+
+/* The operator's requests waiting now (answered at once; the next tick takes a queued one). */
+static void poll_operator(void) {
+  RtOpView v;
+  op_view(&v, &last_out, ctl_ticks);
+  rt_op_poll(&op, &v);
+}
+
+/* Waits for a fresh state until the time until_ns, taking operator requests meanwhile (a
+   lock-step robot that is the operator too sends its request before the state of its tick). */
 static int wait_state(int64_t until_ns) {
+  const int fds[2] = {udp.fd, op.fd};
   int k, fresh = 0;
   for (k = 0; k < 10000 && !fresh; ++k) { /* bounded in count; in time by until_ns */
-    if (!rt_udp_wait(&udp, until_ns)) {
+    const int ready = rt_wait_fds(fds, 2, until_ns);
+    if (!ready) {
       if (rt_now_ns() >= until_ns || got_signal) break;
       continue;
     }
-    fresh = drain(0);
+    if (ready & 2) poll_operator();
+    if (ready & 1) fresh = drain(0);
   }
   return fresh;
 }
@@ -162,6 +191,8 @@ static void send_command(const RtSafeCommand* c, int stepped, uint32_t* tx_seq) 
   memcpy(cmd.tau_l_hat, o->tau_l_hat, sizeof(cmd.tau_l_hat));
   cmd.internal_force_target = o->internal_force_target;
   cmd.internal_force = o->internal_force;
+  cmd.grasp_mode = (uint32_t)o->mode;
+  cmd.grasp_status = (uint32_t)o->mode_status;
   cmd.t_send_ns = (uint64_t)rt_now_ns();
   rt_udp_send(&udp, buf, rt_encode_command(&cmd, buf));
 }
@@ -177,6 +208,9 @@ static void log_cycle(unsigned long long cycle, int stepped, const RtSafeCommand
   r.state = safety.state;
   r.mode = c->mode;
   r.ctl_status = o->status;
+  r.grasp_mode = o->mode;
+  r.grasp_status = o->mode_status;
+  r.mode_request = stepped ? in->mode_request : 0;
   memcpy(r.q, in->q, sizeof(r.q));
   memcpy(r.dq, in->dq, sizeof(r.dq));
   memcpy(r.tau, in->tau, sizeof(r.tau));
@@ -229,6 +263,7 @@ static void run(void) {
 
     /* receive */
     fresh = drain(0);
+    poll_operator();
     if (!fresh && safety.state == RT_RUN) {
       if (cfg.sync == RT_SYNC_LOCKSTEP) fresh = wait_state(wake + (int64_t)cfg.lockstep_wait_ms * 1000000LL);
       else if (cfg.rx_wait_us > 0) fresh = wait_state(wake + (int64_t)cfg.rx_wait_us * 1000LL);
@@ -242,8 +277,11 @@ static void run(void) {
     /* the link monitor counts the seqs that left the reorder window unseen this cycle */
     if (safety.state == RT_RUN) rt_safety_link(&safety, (int)(rx.lost - lost_before));
     if (safety.state == RT_RUN && fresh && ok) {
-      const int64_t t0 = rt_now_ns();
+      int64_t t0;
+      rt_op_apply(&op, &rx.last.in); /* the queued request, for this tick only */
+      t0 = rt_now_ns();
       ctl_step(&ctl, &cfg.params, &rx.last.in, &out);
+      ++ctl_ticks;
       rt_hist_add(&h_step, rt_now_ns() - t0);
       info.status_count[out.status >= 0 && out.status < CTL_STATUS_COUNT ? out.status : CTL_NOT_INITIALIZED]++;
       if (cfg.sync == RT_SYNC_LOCKSTEP) ++steps;
@@ -279,11 +317,21 @@ static void run(void) {
     t_sent = rt_now_ns();
     if (stepped) rt_hist_add(&h_compute, t_sent - t_have);
     if (steps_limit && steps >= steps_limit) rt_safety_trip(&safety, RT_REASON_DURATION, -1, cfg.duration_s);
+    if (stepped) {
+      RtOpView v;
+      op_view(&v, &out, ctl_ticks - 1);
+      rt_op_after_tick(&op, &v);
+    }
     if (logging && cycle % (unsigned long long)cfg.log_every == 0)
       log_cycle(cycle, stepped, &c, latency, stepped ? t_sent - t_have : 0);
-    if (rt_safety_done(&safety)) break;
 
   next_deadline:
+    {
+      RtOpView v;
+      op_view(&v, &last_out, ctl_ticks);
+      rt_op_end_cycle(&op, &v);
+    }
+    if (rt_safety_done(&safety)) break;
     next += period;
     {
       const int64_t now = rt_now_ns();
@@ -366,6 +414,26 @@ static void write_stats(FILE* f) {
   }
   fprintf(f, "]},\n  \"controller\": {\"status_counts\": {");
   for (k = 0; k < CTL_STATUS_COUNT; ++k) fprintf(f, "%s\"%d\": %llu", k ? ", " : "", k, info.status_count[k]);
+  fprintf(f, "},\n    \"grasp_mode\": \"%s\", \"grasp_status\": \"%s\", \"mode_events_dropped\": %llu, \"mode_events\": [",
+          rt_grasp_mode_name(last_out.mode), rt_mode_status_name(last_out.mode_status), op.events_dropped);
+  for (k = 0; k < op.n_events; ++k) {
+    const RtModeEvent* e = &op.events[k];
+    rt_mode_event_describe(e, line, sizeof(line));
+    fprintf(f, "%s\n      {\"tick\": %llu, \"from\": \"%s\", \"to\": \"%s\", \"status\": \"%s\", \"request\": \"%s\", "
+               "\"text\": ",
+            k ? "," : "", e->tick, rt_grasp_mode_name(e->from_mode), rt_grasp_mode_name(e->mode),
+            rt_mode_status_name(e->status), rt_request_name(e->request));
+    json_string(f, line);
+    fprintf(f, "}");
+  }
+  fprintf(f, "]},\n  \"operator\": {\"port\": %d, \"datagrams\": %llu, \"foreign\": %llu, \"malformed\": %llu, "
+             "\"truncated\": %llu, \"requests_applied\": %llu, \"send_errors\": %llu, \"replies\": {",
+          cfg.operator_port, op.datagrams, op.foreign, op.malformed, op.truncated, op.requests_applied, op.send_errors);
+  for (k = 1; k < RT_OP_RESULT_COUNT; ++k)
+    fprintf(f, "%s\"%s\": %llu", k > 1 ? ", " : "", rt_op_result_name(k), op.results[k]);
+  fprintf(f, "}, \"answers\": {");
+  for (k = 0; k < RT_MODE_STATUS_COUNT; ++k)
+    fprintf(f, "%s\"%s\": %llu", k ? ", " : "", rt_mode_status_name(k), op.mode_status_count[k]);
   fprintf(f, "}},\n  \"log\": {\"path\": ");
   json_string(f, cfg.log_csv);
   fprintf(f, ", \"records\": %llu, \"dropped\": %llu}\n}\n", rt_log.written, rt_log.dropped);
@@ -388,6 +456,13 @@ static void print_summary(void) {
                   "%llu superseded, %llu foreign\n",
           rx.count[RT_RX_ACCEPTED], rt_rx_malformed(&rx), rx.count[RT_RX_DUPLICATE], rx.count[RT_RX_OUT_OF_ORDER],
           rx.count[RT_RX_STALE], rt_rx_lost_final(&rx), info.superseded, udp.foreign);
+  if (cfg.operator_port) /* the socket is closed by now */
+    fprintf(stderr, "  operator: %llu requests applied; replies %llu queued, %llu answered, %llu events, %llu not running, "
+                    "%llu busy, %llu invalid; %llu malformed, %llu foreign\n",
+            op.requests_applied, op.results[RT_OP_QUEUED], op.results[RT_OP_ANSWERED], op.results[RT_OP_EVENT],
+            op.results[RT_OP_NOT_RUNNING], op.results[RT_OP_BUSY], op.results[RT_OP_INVALID], op.malformed, op.foreign);
+  fprintf(stderr, "  grasp mode at the end %s (%s)\n", rt_grasp_mode_name(last_out.mode),
+          rt_mode_status_name(last_out.mode_status));
   fprintf(stderr, "  safety: %llu q clamped, %llu rate-limited, %llu dq clamped; log: %llu records, %llu dropped\n",
           safety.clamped_q, safety.rate_limited, safety.clamped_dq, rt_log.written, rt_log.dropped);
 }
@@ -504,6 +579,11 @@ int main(int argc, char** argv) {
     fprintf(stderr, "ctl_runtime: error: robot link: %s\n", err);
     return 4;
   }
+  if (rt_op_open(&op, cfg.local_address, cfg.operator_port, cfg.operator_address, err, sizeof(err)) != 0) {
+    fprintf(stderr, "ctl_runtime: error: operator_port: %s\n", err);
+    rt_udp_close(&udp);
+    return 4;
+  }
   rt_rx_init(&rx);
   rt_safety_init(&safety, &cfg);
   rt_hist_init(&h_period);
@@ -511,16 +591,20 @@ int main(int argc, char** argv) {
   rt_hist_init(&h_rx_wait);
   rt_hist_init(&h_compute);
   rt_hist_init(&h_step);
-  if (rt_log_start(&rt_log, cfg.log_csv, &safety) != 0) return 2;
+  if (rt_log_start(&rt_log, cfg.log_csv, &safety, &op) != 0) return 2;
   setup_realtime(); /* after the log thread started: it keeps normal scheduling */
   fprintf(stderr, "ctl_runtime: %s spec %s, %s:%d <-> robot %s:%d, sync %s, memory %s, %s\n", CTL_ROBOT_NAME,
           CTL_SPEC_HASH, cfg.local_address, rt_udp_local_port(&udp), cfg.robot_address, cfg.robot_port,
           cfg.sync == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline", info.mlock, info.sched);
+  if (op.fd >= 0)
+    fprintf(stderr, "ctl_runtime: operator requests on %s:%d from %s\n", cfg.local_address, cfg.operator_port,
+            cfg.operator_address);
 
   run();
 
   ctl_release(&ctl);
   rt_udp_close(&udp);
+  rt_op_close(&op);
   rt_log_stop(&rt_log);
   print_summary();
   rc = exit_code();

@@ -77,7 +77,15 @@ enum { S_T_SAMPLE = 16, S_T_SEND = 24, S_Q = 32, S_DQ = S_Q + 8 * CTL_N, S_TAU =
        S_WRENCH = S_TAU + 8 * CTL_N, S_FLAGS = S_WRENCH + 8 * 12 };
 /* COMMAND field offsets */
 enum { C_T_SEND = 16, C_T_STATE = 24, C_STATE_SEQ = 32, C_MODE = 36, C_REASON = 40, C_STATUS = 44, C_Q = 48,
-       C_DQ = C_Q + 8 * CTL_N, C_TAU_L = C_DQ + 8 * CTL_N, C_F_TARGET = C_TAU_L + 8 * CTL_N, C_F = C_F_TARGET + 8 };
+       C_DQ = C_Q + 8 * CTL_N, C_TAU_L = C_DQ + 8 * CTL_N, C_F_TARGET = C_TAU_L + 8 * CTL_N, C_F = C_F_TARGET + 8,
+       C_GRASP_MODE = C_F + 8, C_GRASP_STATUS = C_GRASP_MODE + 4 };
+/* OPERATOR_REQUEST and OPERATOR_REPLY field offsets */
+enum { O_REQUEST = 16, O_FLAGS = 20, O_PREGRASP = 24, O_OFFSET = O_PREGRASP + 8 * 12 };
+enum { R_REQ_SEQ = 16, R_REQUEST = 20, R_RESULT = 24, R_MODE = 28, R_STATUS = 32, R_ANSWER = 36, R_SAFETY = 40,
+       R_REASON = 44, R_CTL_STATUS = 48, R_STATE_SEQ = 52, R_TICK = 56, R_T_STATE = 64 };
+typedef char op_request_layout_ok[O_OFFSET + 8 * 3 + 4 == RT_OP_REQUEST_SIZE ? 1 : -1];
+typedef char op_reply_layout_ok[R_T_STATE + 8 + 4 == RT_OP_REPLY_SIZE ? 1 : -1];
+typedef char command_layout_ok[C_GRASP_STATUS + 4 + 4 == RT_COMMAND_SIZE ? 1 : -1];
 
 size_t rt_encode_state(const RtState* s, uint8_t* b) {
   put_header(b, RT_MSG_STATE, RT_STATE_SIZE, s->seq);
@@ -104,7 +112,50 @@ size_t rt_encode_command(const RtCommand* c, uint8_t* b) {
   put_f64s(b + C_TAU_L, c->tau_l_hat, CTL_N);
   put_f64(b + C_F_TARGET, c->internal_force_target);
   put_f64(b + C_F, c->internal_force);
+  put_u32(b + C_GRASP_MODE, c->grasp_mode);
+  put_u32(b + C_GRASP_STATUS, c->grasp_status);
   return seal(b, RT_COMMAND_SIZE);
+}
+
+size_t rt_encode_op_reply(const RtOpReply* r, uint8_t* b) {
+  put_header(b, RT_MSG_OP_REPLY, RT_OP_REPLY_SIZE, r->seq);
+  put_u32(b + R_REQ_SEQ, r->request_seq);
+  put_u32(b + R_REQUEST, r->request);
+  put_u32(b + R_RESULT, r->result);
+  put_u32(b + R_MODE, r->grasp_mode);
+  put_u32(b + R_STATUS, r->grasp_status);
+  put_u32(b + R_ANSWER, r->mode_answer);
+  put_u32(b + R_SAFETY, r->safety_state);
+  put_u32(b + R_REASON, r->safety_reason);
+  put_u32(b + R_CTL_STATUS, (uint32_t)r->ctl_status);
+  put_u32(b + R_STATE_SEQ, r->state_seq);
+  put_u64(b + R_TICK, r->tick);
+  put_u64(b + R_T_STATE, r->t_state_ns);
+  return seal(b, RT_OP_REPLY_SIZE);
+}
+
+size_t rt_encode_op_request(const RtOpRequest* r, uint8_t* b) {
+  put_header(b, RT_MSG_OP_REQUEST, RT_OP_REQUEST_SIZE, r->seq);
+  put_u32(b + O_REQUEST, r->request);
+  put_u32(b + O_FLAGS, r->flags);
+  put_f64s(b + O_PREGRASP, &r->pregrasp[0][0], 12);
+  put_f64s(b + O_OFFSET, r->move_offset, 3);
+  return seal(b, RT_OP_REQUEST_SIZE);
+}
+
+int rt_decode_op_request(const uint8_t* b, size_t len, RtOpRequest* r) {
+  if (len < RT_HEADER_SIZE) return RT_RX_BAD_SIZE;
+  if (get_u32(b) != RT_PROTO_MAGIC) return RT_RX_BAD_MAGIC;
+  if (get_u16(b + 4) != RT_PROTO_VERSION) return RT_RX_BAD_VERSION;
+  if (get_u16(b + 6) != RT_MSG_OP_REQUEST) return RT_RX_BAD_TYPE;
+  if (len != RT_OP_REQUEST_SIZE || get_u32(b + 8) != RT_OP_REQUEST_SIZE) return RT_RX_BAD_SIZE;
+  if (get_u32(b + len - 4) != rt_crc32(b, len - 4)) return RT_RX_BAD_CRC;
+  r->seq = get_u32(b + 12);
+  r->request = get_u32(b + O_REQUEST);
+  r->flags = get_u32(b + O_FLAGS);
+  get_f64s(b + O_PREGRASP, &r->pregrasp[0][0], 12);
+  get_f64s(b + O_OFFSET, r->move_offset, 3);
+  return RT_RX_ACCEPTED;
 }
 
 size_t rt_encode_hello(uint32_t seq, uint64_t t_send_ns, uint8_t* b) {

@@ -22,7 +22,7 @@
  *     robot_flags                464     u32      robot-side flags (bit 0: servos enabled)
  *     crc32                      468     u32
  *
- *   COMMAND (runtime -> robot, 404 bytes)
+ *   COMMAND (runtime -> robot, 412 bytes)
  *     t_send_ns                  16      u64      runtime clock at sending [ns]
  *     t_state_ns                 24      u64      t_sample_ns of the state it answers
  *     state_seq                  32      u32      seq of the state it answers
@@ -34,11 +34,35 @@
  *     tau_l_hat[14]              272     f64      estimated arm disturbance torques [N m]
  *     internal_force_target      384     f64      W*_r,dx [N]
  *     internal_force             392     f64      measured W_r,x [N]
- *     crc32                      400     u32
+ *     grasp_mode                 400     u32      the controller's grasp mode (CtlOutput.mode)
+ *     grasp_status               404     u32      its mode_status (CtlOutput.mode_status)
+ *     crc32                      408     u32
  *
  *   HELLO (runtime -> robot, 28 bytes): "start streaming states to this address"
  *     t_send_ns                  16      u64
  *     crc32                      24      u32
+ *
+ *   OPERATOR_REQUEST (operator -> runtime's operator port, 148 bytes; operator.h)
+ *     request                    16      u32      RT_REQUEST_* (grasp_modes.REQUESTS, 1..5)
+ *     flags                      20      u32      0
+ *     pregrasp[2][6]             24      f64      GRASP: left, right contact poses [p; rotation vector]
+ *     move_offset[3]             120     f64      LIFT / PLACE: the object's displacement [m]
+ *     crc32                      144     u32
+ *
+ *   OPERATOR_REPLY (runtime -> operator, 76 bytes)
+ *     request_seq                16      u32      seq of the request answered (0: an event)
+ *     request                    20      u32      its request code (0: an event)
+ *     result                     24      u32      RT_OP_* (queued, answered, event, refusals)
+ *     grasp_mode                 28      u32      the controller's mode after `tick`
+ *     grasp_status               32      u32      its mode_status
+ *     mode_answer                36      u32      the request code grasp_status answers
+ *     safety_state               40      u32      RtSafetyState (startup, run, hold, stopped)
+ *     safety_reason              44      u32      RtReason
+ *     ctl_status                 48      i32      CtlStatus of `tick`
+ *     state_seq                  52      u32      seq of the robot state `tick` ran on (0: none yet)
+ *     tick                       56      u64      control tick (ctl_step calls before it)
+ *     t_state_ns                 64      u64      t_sample_ns of that state
+ *     crc32                      72      u32
  *
  * The receiver (RtRx) classifies every datagram: malformed (short or wrong length, magic,
  * version, type or CRC), duplicate (the seq last accepted), out of order (an older seq), stale
@@ -60,12 +84,14 @@
 #define RT_PROTO_VERSION 1
 #define RT_HEADER_SIZE 16
 #define RT_STATE_SIZE (32 + 8 * (3 * CTL_N + 12) + 8)
-#define RT_COMMAND_SIZE (48 + 8 * (3 * CTL_N + 2) + 4)
+#define RT_COMMAND_SIZE (48 + 8 * (3 * CTL_N + 2) + 8 + 4)
 #define RT_HELLO_SIZE 28
+#define RT_OP_REQUEST_SIZE 148
+#define RT_OP_REPLY_SIZE 76
 #define RT_MAX_PACKET 1024
 #define RT_RX_WINDOW 32 /* seqs: how late a state may arrive and not count as lost (32 ms at 1 kHz) */
 
-enum { RT_MSG_STATE = 1, RT_MSG_COMMAND = 2, RT_MSG_HELLO = 3 };
+enum { RT_MSG_STATE = 1, RT_MSG_COMMAND = 2, RT_MSG_HELLO = 3, RT_MSG_OP_REQUEST = 4, RT_MSG_OP_REPLY = 5 };
 /* COMMAND modes: RUN follow q_cmd/dq_cmd; HOLD hold q_cmd (the runtime is in its safe hold);
    STOP hold q_cmd and stop (the runtime is about to exit); BRAKE stop where you are: q_cmd and
    dq_cmd are NaN (a fault before any state passed the checks: no pose to command). */
@@ -86,7 +112,22 @@ typedef struct {
   uint64_t t_send_ns, t_state_ns;
   double q_cmd[CTL_N], dq_cmd[CTL_N], tau_l_hat[CTL_N];
   double internal_force_target, internal_force;
+  uint32_t grasp_mode, grasp_status; /* CtlOutput.mode, .mode_status */
 } RtCommand;
+
+/* A decoded OPERATOR_REQUEST. */
+typedef struct {
+  uint32_t seq, request, flags;
+  double pregrasp[2][6], move_offset[3];
+} RtOpRequest;
+
+/* An OPERATOR_REPLY before encoding. */
+typedef struct {
+  uint32_t seq, request_seq, request, result, grasp_mode, grasp_status, mode_answer, safety_state, safety_reason;
+  int32_t ctl_status;
+  uint32_t state_seq;
+  uint64_t tick, t_state_ns;
+} RtOpReply;
 
 /* What the receiver made of one datagram. */
 typedef enum {
@@ -125,6 +166,11 @@ const char* rt_rx_result_name(int result);
 size_t rt_encode_command(const RtCommand* c, uint8_t* buf);
 size_t rt_encode_hello(uint32_t seq, uint64_t t_send_ns, uint8_t* buf);
 size_t rt_encode_state(const RtState* s, uint8_t* buf); /* the robot's side: tests and tools */
+size_t rt_encode_op_reply(const RtOpReply* r, uint8_t* buf);
+size_t rt_encode_op_request(const RtOpRequest* r, uint8_t* buf); /* the operator's side: tests */
+/* Decodes an OPERATOR_REQUEST: RT_RX_ACCEPTED, or the RT_RX_BAD_* of what is wrong with it (the
+   same checks as a STATE's: size and length field, magic, version, type, CRC). */
+int rt_decode_op_request(const uint8_t* buf, size_t len, RtOpRequest* r);
 
 /* For bindings (tests): sizeof(RtRx), the counters. */
 unsigned long rt_rx_size(void);

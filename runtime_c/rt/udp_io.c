@@ -109,6 +109,26 @@ int rt_udp_wait(RtUdp* u, int64_t until_ns) {
   return select(u->fd + 1, &set, 0, 0, &tv) > 0; /* 0 on timeout and on EINTR (a signal: the loop looks) */
 }
 
+int rt_wait_fds(const int* fds, int n, int64_t until_ns) {
+  const int64_t left = until_ns - rt_now_ns();
+  fd_set set;
+  struct timeval tv;
+  int k, top = -1, ready = 0;
+  if (left <= 0) return 0;
+  FD_ZERO(&set);
+  for (k = 0; k < n; ++k)
+    if (fds[k] >= 0) {
+      FD_SET(fds[k], &set);
+      if (fds[k] > top) top = fds[k];
+    }
+  tv.tv_sec = (time_t)(left / 1000000000LL);
+  tv.tv_usec = (suseconds_t)((left % 1000000000LL) / 1000);
+  if (top < 0 || select(top + 1, &set, 0, 0, &tv) <= 0) return 0;
+  for (k = 0; k < n; ++k)
+    if (fds[k] >= 0 && FD_ISSET(fds[k], &set)) ready |= 1 << k;
+  return ready;
+}
+
 void rt_udp_close(RtUdp* u) {
   if (u->fd >= 0) close(u->fd);
   u->fd = -1;

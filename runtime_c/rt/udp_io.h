@@ -27,6 +27,9 @@ int rt_udp_send(RtUdp* u, const uint8_t* buf, size_t len);
 long rt_udp_recv(RtUdp* u, uint8_t* buf, size_t cap);
 /* Waits until a datagram is waiting or the CLOCK_MONOTONIC time until_ns; 1 if one is. */
 int rt_udp_wait(RtUdp* u, int64_t until_ns);
+/* Waits until a datagram is waiting on one of fds[0..n) (fd -1: none) or until_ns; returns the
+   bit mask of those with one (bit k: fds[k]), 0 on timeout or a signal. */
+int rt_wait_fds(const int* fds, int n, int64_t until_ns);
 void rt_udp_close(RtUdp* u);
 
 #endif /* RT_UDP_IO_H */
