@@ -2,7 +2,7 @@
 
     python -m sim.robot_server SCENARIO [--duration S] [--mode lockstep|free]
         [--fault none|lossy|reorder|frozen|nan|kill] [--fault-at S] [--port P] [--port-file PATH]
-        [--out DIR] [--metrics-duration S] [--schedule PATH]
+        [--out DIR] [--metrics-duration S] [--schedule PATH] [--operator-port P]
 
 It binds 127.0.0.1:P (0: a free port, written to --port-file), waits for the runtime's HELLO and
 then runs the scenario closed loop (`sim.runner.run`) with the runtime process as the controller
@@ -24,9 +24,17 @@ waits (up to 30 s) to be killed. --mark-at prints a line "mark" (and goes on).
 --schedule PATH runs the scenario's controller settings with the schedule in that JSON file
 (sim.disturbances.schedule_to_dict; the soak's random schedules, sim/soak.py) instead of its own.
 
+A scenario with operator requests (pick-place) needs --operator-port, the runtime's operator_port:
+the server is the operator too. On the tick of each request (sim/operator.py's time line) it sends
+an OPERATOR_REQUEST there from a socket of its own and waits for the runtime's QUEUED before it
+sends that tick's state, so the request goes into exactly that tick's input whatever the timing
+(lock-step runs are deterministic); lock-step, it then waits for the ANSWERED after the tick's
+command. Every reply and event is recorded (operator.json).
+
 --out DIR receives metrics.json (sim.metrics of the first --metrics-duration seconds),
 log.npz (the run's Log arrays), commands.npz (every command received) and server.json (what the
-server did: packets sent, faults injected, the sequence numbers sent in order).
+server did: packets sent, faults injected, the sequence numbers sent in order) and, with
+--operator-port, operator.json (every OPERATOR_REPLY received, with the server's tick).
 """
 
 from __future__ import annotations
@@ -88,6 +96,9 @@ class Counters:
     malformed: int = 0
     foreign: int = 0
     stop_tick: int | None = None  # first tick after the runtime's STOP
+    requests_sent: int = 0
+    replies_received: int = 0
+    reply_timeouts: int = 0
     sent_seqs: list[int] = field(default_factory=list)
 
 
@@ -104,6 +115,7 @@ class RemoteRuntime:
         faults: FaultPlan | None = None,
         cmd_timeout: float = 2.0,
         dt: float = 0.001,
+        operator_addr: tuple[str, int] | None = None,
     ):
         if mode not in ("lockstep", "free"):
             raise ValueError(f"mode must be lockstep or free, got {mode!r}")
@@ -121,9 +133,84 @@ class RemoteRuntime:
         self.silent = 0
         self.t0: float | None = None
         self.mark_at: float | None = None  # print a line "mark" at this time [s]
+        # the operator's side: a socket of its own to the runtime's operator_port
+        self.operator_addr = operator_addr
+        self.op_sock = bind_loopback(0) if operator_addr is not None else None
+        self.op_seq = 0
+        self.pregrasp, self.move_offset = np.zeros((2, 6)), np.zeros(3)
+        self.awaiting: int | None = None  # seq of the request whose ANSWERED is due
+        self.replies: list[dict] = []
 
     def reset(self, reading: SensorReading) -> None:
         self.hold_q = np.asarray(reading.q, float).copy()
+
+    # -- the operator
+    def request(self, code: int, pregrasp=None, move_offset=None) -> None:
+        """The operator's request on this tick (sim/operator.py; code 0, the runner taking it back
+        on the next tick, is the runtime's own doing). pregrasp and move_offset are kept when None,
+        as the in-process backends keep them. Waits (bounded) for the runtime's first reply."""
+        if pregrasp is not None:
+            self.pregrasp = np.reshape(np.asarray(pregrasp, float), (2, 6))
+        if move_offset is not None:
+            self.move_offset = np.reshape(np.asarray(move_offset, float), 3)
+        if code == 0:
+            return
+        if self.op_sock is None:
+            raise RuntimeError("an operator request, but the runtime has no operator port (--operator-port)")
+        self.op_seq += 1
+        self.op_sock.sendto(proto.encode_op_request(self.op_seq, int(code), self.pregrasp, self.move_offset),
+                            self.operator_addr)  # fmt: skip
+        self.count.requests_sent += 1
+        first = self._reply_for(self.op_seq)
+        if first is not None and first.result == proto.QUEUED:
+            self.awaiting = self.op_seq
+
+    def _take_reply(self, timeout: float) -> proto.OpReply | None:
+        """One operator reply (waiting up to `timeout` [s]; 0: only if one is there), recorded."""
+        if timeout > 0:
+            self.op_sock.settimeout(timeout)
+        else:
+            self.op_sock.setblocking(False)
+        try:
+            buf, addr = self.op_sock.recvfrom(2048)
+        except (BlockingIOError, TimeoutError):
+            return None
+        try:
+            rep = proto.decode_op_reply(buf)
+        except proto.ProtocolError:
+            self.count.malformed += 1
+            return None
+        self.count.replies_received += 1
+        self.replies.append({"tick": self.tick, "result_name": rep.result_name, **vars(rep)})
+        return rep
+
+    def _reply_for(self, seq: int) -> proto.OpReply | None:
+        """The next reply to request `seq` (others met on the way are recorded), up to cmd_timeout."""
+        deadline = time.monotonic() + self.cmd_timeout
+        for _ in range(100_000):  # bounded in count, and in time by the deadline
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            rep = self._take_reply(left)
+            if rep is not None and rep.request_seq == seq and rep.result != proto.EVENT:
+                return rep
+        self.count.reply_timeouts += 1
+        return None
+
+    def _operator_replies(self) -> None:
+        """After a tick's command: lock-step, the ANSWERED of a request put into this tick; then
+        whatever else has come (events)."""
+        if self.op_sock is None:
+            return
+        if self.awaiting is not None and self.mode == "lockstep" and not self.stopped:
+            self._reply_for(self.awaiting)
+            self.awaiting = None
+        for _ in range(64):
+            rep = self._take_reply(0.0)
+            if rep is None:
+                break
+            if rep.request_seq == self.awaiting and rep.result != proto.QUEUED:
+                self.awaiting = None
 
     # -- faults on what is sent
     def _sensed(self, r: SensorReading) -> SensorReading:
@@ -271,6 +358,7 @@ class RemoteRuntime:
                     self._wait_for(seq)
             else:
                 self._drain()
+            self._operator_replies()
         self.tick += 1
         c = self.last
         if c is not None and c.mode == proto.MODE_BRAKE and self.brake_q is None:
@@ -286,6 +374,8 @@ class RemoteRuntime:
             c.tau_l_hat.copy(),
             int(c.ctl_status),
             "ok" if c.mode == proto.MODE_RUN else proto.MODES.get(c.mode, "?"),
+            mode=int(c.grasp_mode),
+            mode_status=int(c.grasp_status),
         )
 
     def commands(self) -> dict[str, np.ndarray]:
@@ -358,12 +448,15 @@ def serve(args: argparse.Namespace) -> int:
     )
     addr = wait_for_hello(sock, args.hello_timeout)
     faults = FaultPlan(args.fault, args.fault_at, args.seed)
-    remote = RemoteRuntime(sock, addr, args.mode, faults, args.cmd_timeout_ms * 1e-3)
+    op_addr = (LOOPBACK, args.operator_port) if args.operator_port else None
+    remote = RemoteRuntime(sock, addr, args.mode, faults, args.cmd_timeout_ms * 1e-3, operator_addr=op_addr)
     remote.mark_at = args.mark_at
     t0 = time.monotonic()
     log = runner.run(scenario, remote, duration=duration, variant=Variant(mu=args.mu, box_mass=args.box_mass))
     wall = time.monotonic() - t0
     sock.close()
+    if remote.op_sock is not None:
+        remote.op_sock.close()
     c = remote.count
     print(
         f"robot server: {len(log.t)} ticks in {wall:.2f} s; {c.states_sent} states sent, "
@@ -382,6 +475,8 @@ def serve(args: argparse.Namespace) -> int:
         info.update(ticks=len(log.t), wall_s=wall, mode=args.mode, fault=args.fault, fault_at=args.fault_at)
         (out / "server.json").write_text(json.dumps(info, indent=1, sort_keys=True))
         np.save(out / "sent_seqs.npy", np.array(c.sent_seqs, dtype=np.int64))
+        if op_addr is not None:
+            (out / "operator.json").write_text(json.dumps(remote.replies, indent=1))
     return 0
 
 
@@ -402,6 +497,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--metrics-duration", type=float, default=None, help="[s] of the run the metrics cover")
     p.add_argument("--schedule", type=Path, default=None, help="JSON schedule to run instead of the scenario's")
     p.add_argument("--mu", type=float, default=None, help="true pad friction (default: the scene's 0.2)")
+    p.add_argument(
+        "--operator-port", type=int, default=0, help="the runtime's operator_port (0: none; requests need it)"
+    )
     p.add_argument("--box-mass", type=float, default=None, help="[kg] the box's mass (default: the scene's 0.4)")
     args = p.parse_args(argv)
     return serve(args)

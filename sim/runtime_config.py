@@ -2,6 +2,7 @@
 parameters plus runtime settings, as `field = value` lines.
 
     text = config_text(scenarios.get("push-both"), sync="lockstep", duration_s=5.0)
+    text = config_text(scenarios.get("pick-place"), operator_port=47001)   # the operator's requests
 
 Parameters are written under the names of ctl_param_info with 17 significant digits, so the
 runtime's strtod reads back exactly the doubles the in-process `c` backend uses.

@@ -6,9 +6,13 @@
 Starts `python -m sim.robot_server` (port 0, written to a file), writes the runtime's config
 (sim/runtime_config.py: the scenario's parameters plus the settings given), starts
 build/runtime/ctl_runtime against that port and waits for both, every wait bounded in time.
-With fault="kill" the server is killed (SIGKILL) when it reports its kill point.
+With fault="kill" the server is killed (SIGKILL) when it reports its kill point. A scenario with
+operator requests (pick-place) gets an operator port (a free one, or settings' operator_port): the
+runtime binds it and the server sends the requests there (robot_server --operator-port).
 
     python -m sim.runtime_session OUT SCENARIO [--duration S] [--sync deadline|lockstep] [--set FIELD=VALUE]...
+
+(the scenario's whole duration unless --duration)
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import csv
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -30,6 +35,8 @@ from sim import scenarios
 from sim.runtime_config import write_config
 
 ROOT = Path(__file__).resolve().parents[1]
+PICK_PLACE_KEYS = ("grasp_time_s", "contact_peak_ratio", "lift_slip_mm", "place_error_mm", "release_clearance_mm",
+                   "box_dropped", "mode_failures")  # fmt: skip
 RUNTIME = ROOT / "build" / "runtime" / "ctl_runtime"
 
 
@@ -74,6 +81,12 @@ class Session:
         return dict(np.load(p)) if p.exists() else {}
 
     @property
+    def operator(self) -> list[dict]:
+        """Every OPERATOR_REPLY the server received (robot_server's operator.json), [] without one."""
+        p = self.folder / "server" / "operator.json"
+        return json.loads(p.read_text()) if p.exists() else []
+
+    @property
     def sent_seqs(self) -> np.ndarray:
         return np.load(self.folder / "server" / "sent_seqs.npy")
 
@@ -87,6 +100,13 @@ class Session:
             values = [r[k] for r in body]
             cols[name] = np.array(values) if name == "state" else np.array(values, dtype=float)
         return cols
+
+
+def free_udp_port() -> int:
+    """A UDP port on 127.0.0.1 free now (the OS's choice; taken again by whoever binds it first)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def _wait_file(path: Path, proc: subprocess.Popen, timeout: float) -> str:
@@ -121,7 +141,8 @@ def run_session(
     duration + hold_s + 0.5 s, or + 1.5 s free running) and returns what both left in `folder`. signal_at [s]: SIGTERM
     the runtime when the server's clock passes this time. schedule: a JSON schedule file the server
     runs instead of the scenario's (robot_server --schedule). mu, box_mass: the true pad friction and
-    the box's mass [kg] in the server's scene (robot_server --mu, --box-mass)."""
+    the box's mass [kg] in the server's scene (robot_server --mu, --box-mass). A scenario with
+    operator requests gets an operator_port (settings' or a free one) on both sides."""
     if not Path(runtime).exists():
         raise SessionError(f"{runtime} not found: run `make runtime` first")
     folder = Path(folder)
@@ -136,7 +157,14 @@ def run_session(
         "stats_json": str(folder / "runtime_stats.json"),
         "log_csv": str(folder / "runtime_log.csv"),
     }
+    if sc.start_opening is not None:
+        # The server's sensors are noiseless: hands at rest (open, no contact) repeat every value
+        # bit for bit, which the frozen check reads as a dead sensor (a real robot's torques and
+        # F/T readings carry noise). Scenarios from a clamped start never rest that still.
+        s["frozen_cycles"] = 0
     s.update(settings or {})
+    if sc.operator and not int(s.get("operator_port", 0)):
+        s["operator_port"] = free_udp_port()
     config = write_config(folder / "runtime.cfg", sc, **s)
     if server_duration is None:  # free running, the runtime may skip states: a second more
         server_duration = duration + float(s["hold_s"]) + (0.5 if sync == "lockstep" else 1.5)
@@ -156,6 +184,8 @@ def run_session(
         server_cmd += ["--mu", repr(mu)]
     if box_mass is not None:
         server_cmd += ["--box-mass", repr(box_mass)]
+    if int(s.get("operator_port", 0)):
+        server_cmd += ["--operator-port", str(int(s["operator_port"]))]
     watch = fault == "kill" or signal_at is not None
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     server_out = open(folder / "server.out", "w")
@@ -200,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim.runtime_session", description=__doc__.split("\n\n")[0])
     p.add_argument("out", type=Path)
     p.add_argument("scenario", choices=list(scenarios.SCENARIOS))
-    p.add_argument("--duration", type=float, default=5.0)
+    p.add_argument("--duration", type=float, default=None, help="[s] (default: the scenario's)")
     p.add_argument("--server-duration", type=float, default=None)
     p.add_argument("--sync", choices=("lockstep", "deadline"), default="lockstep")
     p.add_argument("--fault", default="none")
@@ -208,12 +238,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     args = p.parse_args(argv)
     settings = dict(kv.split("=", 1) for kv in args.set)
+    duration = scenarios.get(args.scenario).duration if args.duration is None else args.duration
     s = run_session(
-        args.out, args.scenario, args.duration, args.sync, args.server_duration, args.fault, args.fault_at,
-        settings=settings, timeout=args.duration * 10 + 120,
+        args.out, args.scenario, duration, args.sync, args.server_duration, args.fault, args.fault_at,
+        settings=settings, timeout=duration * 10 + 120,
     )  # fmt: skip
     print(s.runtime_stderr, end="")
     print(s.server_stdout, end="")
+    picked = {k: s.metrics[k] for k in PICK_PLACE_KEYS if s.metrics.get(k) is not None}
+    if picked:  # the grasp lifecycle's outcome (sim/pick_place_metrics.py)
+        print("server metrics: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                                             for k, v in picked.items()))  # fmt: skip
     print(f"runtime exit {s.runtime_rc}, server exit {s.server_rc}; outputs in {args.out}")
     return 0
 
