@@ -23,6 +23,10 @@ SLOW = {
     "test_runtime_loop.py",
     "test_runtime_faults.py",
     "test_runtime_object_lost.py",
+    "test_runtime_operator.py::test_open_hands_run_2_s_without_a_trip",  # live: ctl_runtime against MuJoCo
+    "test_runtime_operator.py::test_a_refused_request_and_bad_operator_packets_change_nothing",
+    "test_runtime_operator.py::test_a_close_without_contact_stops_in_open_and_reports",
+    "test_runtime_operator.py::test_pick_place_through_the_runtime_and_the_robot_server",
     "test_clamp_edges.py",
     "test_weight_feedforward.py::test_closed_loop_the_box_keeps_its_height_under_its_loads",
     "test_sim_plant_loop.py",
