@@ -94,6 +94,13 @@ BAD = [
     ("robot_address = 10.0.0.2", "robot.cfg:2: robot_address: 10.0.0.2 is not a loopback address"),
     ("local_address = 0.0.0.0", "robot.cfg:2: local_address: 0.0.0.0 is not a loopback address"),
     ("robot_address = localhost", "robot.cfg:2: robot_address: 'localhost' is not a dotted IPv4 address"),
+    ("operator_port = 70000", "robot.cfg:2: operator_port: 70000 is outside [0, 65535]"),
+    (
+        "local_port = 47010\noperator_port = 47010",
+        "robot.cfg:3: operator_port: 47010 is local_port's, the robot link's",
+    ),
+    ("operator_port = 47000", "robot.cfg:2: operator_port: 47000 is robot_port on the same address, the robot's"),
+    ("operator_address = 10.1.1.1", "robot.cfg:2: operator_address: 10.1.1.1 is not a loopback address"),
     ("link_loss_max = 2000", "robot.cfg:2: link_loss_max: 2000 is more than link_window = 1000"),
     ("B_a[2] = -1", "robot.cfg:2: B_a[2]: -1 is outside (0, inf] [N s/m | N m s/rad]"),
     ("mu = 0", "robot.cfg:2: mu[0]: 0 is outside (0, 2] [1]"),

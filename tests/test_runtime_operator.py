@@ -146,6 +146,17 @@ def test_a_request_is_checked_against_the_controllers_input_ranges():
     assert check(REQUEST["RELEASE"], [math.nan] * 12, [math.inf] * 3) == 0  # what it does not use is not read
 
 
+def test_an_operator_port_in_use_stops_the_start(tmp_path):
+    taken = bind_loopback(0)
+    try:
+        cfg = write_config(tmp_path / "rt.cfg", None, operator_port=taken.getsockname()[1], rt_priority=0,
+                           lock_memory=0)  # fmt: skip
+        r = subprocess.run([str(build()), str(cfg)], capture_output=True, text=True, timeout=30)
+    finally:
+        taken.close()
+    assert r.returncode == 4 and "ctl_runtime: error: operator_port: bind 127.0.0.1:" in r.stderr, r.stderr
+
+
 # -- live runs: ctl_runtime (lock-step) against the MuJoCo robot in this process
 
 

@@ -88,8 +88,8 @@ def ctl_step_seeds(out: Path, d) -> None:
 
 def _command(seq: int, q, status: int = 0) -> bytes:
     body = rp._HEADER.pack(rp.MAGIC, rp.VERSION, rp.COMMAND, rp.COMMAND_SIZE, seq) + rp._COMMAND_BODY.pack(
-        seq * 1000, seq * 1000 - 5, seq, rp.MODE_RUN, 0, status, *q, *np.zeros(14), *np.zeros(14), 12.0, 11.5
-    )
+        seq * 1000, seq * 1000 - 5, seq, rp.MODE_RUN, 0, status, *q, *np.zeros(14), *np.zeros(14), 12.0, 11.5, 3, 1
+    )  # ..., grasp_mode CLAMP, grasp_status ACCEPTED
     return rp._seal(body)
 
 
