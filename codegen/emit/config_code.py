@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen.control.grasp_modes import MODE_STATUS, MODES, REQUESTS
 from codegen.control.layout import Layout
 from codegen.control.signals import param_ranges, param_values
 from codegen.control.stages import QP_NAMES, ControllerFunctions
@@ -108,6 +109,14 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     h += ["  CTL_STATUS_COUNT", "} CtlStatus;", "", "typedef enum {"]
     h += [f"  CTL_QP_STATUS_{n} = {k}," for k, (n, _) in enumerate(QP_STATUS)]
     h += ["  CTL_QP_STATUS_COUNT", "} CtlQpStatus;", ""]
+    # The grasp lifecycle's codes (codegen/control/grasp_modes.py): CtlInput.mode_request, the
+    # outputs mode and mode_status.
+    h += ["/* Grasp lifecycle: modes, operator requests, mode statuses (grasp_modes.py). */", "typedef enum {"]
+    h += [f"  CTL_MODE_{n} = {k}," for k, n in enumerate(MODES)] + ["  CTL_MODE_COUNT", "} CtlMode;", ""]
+    h += ["typedef enum {"] + [f"  CTL_REQUEST_{n} = {k}," for k, n in enumerate(REQUESTS)]
+    h += ["  CTL_REQUEST_COUNT", "} CtlRequest;", "", "typedef enum {"]
+    h += [f"  CTL_MODE_STATUS_{n} = {k}," for k, (n, _) in enumerate(MODE_STATUS)]
+    h += ["  CTL_MODE_STATUS_COUNT", "} CtlModeStatus;", ""]
     h += [
         "typedef struct {",
         "  const char* name;",

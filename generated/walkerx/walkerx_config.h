@@ -217,6 +217,41 @@ typedef enum {
   CTL_QP_STATUS_COUNT
 } CtlQpStatus;
 
+/* Grasp lifecycle: modes, operator requests, mode statuses (grasp_modes.py). */
+typedef enum {
+  CTL_MODE_OPEN = 0,
+  CTL_MODE_APPROACH = 1,
+  CTL_MODE_CLOSE = 2,
+  CTL_MODE_CLAMP = 3,
+  CTL_MODE_LIFT = 4,
+  CTL_MODE_PLACE = 5,
+  CTL_MODE_RELEASE = 6,
+  CTL_MODE_COUNT
+} CtlMode;
+
+typedef enum {
+  CTL_REQUEST_NONE = 0,
+  CTL_REQUEST_GRASP = 1,
+  CTL_REQUEST_LIFT = 2,
+  CTL_REQUEST_PLACE = 3,
+  CTL_REQUEST_RELEASE = 4,
+  CTL_REQUEST_STOP = 5,
+  CTL_REQUEST_COUNT
+} CtlRequest;
+
+typedef enum {
+  CTL_MODE_STATUS_NONE = 0,
+  CTL_MODE_STATUS_ACCEPTED = 1,
+  CTL_MODE_STATUS_REFUSED = 2,
+  CTL_MODE_STATUS_REFUSED_LOADED = 3,
+  CTL_MODE_STATUS_REFUSED_TOO_FAR = 4,
+  CTL_MODE_STATUS_NO_CONTACT = 5,
+  CTL_MODE_STATUS_NOT_REACHED = 6,
+  CTL_MODE_STATUS_LOST = 7,
+  CTL_MODE_STATUS_NOT_PLACED = 8,
+  CTL_MODE_STATUS_COUNT
+} CtlModeStatus;
+
 typedef struct {
   const char* name;
   int offset;
