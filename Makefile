@@ -54,11 +54,11 @@ demo: setup models plant-loop
 	$(PY) -m sim.demo
 
 ## test             run the whole test suite (builds the C library first)
-test: setup lib plant-loop runtime
+test: setup lib plant-loop robot-server-c runtime
 	$(PY) -m pytest -q
 
 ## test-fast        the unit tests: the suite less those marked slow (C builds, closed loops, runtime sessions)
-test-fast: setup lib plant-loop runtime
+test-fast: setup lib plant-loop robot-server-c runtime
 	$(PY) -m pytest -q -m "not slow"
 
 ## bench            time ctl_step (100k ticks, per block; paced as the runtime) against qpOASES, instruction counts, both qp_solver modes -> results/bench.json (OUT=bench/results.json: the committed numbers)
@@ -132,6 +132,12 @@ $(PLANT_LOOP): sim/plant_loop/plant_loop.c
 	$(CC) -std=c99 -D_POSIX_C_SOURCE=200809L -O2 -ffp-contract=off $(WARN) -fPIC -shared \
 	  -I$(MUJOCO_DIR)/include -o $@ $< -L$(MUJOCO_DIR) -l:$(notdir $(wildcard $(MUJOCO_DIR)/libmujoco.so.*)) \
 	  -Wl,-rpath,$(abspath $(MUJOCO_DIR)) -lm
+
+## robot-server-c   the robot server's wall-clock tick in C (sim/robot_server_c) -> build/sim/librobot_server.so
+robot-server-c: $(ROBOT_SERVER_C)
+$(ROBOT_SERVER_C): sim/robot_server_c/robot_server.c
+	@mkdir -p $(dir $@)
+	$(CC) -std=c99 -O2 $(WARN) -fPIC -shared -o $@ $< -lm
 
 ## fmu              FMI 2.0 and 3.0 Co-Simulation FMUs of the controller -> build/fmu/WalkerXController{,_fmi3}.fmu
 fmu: $(OSQP)/VERSION

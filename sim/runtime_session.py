@@ -31,6 +31,7 @@ from sim.runtime_config import write_config
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNTIME = ROOT / "build" / "runtime" / "ctl_runtime"
+SERVERS = {"python": "sim.robot_server", "c": "sim.robot_server_c"}  # the robot server's module
 
 
 class SessionError(RuntimeError):
@@ -116,12 +117,18 @@ def run_session(
     schedule: Path | None = None,
     mu: float | None = None,
     box_mass: float | None = None,
+    server: str = "python",
 ) -> Session:
     """Runs the runtime (duration_s = duration) against the server (server_duration, default
     duration + hold_s + 0.5 s, or + 1.5 s free running) and returns what both left in `folder`. signal_at [s]: SIGTERM
     the runtime when the server's clock passes this time. schedule: a JSON schedule file the server
     runs instead of the scenario's (robot_server --schedule). mu, box_mass: the true pad friction and
-    the box's mass [kg] in the server's scene (robot_server --mu, --box-mass)."""
+    the box's mass [kg] in the server's scene (robot_server --mu, --box-mass). server: "python"
+    (sim.robot_server) or "c" (sim.robot_server_c: free running on the wall clock, sync deadline)."""
+    if server not in SERVERS:
+        raise ValueError(f"server must be one of {', '.join(SERVERS)}, got {server!r}")
+    if server == "c" and sync != "deadline":
+        raise ValueError("the C robot server runs on the wall clock only: sync must be 'deadline'")
     if not Path(runtime).exists():
         raise SessionError(f"{runtime} not found: run `make runtime` first")
     folder = Path(folder)
@@ -143,7 +150,7 @@ def run_session(
     port_file = folder / "server.port"
     port_file.unlink(missing_ok=True)
     server_cmd = [
-        sys.executable, "-m", "sim.robot_server", scenario,
+        sys.executable, "-m", SERVERS[server], scenario,
         "--duration", repr(server_duration), "--mode", "lockstep" if sync == "lockstep" else "free",
         "--fault", fault, "--fault-at", repr(fault_at), "--seed", str(seed), "--port-file", str(port_file),
         "--out", str(folder / "server"), "--metrics-duration", repr(min(duration, server_duration)),
@@ -205,12 +212,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sync", choices=("lockstep", "deadline"), default="lockstep")
     p.add_argument("--fault", default="none")
     p.add_argument("--fault-at", type=float, default=2.5)
+    p.add_argument("--server", choices=list(SERVERS), default="python", help="robot server (c: wall clock)")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     args = p.parse_args(argv)
     settings = dict(kv.split("=", 1) for kv in args.set)
     s = run_session(
         args.out, args.scenario, args.duration, args.sync, args.server_duration, args.fault, args.fault_at,
-        settings=settings, timeout=args.duration * 10 + 120,
+        settings=settings, timeout=args.duration * 10 + 120, server=args.server,
     )  # fmt: skip
     print(s.runtime_stderr, end="")
     print(s.server_stdout, end="")

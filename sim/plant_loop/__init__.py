@@ -76,9 +76,12 @@ def _library() -> ctypes.CDLL:
 
 
 def unavailable(controller) -> str | None:
-    """Why `controller` cannot run in the C loop, or None when it can."""
+    """Why `controller` cannot run in the C loop, or None when it can: the C controller
+    (CBackend), or a controller with its own C step function (`plant_loop_step()`, see
+    `_binding`: the wall-clock robot server, sim/robot_server_c)."""
     pc = sys.modules.get("sim.paper_controller")  # loaded whenever a CBackend exists
-    if pc is None or type(controller) is not pc.CBackend:
+    own = hasattr(controller, "plant_loop_step")
+    if not own and (pc is None or type(controller) is not pc.CBackend):
         return f"controller {type(controller).__name__} is not the C controller (CBackend)"
     if not LIBRARY.exists():
         return f"{LIBRARY} not found (make plant-loop)"
@@ -101,13 +104,12 @@ def run_ticks(
     noise not yet drawn) and fill `raw` with the per-tick arrays (runner._assemble's names).
     progress((k + 1) / n) after each tick k of progress_at."""
     m, d = plant.model, plant.data
-    ctl = controller.ctl
-    lib = ctl.lib
+    step, state, params, inp, out = _binding(controller)
     L = PlLoop()
-    L.step = ctypes.cast(lib.lib.ctl_step, P).value
-    L.state, L.params = ctypes.addressof(ctl.state), ctypes.addressof(ctl.params)
-    L.inp, L.out = ctypes.addressof(ctl.inp), ctypes.addressof(ctl.out)
-    Inp, Out = lib.Input, lib.Output
+    L.step = step
+    L.state, L.params = state, params
+    L.inp, L.out = ctypes.addressof(inp), ctypes.addressof(out)
+    Inp, Out = type(inp), type(out)
     L.in_t, L.in_q, L.in_dq, L.in_tau, L.in_wrench = (getattr(Inp, f).offset for f in ("t", "q", "dq", "tau", "wrench"))
     L.out_q_cmd, L.out_tau_l_hat = Out.q_cmd.offset, Out.tau_l_hat.offset
     L.out_ift, L.out_if = Out.internal_force_target.offset, Out.internal_force.offset
@@ -227,4 +229,16 @@ def run_ticks(
         if progress is not None:
             progress((end + 1) / n)
         k0 = end + 1
-    controller.step_times.extend(raw["step_time"].tolist())
+    if hasattr(controller, "step_times"):
+        controller.step_times.extend(raw["step_time"].tolist())
+
+
+def _binding(controller) -> tuple:
+    """(step function address, state address, params address, input, output) of the C step the
+    loop calls: ctl_step of a CBackend, or the controller's own `plant_loop_step()` (input and
+    output: ctypes structures with ctl.h's field names for the fields the loop uses)."""
+    if hasattr(controller, "plant_loop_step"):
+        return controller.plant_loop_step()
+    ctl = controller.ctl
+    step = ctypes.cast(ctl.lib.lib.ctl_step, P).value
+    return step, ctypes.addressof(ctl.state), ctypes.addressof(ctl.params), ctl.inp, ctl.out

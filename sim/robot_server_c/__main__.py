@@ -1,0 +1,5 @@
+import sys
+
+from sim.robot_server_c import main
+
+sys.exit(main())
