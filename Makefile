@@ -19,10 +19,11 @@ SPEC_OUT    := $(abspath build/$(SPEC_NAME))
 LIB    := $(SPEC_OUT)/libctl.so
 SUBMAKE = $(MAKE) -C runtime_c -j2 GEN=$(GEN_ABS) OSQP=$(abspath $(OSQP)) OUT=$(SPEC_OUT)
 PLANT_LOOP := build/sim/libplant_loop.so
+ROBOT_SERVER_C := build/sim/librobot_server.so
 include runtime_c/warnings.mk  # WARN: the compiler warning policy of every C build
 MUJOCO_DIR  = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/mujoco))
 
-.PHONY: help setup demo test test-fast bench soak envelope-quick envelope models check-models generate check-generated lib check-gen plant-loop fmu runtime bundle exporter fuzz lint format clean distclean
+.PHONY: help setup demo test test-fast bench soak envelope-quick envelope models check-models generate check-generated lib check-gen plant-loop robot-server-c fmu runtime bundle exporter fuzz lint format clean distclean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -74,10 +75,11 @@ bench: setup lib
 	    cp -p build/bench-committed.json bench/results.json; fi; \
 	  [ $$rc = 0 ] && echo "bench: wrote $(OUT)"; exit $$rc
 
-## soak             MINUTES (10) simulated minutes of push-both with a random seeded schedule through ctl_runtime and the robot server -> results/soak.json
+## soak             MINUTES (10) minutes of push-both with a random seeded schedule through ctl_runtime and the robot server on the wall clock (CLOCK=lockstep: lock-step) -> results/soak.json
 MINUTES ?= 10
-soak: setup lib runtime
-	$(PY) -m sim.soak --minutes $(MINUTES) --out results
+CLOCK   ?= wall
+soak: setup lib runtime plant-loop robot-server-c
+	$(PY) -m sim.soak --minutes $(MINUTES) --out results --mode $(if $(filter lockstep lock-step,$(CLOCK)),lockstep,free)
 
 ## envelope-quick   the 28-run campaign campaigns/envelope-quick.toml on 2 workers (a few minutes) -> results/envelope-quick/
 envelope-quick: setup lib

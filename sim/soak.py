@@ -2,8 +2,9 @@
 through the runtime process (build/runtime/ctl_runtime) and the MuJoCo robot server on loopback.
 
     python -m sim.soak [--minutes 10 | --seconds S] [--seed N] [--out DIR] [--fault nan|frozen|none]
-        [--fault-every S] [--mode lockstep|free] [--loads] [--max-hold S] [--max-slip-mm MM]
-        [--work DIR] [--runtime PATH] [--set FIELD=VALUE]... [--hidden-fault-at S]
+        [--fault-every S] [--mode lockstep|free] [--server c|python] [--loads] [--max-hold S]
+        [--max-slip-mm MM] [--max-stale-pct P] [--work DIR] [--runtime PATH] [--set FIELD=VALUE]...
+        [--hidden-fault-at S]
 
 The schedule (`random_schedule`, seeded): from FIRST_EVENT to the end, two independent streams,
 one of box pushes (5 N at most along a random axis and sign, as push-box and push-both) and one
@@ -25,8 +26,13 @@ fault was injected" then means: every run's only hold is the answer to its decla
 reason the fault implies, within a few ticks of it; with `--fault none`, the end of duration_s),
 and every declared fault was answered.
 
-Mode: `lockstep` (default) or `free` (the server's own 1 kHz clock, the runtime on deadlines).
-See sim/README.md for why lockstep is the default on this machine.
+Mode (the clock): `lockstep` (default here; `make soak CLOCK=lockstep`: every state answered
+before the plant moves on, deterministic, slower than real time) or `free` (`make soak`: the
+wall clock; the robot server ticks every 1 ms of CLOCK_MONOTONIC and the runtime runs on its
+deadlines, sync = deadline, SCHED_FIFO 80 on CPU 1). Free running uses the C robot server
+(sim/robot_server_c: the plant loop in C, the server pinned to CPU 0), which holds 1 kHz here;
+`--server python` the Python one, which does not (sim/README.md). Free running then fails on
+more than `--max-stale-pct` (1 %) of the periods without a fresh state at the runtime.
 
 Writes DIR/soak.json (default results/): the schedule, ticks, holds and what explains them,
 the runtime's timing (histograms merged over the runs), box slip and drift, the q_cmd margin to
@@ -81,6 +87,11 @@ MIN_RUN = 5.0  # [s] shortest run (--fault-every)
 SLIP_WARN_MM = 2.0  # [mm] box slip on the plates beyond the scenarios' bound (push-box, optimized): a warning
 MAX_Q_VIOLATION = 1e-3  # [rad] true joint beyond its range
 MIN_STEP_FRACTION = 0.99  # free running: share of the periods in RUN with a controller step
+MAX_STALE_FRACTION = 0.01  # free running: share of the periods without a fresh state (the issue's goal)
+SERVERS = ("c", "python")  # free running's robot server (runtime_session.SERVERS)
+CLOCKS = {"lockstep": "lock-step", "free": "wall"}  # soak.json's `clock` of each mode
+# server.json's wall-clock counters (sim/robot_server_c) summed over the runs
+SERVER_COUNTERS = ("commands_superseded", "overruns", "missed_periods", "answers_missing", "ticks_paced")
 
 
 @dataclass(frozen=True)
@@ -212,7 +223,9 @@ def _limits(runtime: Path, config: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def run_segment(seg: Segment, folder: Path, mode: str, seed: int, settings: dict, runtime: Path) -> Session:
+def run_segment(
+    seg: Segment, folder: Path, mode: str, seed: int, settings: dict, runtime: Path, server: str = "c"
+) -> Session:
     folder.mkdir(parents=True, exist_ok=True)
     sched_path = folder / "schedule.json"
     sched_path.write_text(json.dumps(schedule_to_dict(seg.schedule), indent=1))
@@ -242,6 +255,7 @@ def run_segment(seg: Segment, folder: Path, mode: str, seed: int, settings: dict
         runtime=runtime,
         timeout=seg.duration * (4.0 if mode == "lockstep" else 2.0) + 180.0,
         schedule=sched_path,
+        server="python" if mode == "lockstep" else server,
     )
 
 
@@ -422,12 +436,22 @@ def analyse_segment(seg: Segment, s: Session, runtime: Path, mode: str) -> dict:
     out["timing_raw"] = st.get("timing", {})
     out["rx"] = st.get("rx", {})
     out["stale_cycles"] = safety.get("stale_cycles")
-    out["server"] = {k: srv.get(k) for k in ("states_sent", "commands_received", "command_timeouts", "commands_late")}
+    out["stale_fraction"] = (out["stale_cycles"] or 0) / expected if expected else None
+    keys = ("states_sent", "commands_received", "command_timeouts", "commands_late")
+    out["server"] = {k: srv.get(k) for k in keys + (SERVER_COUNTERS if srv.get("clock") == "wall" else ())}
     out["server_wall_s"] = srv.get("wall_s")
+    # the wall-clock server's view: its lateness at the send, the answer's arrival, its own work [us]
+    out["server_timing"] = {k: srv[k] for k in ("send_late_us", "answer_us", "work_us", "realtime") if k in srv}
     return out
 
 
-def _summarise(segs: list[Segment], results: list[dict], mode: str, max_slip_mm: float | None) -> dict:
+def _summarise(
+    segs: list[Segment],
+    results: list[dict],
+    mode: str,
+    max_slip_mm: float | None,
+    max_stale_fraction: float = MAX_STALE_FRACTION,
+) -> dict:
     """Totals over the runs, pass/fail and its reasons, and warnings (which do not fail it)."""
     reasons, warnings = [], []
     holds = [e for r in results for e in r["holds"]]
@@ -464,6 +488,11 @@ def _summarise(segs: list[Segment], results: list[dict], mode: str, max_slip_mm:
         if mode == "lockstep":
             if r["server"]["command_timeouts"]:
                 reasons.append(f"run {seg.index}: {r['server']['command_timeouts']} command timeouts")
+        elif r["stale_fraction"] is not None and r["stale_fraction"] > max_stale_fraction:
+            reasons.append(
+                f"run {seg.index}: {r['stale_cycles']} of {r['expected_ticks']} periods without a fresh state "
+                f"({100 * r['stale_fraction']:.2f} % > {100 * max_stale_fraction:g} %)"
+            )
         elif r["step_fraction"] < MIN_STEP_FRACTION:
             reasons.append(
                 f"run {seg.index}: the controller stepped on {100 * r['step_fraction']:.1f} % of the "
@@ -506,6 +535,7 @@ def _summarise(segs: list[Segment], results: list[dict], mode: str, max_slip_mm:
         timing[name] = _hist_merge([r["timing_raw"].get(name, {}) for r in results])
     cycles = timing["wakeup_latency"].get("count", 0)
     timing["overrun_fraction"] = timing["overruns"] / cycles if cycles else None
+    expected = total("expected_ticks")
     margins = [r["limits"]["q_cmd_margin_rad"] for r in results if "q_cmd_margin_rad" in r["limits"]]
     qm = [r["limits"]["q_margin_rad"] for r in results if "q_margin_rad" in r["limits"]]
 
@@ -531,7 +561,9 @@ def _summarise(segs: list[Segment], results: list[dict], mode: str, max_slip_mm:
         "timing": timing,
         "rx": {k: sum(r["rx"].get(k, 0) for r in results) for k in results[0]["rx"]} if results[0]["rx"] else {},
         "stale_cycles": total("stale_cycles"),
+        "stale_fraction": total("stale_cycles") / expected if expected else None,
         "server": {k: sum((r["server"].get(k) or 0) for r in results) for k in results[0]["server"]},
+        "server_timing": _worst_server_timing([r.get("server_timing", {}) for r in results]),
         "box": {
             "dropped": any(r["box"]["dropped"] for r in results),
             "slip_max_mm": worst("slip_max_mm"),
@@ -559,6 +591,21 @@ def _summarise(segs: list[Segment], results: list[dict], mode: str, max_slip_mm:
         "reasons": reasons,
         "warnings": warnings,
     }
+
+
+def _worst_server_timing(per_run: list[dict]) -> dict:
+    """The wall-clock server's timing over the runs: each quantile the worst run's [us]."""
+    out = {}
+    for name in ("send_late_us", "answer_us", "work_us"):
+        hs = [h[name] for h in per_run if h.get(name, {}).get("count")]
+        if hs:
+            out[name] = {"count": sum(h["count"] for h in hs)} | {
+                k: max(h[k] for h in hs) for k in ("p50", "p99", "p999", "max")
+            }
+    granted = sorted({h["realtime"] for h in per_run if h.get("realtime")})
+    if granted:
+        out["realtime"] = "; ".join(granted)
+    return out
 
 
 HEARTBEAT_S = 30.0  # [s] wall time between progress lines while a run goes
@@ -618,10 +665,14 @@ def run_soak(
     max_slip_mm: float | None = None,
     max_hold: float | None = None,
     echo=print,
+    server: str = "c",
+    max_stale_fraction: float = MAX_STALE_FRACTION,
 ) -> dict:
     """Runs the soak and returns its report (also written to out/soak.json unless out is None)."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if server not in SERVERS:
+        raise ValueError(f"server must be one of {SERVERS}, got {server!r}")
     segs = plan(duration, seed, fault, fault_every, loads, hidden_fault_at, max_hold)
     work = Path(work)
     started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
@@ -640,7 +691,8 @@ def run_soak(
         )
         try:
             with heartbeat(echo, f"run {seg.index + 1}", folder / "runtime_log.csv", seg.duration):
-                s, error = run_segment(seg, folder, mode, seed, dict(settings or {}), Path(runtime)), None
+                s = run_segment(seg, folder, mode, seed, dict(settings or {}), Path(runtime), server)
+                error = None
         except SessionError as exc:  # a process hung or did not start: analyse what it left
             s, error = Session(folder, None, None, "", ""), str(exc)
         r = analyse_segment(seg, s, Path(runtime), mode)
@@ -654,6 +706,8 @@ def run_soak(
             "duration_planned_s": duration,
             "seed": seed,
             "mode": mode,
+            "clock": CLOCKS[mode],
+            "server": "python" if mode == "lockstep" else server,
             "fault": fault,
             "fault_every_s": fault_every,
             "loads": loads,
@@ -670,9 +724,10 @@ def run_soak(
                 "slip_warning_mm": SLIP_WARN_MM,
                 "max_q_violation_rad": MAX_Q_VIOLATION,
                 "min_step_fraction_free": MIN_STEP_FRACTION,
+                "max_stale_fraction_free": max_stale_fraction,
             },
         },
-        **_summarise(segs, results, mode, max_slip_mm),
+        **_summarise(segs, results, mode, max_slip_mm, max_stale_fraction),
         "schedule": {
             "seed": seed,
             "generator": {
@@ -709,7 +764,7 @@ def summary(report: dict) -> str:
     lat, step = tm["wakeup_latency"], tm["ctl_step"]
     qm = L["q_cmd_margin_rad"] or {}
     lines = [
-        f"soak {s['scenario']} ({s['mode']}, seed {s['seed']}): {report['duration_s']:.1f} s simulated in "
+        f"soak {s['scenario']} ({s['clock']} clock, seed {s['seed']}): {report['duration_s']:.1f} s simulated in "
         f"{s['wall_s']:.0f} s wall, {len(report['runs'])} run(s), {t['control']} controller ticks of {t['expected']}",
         f"  holds: {report['holds']['count']} ({report['holds']['explained']} explained, "
         f"{report['holds']['unexplained']} unexplained): "
@@ -718,6 +773,17 @@ def summary(report: dict) -> str:
         f"p50 {f(lat.get('p50_us'), '.0f')} p99 {f(lat.get('p99_us'), '.0f')} max {f(lat.get('max_us'), '.0f')} us; "
         f"ctl_step p50 {f(step.get('p50_us'), '.0f')} p99 {f(step.get('p99_us'), '.0f')} "
         f"max {f(step.get('max_us'), '.0f')} us",
+        *(
+            [
+                f"  wall clock: {report['stale_cycles']} stale cycles "
+                f"({f(100 * (report['stale_fraction'] or 0), '.3f')} % "
+                f"of the periods), {tm['overruns']} runtime overruns; the robot server: "
+                f"{report['server'].get('overruns')} overruns, {report['server'].get('commands_late')} commands late"
+                f" ({(report['server_timing'].get('realtime') or 'python server')})"
+            ]
+            if s["clock"] == "wall"
+            else []
+        ),
         f"  box: slip max {f(b['slip_max_mm'])} mm, drift (quiet) max {f(b['drift_quiet_max_mm'])} mm, "
         f"trend {f(b['drift_trend_mm_per_min'], '.3f')} mm/min, dropped {b['dropped']}",
         f"  limits: q_cmd margin {f(qm.get('min'), '.4f')} rad ({qm.get('joint')}); QP failure ticks "
@@ -737,7 +803,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=ROOT / "results", help="folder for soak.json (default results/)")
     p.add_argument("--fault", choices=FAULTS, default="nan", help="fault injected at the end of each run")
     p.add_argument("--fault-every", type=float, default=0.0, metavar="S", help="one run (and fault) per S s")
-    p.add_argument("--mode", choices=MODES, default="lockstep", help="robot server mode (default lockstep)")
+    p.add_argument("--mode", choices=MODES, default="lockstep", help="the clock: lockstep (default) or free (wall)")
+    p.add_argument("--server", choices=SERVERS, default="c", help="free running's robot server (default c)")
+    p.add_argument(
+        "--max-stale-pct", type=float, default=100 * MAX_STALE_FRACTION, metavar="P",
+        help="free running: fail beyond P %% of the periods without a fresh state (default 1)",
+    )  # fmt: skip
     p.add_argument("--loads", action="store_true", help="place the 800 g and 200 g loads at random times")
     p.add_argument("--work", type=Path, default=ROOT / "build" / "soak", help="folder for the runs' raw outputs")
     p.add_argument("--runtime", type=Path, default=RUNTIME, help="the ctl_runtime binary")
@@ -766,7 +837,8 @@ def main(argv: list[str] | None = None) -> int:
         p.error(str(exc))
     report = run_soak(
         args.out, duration, args.seed, args.mode, args.fault, args.fault_every, args.loads, args.work,
-        settings, args.runtime, args.hidden_fault_at, args.max_slip_mm, args.max_hold,
+        settings, args.runtime, args.hidden_fault_at, args.max_slip_mm, args.max_hold, print, args.server,
+        args.max_stale_pct / 100,
     )  # fmt: skip
     print(summary(report))
     print(f"soak: wrote {Path(args.out) / 'soak.json'}")
