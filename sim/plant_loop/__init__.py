@@ -21,7 +21,7 @@ from sim.controller import NJ
 
 ROOT = Path(__file__).resolve().parents[2]
 LIBRARY = ROOT / "build" / "sim" / "libplant_loop.so"
-MAX_PUSHES, MAX_LOADS = 64, 8  # plant_loop.c's PL_MAX_PUSHES, PL_MAX_LOADS
+MAX_PUSHES, MAX_LOADS = 4096, 8  # plant_loop.c's PL_MAX_PUSHES, PL_MAX_LOADS
 
 D, I, P = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
 DP, IP = ctypes.POINTER(D), ctypes.POINTER(I)

@@ -18,7 +18,7 @@
 
 #define PL_PI 3.141592653589793 /* math.pi */
 #define PL_NJ 14
-#define PL_MAX_PUSHES 64
+#define PL_MAX_PUSHES 4096 /* a soak's random schedule: about 35 a minute */
 #define PL_MAX_LOADS 8
 
 typedef int (*PlStepFn)(void* state, const void* params, void* in, void* out);
