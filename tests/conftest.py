@@ -27,6 +27,7 @@ SLOW = {
     "test_sim_sweep.py",
     "test_soak.py::test_a_short_soak_passes",
     "test_soak.py::test_an_undeclared_fault_is_an_unexplained_hold_and_fails_the_soak",
+    "test_soak.py::test_a_short_soak_on_the_wall_clock_holds_1khz",
     "test_spec_properties.py::test_any_accepted_spec_generates_builds_and_steps",
     "test_codegen_build.py::test_cmake_build_with_gcc_and_clang",
     "test_runtime_bundle.py::test_it_builds_with_only_a_c_compiler_and_make",

@@ -1,10 +1,12 @@
 """sim/soak.py: the random schedule, a short soak through the runtime and the robot
-server (20 s simulated, lock-step, fixed seed) that must pass, and a fault injected without being
-declared, whose hold the soak must flag as unexplained (so the pass is not vacuous)."""
+server (20 s simulated, lock-step, fixed seed) that must pass, a fault injected without being
+declared, whose hold the soak must flag as unexplained (so the pass is not vacuous), and a short
+soak on the wall clock (the C robot server, 25 s) that must hold 1 kHz."""
 
 from __future__ import annotations
 
 import json
+import subprocess
 
 import numpy as np
 import pytest
@@ -15,6 +17,8 @@ from sim.scenarios import ARM_PUSH_N, ARM_RAMP, BOX_PUSH_N, BOX_RAMP, FIRST_EVEN
 
 SEED = 3
 DURATION = 20.0  # [s] simulated
+WALL = 25.0  # [s] of the wall-clock soak
+WALL_MAX_STALE = 0.05  # its bound on the periods without a fresh state: CI machines are noisy (goal 1 %)
 
 
 def quiet(*_):
@@ -126,3 +130,41 @@ def test_a_run_reports_its_progress_while_it_goes(tmp_path):
     with soak.heartbeat(lines.append, "run 1", log, 600.0, every=0.02):
         time.sleep(0.1)
     assert lines and lines[0].startswith("soak: run 1: 42 of 600 s simulated, ")
+
+
+@pytest.fixture(scope="module")
+def wall(tmp_path_factory):
+    subprocess.run(["make", "-s", "plant-loop", "robot-server-c"], cwd=soak.ROOT, check=True, capture_output=True)
+    d = tmp_path_factory.mktemp("soak_wall")
+    report = soak.run_soak(
+        d / "out", WALL, SEED, mode="free", work=d / "work", runtime=build(), echo=quiet,
+        max_stale_fraction=WALL_MAX_STALE,
+    )  # fmt: skip
+    return report, d
+
+
+def test_a_short_soak_on_the_wall_clock_holds_1khz(wall):
+    report, d = wall
+    assert report["pass"], report["reasons"]
+    assert (report["soak"]["clock"], report["soak"]["server"]) == ("wall", "c")
+    (run,) = report["runs"]
+    # paced: one controller tick per period of the runtime's own clock, one period per ms of
+    # simulated time (an unpaced server would run the 25 s in a few, a slow one fall behind)
+    assert report["ticks"]["expected"] == int(WALL * 1000)
+    assert report["ticks"]["control"] >= (1 - WALL_MAX_STALE) * WALL * 1000
+    stats = json.loads((d / "work" / "run_00" / "runtime_stats.json").read_text())
+    assert 0.95 * WALL < stats["wall_s"] < WALL + 5.0
+    assert 990 <= report["timing"]["period"]["p50_us"] <= 1010
+    assert report["stale_fraction"] <= WALL_MAX_STALE
+    # every state was fresh and few waited for the next cycle: the server kept its 1 ms
+    assert report["rx"]["stale"] == report["rx"]["lost"] == 0
+    assert report["rx"]["superseded"] <= WALL_MAX_STALE * WALL * 1000
+    srv, st = report["server"], report["server_timing"]
+    assert srv["ticks_paced"] >= WALL * 1000 and srv["commands_late"] <= WALL_MAX_STALE * WALL * 1000
+    assert st["send_late_us"]["p50"] < 100 and st["answer_us"]["p50"] < 1000
+    # the one hold is the injected fault's, at its tick; the box held
+    assert (report["holds"]["count"], report["holds"]["unexplained"]) == (1, 0)
+    assert report["holds"]["events"][0]["reason"] == "sensor_not_finite"
+    assert report["holds"]["events"][0]["t_s"] == WALL
+    box = report["box"]
+    assert not box["dropped"] and box["slip_max_mm"] < soak.SLIP_WARN_MM and box["disp_box_push_max_mm"] > 1.0
