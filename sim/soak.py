@@ -437,6 +437,8 @@ def analyse_segment(seg: Segment, s: Session, runtime: Path, mode: str) -> dict:
     out["rx"] = st.get("rx", {})
     out["stale_cycles"] = safety.get("stale_cycles")
     out["stale_fraction"] = (out["stale_cycles"] or 0) / expected if expected else None
+    if mode == "free":  # when they came (CI and shared machines have their busy spells)
+        out["stale_per_10s"] = stale_windows(cmds)
     keys = ("states_sent", "commands_received", "command_timeouts", "commands_late")
     out["server"] = {k: srv.get(k) for k in keys + (SERVER_COUNTERS if srv.get("clock") == "wall" else ())}
     out["server_wall_s"] = srv.get("wall_s")
@@ -608,6 +610,49 @@ def _worst_server_timing(per_run: list[dict]) -> dict:
     return out
 
 
+def machine_counters() -> dict:
+    """The machine's CPU time by kind (/proc/stat, USER_HZ ticks) and its pressure stall totals
+    (/proc/pressure: [us]), where Linux has them; {} elsewhere."""
+    out = {}
+    with contextlib.suppress(OSError, ValueError, IndexError):
+        fields = Path("/proc/stat").read_text().split("\n")[0].split()[1:]
+        ticks = [int(v) for v in fields]
+        out["cpu_ticks"], out["steal_ticks"] = sum(ticks[:8]), ticks[7]
+    for kind in ("cpu", "memory", "io"):
+        with contextlib.suppress(OSError, ValueError, IndexError):
+            line = Path(f"/proc/pressure/{kind}").read_text().split("\n")[0]  # some avg10=... total=US
+            out[f"{kind}_some_us"] = int(line.rsplit("total=", 1)[1])
+    out["t"] = time.monotonic()
+    return out
+
+
+def machine_load(a: dict, b: dict) -> dict:
+    """How busy the machine was between two machine_counters(): the share of CPU time stolen by
+    the hypervisor, and of the wall time some task waited for a CPU, memory or I/O (PSI)."""
+    out = {"loadavg_end": list(os.getloadavg())}
+    if "cpu_ticks" in a and "cpu_ticks" in b and b["cpu_ticks"] > a["cpu_ticks"]:
+        out["steal_fraction"] = (b["steal_ticks"] - a["steal_ticks"]) / (b["cpu_ticks"] - a["cpu_ticks"])
+    wall_us = (b["t"] - a["t"]) * 1e6
+    for kind in ("cpu", "memory", "io"):
+        k = f"{kind}_some_us"
+        if k in a and k in b and wall_us > 0:
+            out[f"{kind}_pressure_fraction"] = (b[k] - a[k]) / wall_us
+    return out
+
+
+def stale_windows(cmds: dict, window_s: float = 10.0) -> list[int]:
+    """Free running: the runtime's cycles without a fresh state per `window_s` of the robot's time,
+    as its commands show them: a cycle with no new state answers the state the last one did."""
+    if "state_seq" not in cmds or not len(cmds["state_seq"]):
+        return []
+    run = cmds["mode"] == 0
+    seq = cmds["state_seq"][run]
+    repeat = np.concatenate([[False], seq[1:] == seq[:-1]])
+    t = (seq - 1) * DT
+    n = int(math.ceil((t.max() + DT) / window_s))
+    return np.bincount((t[repeat] // window_s).astype(int), minlength=n).tolist()
+
+
 HEARTBEAT_S = 30.0  # [s] wall time between progress lines while a run goes
 
 
@@ -677,6 +722,7 @@ def run_soak(
     work = Path(work)
     started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     t0 = time.monotonic()
+    machine0 = machine_counters()
     results = []
     for seg in segs:
         folder = work / f"run_{seg.index:02d}"
@@ -718,7 +764,8 @@ def run_soak(
             "work": str(work),
             "started_utc": started,
             "wall_s": round(time.monotonic() - t0, 2),
-            "machine": {"cpus": os.cpu_count(), "loadavg": list(os.getloadavg())},
+            "machine": {"cpus": os.cpu_count(), "loadavg": list(os.getloadavg())}
+            | machine_load(machine0, machine_counters()),
             "criteria": {
                 "max_slip_mm": max_slip_mm,
                 "slip_warning_mm": SLIP_WARN_MM,
@@ -779,7 +826,13 @@ def summary(report: dict) -> str:
                 f"({f(100 * (report['stale_fraction'] or 0), '.3f')} % "
                 f"of the periods), {tm['overruns']} runtime overruns; the robot server: "
                 f"{report['server'].get('overruns')} overruns, {report['server'].get('commands_late')} commands late"
-                f" ({(report['server_timing'].get('realtime') or 'python server')})"
+                f" ({(report['server_timing'].get('realtime') or 'python server')})",
+                f"  the machine: load {s['machine']['loadavg'][0]:.1f} at the start, "
+                f"{s['machine'].get('loadavg_end', [0])[0]:.1f} at the end; "
+                f"{f(100 * (s['machine'].get('steal_fraction') or 0), '.1f')} % of the CPU time stolen, "
+                f"a task waiting for a CPU {f(100 * (s['machine'].get('cpu_pressure_fraction') or 0), '.0f')} %, "
+                f"for memory {f(100 * (s['machine'].get('memory_pressure_fraction') or 0), '.0f')} % of the time; "
+                f"stale cycles in the worst 10 s: {max(max(r.get('stale_per_10s') or [0]) for r in report['runs'])}",
             ]
             if s["clock"] == "wall"
             else []

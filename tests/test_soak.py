@@ -18,7 +18,9 @@ from sim.scenarios import ARM_PUSH_N, ARM_RAMP, BOX_PUSH_N, BOX_RAMP, FIRST_EVEN
 SEED = 3
 DURATION = 20.0  # [s] simulated
 WALL = 25.0  # [s] of the wall-clock soak
-WALL_MAX_STALE = 0.05  # its bound on the periods without a fresh state: CI machines are noisy (goal 1 %)
+# its bound on the periods without a fresh state (the goal is 1 %): shared and CI machines have busy
+# spells (up to 17 % in 10 s here, sim/README.md), an unpaced or slow server 50 % and more
+WALL_MAX_STALE = 0.2
 
 
 def quiet(*_):
@@ -152,6 +154,7 @@ def test_a_short_soak_on_the_wall_clock_holds_1khz(wall):
     # simulated time (an unpaced server would run the 25 s in a few, a slow one fall behind)
     assert report["ticks"]["expected"] == int(WALL * 1000)
     assert report["ticks"]["control"] >= (1 - WALL_MAX_STALE) * WALL * 1000
+    assert sum(run["stale_per_10s"]) == run["stale_cycles"]  # the server's view agrees with the runtime's
     stats = json.loads((d / "work" / "run_00" / "runtime_stats.json").read_text())
     assert 0.95 * WALL < stats["wall_s"] < WALL + 5.0
     assert 990 <= report["timing"]["period"]["p50_us"] <= 1010
