@@ -91,7 +91,7 @@ MAX_STALE_FRACTION = 0.01  # free running: share of the periods without a fresh 
 SERVERS = ("c", "python")  # free running's robot server (runtime_session.SERVERS)
 CLOCKS = {"lockstep": "lock-step", "free": "wall"}  # soak.json's `clock` of each mode
 # server.json's wall-clock counters (sim/robot_server_c) summed over the runs
-SERVER_COUNTERS = ("commands_superseded", "overruns", "missed_periods", "answers_missing", "ticks_paced")
+SERVER_COUNTERS = ("commands_superseded", "overruns", "stalls", "answers_missing", "ticks_paced")
 
 
 @dataclass(frozen=True)
@@ -825,7 +825,8 @@ def summary(report: dict) -> str:
                 f"  wall clock: {report['stale_cycles']} stale cycles "
                 f"({f(100 * (report['stale_fraction'] or 0), '.3f')} % "
                 f"of the periods), {tm['overruns']} runtime overruns; the robot server: "
-                f"{report['server'].get('overruns')} overruns, {report['server'].get('commands_late')} commands late"
+                f"{report['server'].get('overruns')} overruns in {report['server'].get('stalls')} stalls, "
+                f"{report['server'].get('commands_late')} commands late"
                 f" ({(report['server_timing'].get('realtime') or 'python server')})",
                 f"  the machine: load {s['machine']['loadavg'][0]:.1f} at the start, "
                 f"{s['machine'].get('loadavg_end', [0])[0]:.1f} at the end; "

@@ -1,6 +1,6 @@
 """The top-level Makefile's newcomer-facing behaviour, each on a copy of it in a temporary folder
 (fake bench/run.py, .venv, build/): setup refuses a wrong Python and says what to do, bench keeps
-the committed bench/results.json unless OUT names it, soak takes MINUTES, clean keeps the
+the committed bench/results.json unless OUT names it, soak takes MINUTES (and CLOCK), clean keeps the
 exporter caches."""
 
 from __future__ import annotations
@@ -53,9 +53,13 @@ def test_a_failed_bench_leaves_the_committed_file(copy):
     assert not (copy / "results" / "bench.json").exists()
 
 
-def test_soak_takes_minutes(copy):
-    r = _make(copy, "-n", "soak", "MINUTES=0.5", "-o", "setup", "-o", "lib", "-o", "runtime")
-    assert "-m sim.soak --minutes 0.5 " in r.stdout, r.stdout + r.stderr
+def test_soak_takes_minutes_and_runs_on_the_wall_clock_unless_told_lockstep(copy):
+    built = ("-o", "setup", "-o", "lib", "-o", "runtime")
+    built += ("-o", "build/sim/libplant_loop.so", "-o", "build/sim/librobot_server.so")
+    r = _make(copy, "-n", "soak", "MINUTES=0.5", *built)
+    assert "-m sim.soak --minutes 0.5 " in r.stdout and "--mode free" in r.stdout, r.stdout + r.stderr
+    r = _make(copy, "-n", "soak", "CLOCK=lockstep", *built)
+    assert "-m sim.soak --minutes 10 " in r.stdout and "--mode lockstep" in r.stdout, r.stdout + r.stderr
 
 
 def test_clean_keeps_the_exporter_caches(copy):

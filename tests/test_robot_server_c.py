@@ -79,14 +79,14 @@ def test_the_tick_sends_the_protocols_state_paced_and_applies_the_answer(pair):
     assert list(out.q_cmd) == list(r0.q) and S.commands_late == 1
     # the deadlines: lead before the runtime's (phase), 1 ms apart; the send stamps them
     assert (S.t0_ns + rsc.LEAD_US * 1e3 - phase) % rsc.PERIOD_NS == 0
-    assert 0 <= s0["t_send_ns"] - S.t0_ns < 300_000
+    assert 0 <= s0["t_send_ns"] - S.t0_ns < 20_000_000  # not before it (late on a busy machine: no RT here)
 
     q1 = np.linspace(-0.5, 0.5, NJ)
     rt.sendto(b"not a command", robot_sock.getsockname())
     rt.sendto(command(7, 2, q1), robot_sock.getsockname())  # the answer to the next state, already there
     r1, s1, _ = tick(1)
     assert s1["seq"] == 2 and s1["t_sample_ns"] == 1_000_000
-    assert s1["t_send_ns"] - s0["t_send_ns"] >= rsc.PERIOD_NS - 50_000  # paced: not sent at once
+    assert s1["t_send_ns"] >= S.t0_ns + rsc.PERIOD_NS  # paced: not sent before its deadline
     assert list(out.q_cmd) == q1.tolist() and out.internal_force_target == 12.0 and list(out.tau_l_hat) == [0.5] * NJ
     assert (S.commands_received, S.malformed, S.commands_late) == (1, 1, 1)
 

@@ -19,9 +19,10 @@ Same command line, outputs (--out: metrics.json, log.npz, commands.npz, server.j
 sent_seqs.npy) and STOP/BRAKE handling as sim/robot_server.py's free mode (whose protocol
 handling stays the reference); faults: none, nan (the right F/T's fz NaN for one tick), frozen
 (the left F/T repeated). server.json adds the wall-clock side: overruns (ticks that started past
-their deadline), commands_late (no answer to the tick's state within --wait-us: the runtime was
-late, as the robot sees it) and histograms of the send lateness, the answer time and the tick's
-own work.
+their deadline), stalls (runs of such ticks: each a stall of the server or the machine),
+commands_late (no answer to the tick's state by --wait-us after its deadline: the runtime late,
+as the robot sees it) and quantiles of the send lateness, the answer time and the tick's own
+work; timing.npz has them per tick.
 """
 
 from __future__ import annotations
@@ -77,7 +78,7 @@ class RsCommand(ctypes.Structure):
 
 
 COUNTERS = (
-    "states_sent", "commands_received", "commands_late", "commands_superseded", "overruns", "missed_periods",
+    "states_sent", "commands_received", "commands_late", "commands_superseded", "overruns", "stalls",
     "malformed", "foreign", "hellos", "records_dropped",
 )  # fmt: skip
 
@@ -93,7 +94,7 @@ class RsServer(ctypes.Structure):  # robot_server.c's RsServer, field for field
         ("rec_seq", P64), ("rec_state_seq", P64), ("rec_q_cmd", PD), ("rec_dq_cmd", PD),
         *((name, ctypes.c_longlong) for name in COUNTERS),
         ("stop_tick", I), ("ticks_paced", I),
-        ("tick", I), ("stopped", I), ("have_cmd", I), ("braking", I),
+        ("tick", I), ("stopped", I), ("have_cmd", I), ("braking", I), ("behind", I),
         ("t0_ns", I64), ("last_end_ns", I64),
         ("hold_q", D * NJ), ("brake_q", D * NJ), ("frozen", D * 6), ("frozen_set", I),
         ("last", RsCommand),

@@ -86,12 +86,12 @@ typedef struct {
   int64_t *rec_seq, *rec_state_seq;
   double *rec_q_cmd, *rec_dq_cmd;
   /* counters */
-  long long states_sent, commands_received, commands_late, commands_superseded, overruns, missed_periods;
+  long long states_sent, commands_received, commands_late, commands_superseded, overruns, stalls;
   long long malformed, foreign, hellos, records_dropped;
   int stop_tick;                 /* first tick after STOP/BRAKE, -1 */
   int ticks_paced;               /* ticks that waited for their deadline (talking) */
   /* state */
-  int tick, stopped, have_cmd, braking;
+  int tick, stopped, have_cmd, braking, behind; /* behind: the last tick started late */
   int64_t t0_ns, last_end_ns;
   double hold_q[RS_NJ], brake_q[RS_NJ], frozen[6];
   int frozen_set;
@@ -272,8 +272,10 @@ int rs_step(void* state, const void* params, void* vin, void* vout) {
     const int64_t due = S->t0_ns + (int64_t)k * S->period_ns;
     if (entered > due) { /* the last tick ran past this deadline: go at once */
       S->overruns++;
-      S->missed_periods += (entered - due) / S->period_ns;
+      S->stalls += !S->behind; /* the first late tick of a run of them: one stall, however long */
+      S->behind = 1;
     } else {
+      S->behind = 0;
       if (due - entered > S->spin_ns) sleep_until(due - S->spin_ns);
       while (now_ns() < due) {
       }
