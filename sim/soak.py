@@ -342,6 +342,15 @@ def analyse_segment(seg: Segment, s: Session, runtime: Path, mode: str) -> dict:
             ):
                 ev["explained_by"] = f"injected {f.kind} at {seg.offset + f.at:.3f} s"
             events.append(ev)
+    # a hold for want of states: how long the wall-clock server was stalled when its states stopped
+    timing_npz = s.folder / "server" / "timing.npz"
+    if t_hold is not None and timing_npz.exists():
+        z = np.load(timing_npz)
+        k = int(round(t_hold / DT))
+        for ev in events:
+            if ev["reason"] == "no_fresh_state":
+                late, answer = z["send_late_ns"][k : k + 3], z["answer_ns"][max(0, k - 1) : k + 2]
+                ev["server_stall_ms"] = float(max([0.0, *(late * 1e-6), *(answer[answer >= 0] * 1e-6)]))
     out["holds"] = events
     out["fault_answered"] = None
     if seg.fault is not None and seg.fault.declared:
@@ -460,7 +469,11 @@ def _summarise(
     for e in holds:
         if not e["explained_by"]:
             when = "?" if e["t_s"] is None else f"{e['t_s']:.3f} s"
-            reasons.append(f"unexplained safe hold at {when} (run {e['segment']}): {e['reason']}: {e['text']}")
+            stall = e.get("server_stall_ms")
+            reasons.append(
+                f"unexplained safe hold at {when} (run {e['segment']}): {e['reason']}: {e['text']}"
+                + (f" (the robot server was stalled {stall:.0f} ms there)" if stall and stall >= 1.0 else "")
+            )
     faults = []
     for seg, r in zip(segs, results):
         if r.get("error"):

@@ -138,9 +138,11 @@ def test_a_run_reports_its_progress_while_it_goes(tmp_path):
 def wall(tmp_path_factory):
     subprocess.run(["make", "-s", "plant-loop", "robot-server-c"], cwd=soak.ROOT, check=True, capture_output=True)
     d = tmp_path_factory.mktemp("soak_wall")
+    # stale_cycles 250 (20 by default): this test is about the pacing, and a shared VM can freeze
+    # the server's CPU for 100 ms (sim/README.md), which would hold the runtime at 20 ms
     report = soak.run_soak(
         d / "out", WALL, SEED, mode="free", work=d / "work", runtime=build(), echo=quiet,
-        max_stale_fraction=WALL_MAX_STALE,
+        max_stale_fraction=WALL_MAX_STALE, settings={"stale_cycles": 250},
     )  # fmt: skip
     return report, d
 
