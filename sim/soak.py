@@ -86,7 +86,7 @@ MIN_RUN = 5.0  # [s] shortest run (--fault-every)
 # Pass criteria
 SLIP_WARN_MM = 2.0  # [mm] box slip on the plates beyond the scenarios' bound (push-box, optimized): a warning
 MAX_Q_VIOLATION = 1e-3  # [rad] true joint beyond its range
-MIN_STEP_FRACTION = 0.99  # free running: share of the periods in RUN with a controller step
+MIN_STEP_FRACTION = 0.99  # free running: share of the periods in RUN with a controller step (1 - the stale bound)
 MAX_STALE_FRACTION = 0.01  # free running: share of the periods without a fresh state (the issue's goal)
 SERVERS = ("c", "python")  # free running's robot server (runtime_session.SERVERS)
 CLOCKS = {"lockstep": "lock-step", "free": "wall"}  # soak.json's `clock` of each mode
@@ -508,10 +508,10 @@ def _summarise(
                 f"run {seg.index}: {r['stale_cycles']} of {r['expected_ticks']} periods without a fresh state "
                 f"({100 * r['stale_fraction']:.2f} % > {100 * max_stale_fraction:g} %)"
             )
-        elif r["step_fraction"] < MIN_STEP_FRACTION:
+        elif r["step_fraction"] < (min_step := min(MIN_STEP_FRACTION, 1.0 - max_stale_fraction)):
             reasons.append(
                 f"run {seg.index}: the controller stepped on {100 * r['step_fraction']:.1f} % of the "
-                f"{r['expected_ticks']} periods (< {100 * MIN_STEP_FRACTION:.0f} %): {r['stale_cycles']} cycles "
+                f"{r['expected_ticks']} periods (< {100 * min_step:.0f} %): {r['stale_cycles']} cycles "
                 f"without a fresh state (the robot late), {r['timing_raw'].get('overruns')} overruns (the runtime late)"
             )
         for k in ("malformed", "lost", "stale"):
@@ -783,7 +783,7 @@ def run_soak(
                 "max_slip_mm": max_slip_mm,
                 "slip_warning_mm": SLIP_WARN_MM,
                 "max_q_violation_rad": MAX_Q_VIOLATION,
-                "min_step_fraction_free": MIN_STEP_FRACTION,
+                "min_step_fraction_free": min(MIN_STEP_FRACTION, 1.0 - max_stale_fraction),
                 "max_stale_fraction_free": max_stale_fraction,
             },
         },
