@@ -19,10 +19,11 @@ SPEC_OUT    := $(abspath build/$(SPEC_NAME))
 LIB    := $(SPEC_OUT)/libctl.so
 SUBMAKE = $(MAKE) -C runtime_c -j2 GEN=$(GEN_ABS) OSQP=$(abspath $(OSQP)) OUT=$(SPEC_OUT)
 PLANT_LOOP := build/sim/libplant_loop.so
+ROBOT_SERVER_C := build/sim/librobot_server.so
 include runtime_c/warnings.mk  # WARN: the compiler warning policy of every C build
 MUJOCO_DIR  = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/mujoco))
 
-.PHONY: help setup demo test test-fast bench soak envelope-quick envelope models check-models generate check-generated lib check-gen plant-loop fmu runtime bundle exporter fuzz lint format clean distclean
+.PHONY: help setup demo test test-fast bench soak envelope-quick envelope models check-models generate check-generated lib check-gen plant-loop robot-server-c fmu runtime bundle exporter fuzz lint format clean distclean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -54,11 +55,11 @@ demo: setup models plant-loop
 	$(PY) -m sim.demo
 
 ## test             run the whole test suite (builds the C library first)
-test: setup lib plant-loop runtime
+test: setup lib plant-loop robot-server-c runtime
 	$(PY) -m pytest -q
 
 ## test-fast        the unit tests: the suite less those marked slow (C builds, closed loops, runtime sessions)
-test-fast: setup lib plant-loop runtime
+test-fast: setup lib plant-loop robot-server-c runtime
 	$(PY) -m pytest -q -m "not slow"
 
 ## bench            time ctl_step (100k ticks, per block; paced as the runtime) against qpOASES, instruction counts, both qp_solver modes -> results/bench.json (OUT=bench/results.json: the committed numbers)
@@ -74,10 +75,11 @@ bench: setup lib
 	    cp -p build/bench-committed.json bench/results.json; fi; \
 	  [ $$rc = 0 ] && echo "bench: wrote $(OUT)"; exit $$rc
 
-## soak             MINUTES (10) simulated minutes of push-both with a random seeded schedule through ctl_runtime and the robot server -> results/soak.json
+## soak             MINUTES (10) minutes of push-both with a random seeded schedule through ctl_runtime and the robot server on the wall clock (CLOCK=lockstep: lock-step) -> results/soak.json
 MINUTES ?= 10
-soak: setup lib runtime
-	$(PY) -m sim.soak --minutes $(MINUTES) --out results
+CLOCK   ?= wall
+soak: setup lib runtime plant-loop robot-server-c
+	$(PY) -m sim.soak --minutes $(MINUTES) --out results --mode $(if $(filter lockstep lock-step,$(CLOCK)),lockstep,free)
 
 ## envelope-quick   the 28-run campaign campaigns/envelope-quick.toml on 2 workers (a few minutes) -> results/envelope-quick/
 envelope-quick: setup lib
@@ -132,6 +134,12 @@ $(PLANT_LOOP): sim/plant_loop/plant_loop.c
 	$(CC) -std=c99 -D_POSIX_C_SOURCE=200809L -O2 -ffp-contract=off $(WARN) -fPIC -shared \
 	  -I$(MUJOCO_DIR)/include -o $@ $< -L$(MUJOCO_DIR) -l:$(notdir $(wildcard $(MUJOCO_DIR)/libmujoco.so.*)) \
 	  -Wl,-rpath,$(abspath $(MUJOCO_DIR)) -lm
+
+## robot-server-c   the robot server's wall-clock tick in C (sim/robot_server_c) -> build/sim/librobot_server.so
+robot-server-c: $(ROBOT_SERVER_C)
+$(ROBOT_SERVER_C): sim/robot_server_c/robot_server.c
+	@mkdir -p $(dir $@)
+	$(CC) -std=c99 -O2 $(WARN) -fPIC -shared -o $@ $< -lm
 
 ## fmu              FMI 2.0 and 3.0 Co-Simulation FMUs of the controller -> build/fmu/WalkerXController{,_fmi3}.fmu
 fmu: $(OSQP)/VERSION

@@ -2,8 +2,9 @@
 through the runtime process (build/runtime/ctl_runtime) and the MuJoCo robot server on loopback.
 
     python -m sim.soak [--minutes 10 | --seconds S] [--seed N] [--out DIR] [--fault nan|frozen|none]
-        [--fault-every S] [--mode lockstep|free] [--loads] [--max-hold S] [--max-slip-mm MM]
-        [--work DIR] [--runtime PATH] [--set FIELD=VALUE]... [--hidden-fault-at S]
+        [--fault-every S] [--mode lockstep|free] [--server c|python] [--loads] [--max-hold S]
+        [--max-slip-mm MM] [--max-stale-pct P] [--work DIR] [--runtime PATH] [--set FIELD=VALUE]...
+        [--hidden-fault-at S]
 
 The schedule (`random_schedule`, seeded): from FIRST_EVENT to the end, two independent streams,
 one of box pushes (5 N at most along a random axis and sign, as push-box and push-both) and one
@@ -25,8 +26,13 @@ fault was injected" then means: every run's only hold is the answer to its decla
 reason the fault implies, within a few ticks of it; with `--fault none`, the end of duration_s),
 and every declared fault was answered.
 
-Mode: `lockstep` (default) or `free` (the server's own 1 kHz clock, the runtime on deadlines).
-See sim/README.md for why lockstep is the default on this machine.
+Mode (the clock): `lockstep` (default here; `make soak CLOCK=lockstep`: every state answered
+before the plant moves on, deterministic, slower than real time) or `free` (`make soak`: the
+wall clock; the robot server ticks every 1 ms of CLOCK_MONOTONIC and the runtime runs on its
+deadlines, sync = deadline, SCHED_FIFO 80 on CPU 1). Free running uses the C robot server
+(sim/robot_server_c: the plant loop in C, the server pinned to CPU 0), which holds 1 kHz here;
+`--server python` the Python one, which does not (sim/README.md). Free running then fails on
+more than `--max-stale-pct` (1 %) of the periods without a fresh state at the runtime.
 
 Writes DIR/soak.json (default results/): the schedule, ticks, holds and what explains them,
 the runtime's timing (histograms merged over the runs), box slip and drift, the q_cmd margin to
@@ -80,7 +86,12 @@ MIN_RUN = 5.0  # [s] shortest run (--fault-every)
 # Pass criteria
 SLIP_WARN_MM = 2.0  # [mm] box slip on the plates beyond the scenarios' bound (push-box, optimized): a warning
 MAX_Q_VIOLATION = 1e-3  # [rad] true joint beyond its range
-MIN_STEP_FRACTION = 0.99  # free running: share of the periods in RUN with a controller step
+MIN_STEP_FRACTION = 0.99  # free running: share of the periods in RUN with a controller step (1 - the stale bound)
+MAX_STALE_FRACTION = 0.01  # free running: share of the periods without a fresh state (the issue's goal)
+SERVERS = ("c", "python")  # free running's robot server (runtime_session.SERVERS)
+CLOCKS = {"lockstep": "lock-step", "free": "wall"}  # soak.json's `clock` of each mode
+# server.json's wall-clock counters (sim/robot_server_c) summed over the runs
+SERVER_COUNTERS = ("commands_superseded", "overruns", "stalls", "answers_missing", "ticks_paced")
 
 
 @dataclass(frozen=True)
@@ -212,7 +223,9 @@ def _limits(runtime: Path, config: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def run_segment(seg: Segment, folder: Path, mode: str, seed: int, settings: dict, runtime: Path) -> Session:
+def run_segment(
+    seg: Segment, folder: Path, mode: str, seed: int, settings: dict, runtime: Path, server: str = "c"
+) -> Session:
     folder.mkdir(parents=True, exist_ok=True)
     sched_path = folder / "schedule.json"
     sched_path.write_text(json.dumps(schedule_to_dict(seg.schedule), indent=1))
@@ -242,6 +255,7 @@ def run_segment(seg: Segment, folder: Path, mode: str, seed: int, settings: dict
         runtime=runtime,
         timeout=seg.duration * (4.0 if mode == "lockstep" else 2.0) + 180.0,
         schedule=sched_path,
+        server="python" if mode == "lockstep" else server,
     )
 
 
@@ -328,6 +342,15 @@ def analyse_segment(seg: Segment, s: Session, runtime: Path, mode: str) -> dict:
             ):
                 ev["explained_by"] = f"injected {f.kind} at {seg.offset + f.at:.3f} s"
             events.append(ev)
+    # a hold for want of states: how long the wall-clock server was stalled when its states stopped
+    timing_npz = s.folder / "server" / "timing.npz"
+    if t_hold is not None and timing_npz.exists():
+        z = np.load(timing_npz)
+        k = int(round(t_hold / DT))
+        for ev in events:
+            if ev["reason"] == "no_fresh_state":
+                late, answer = z["send_late_ns"][k : k + 3], z["answer_ns"][max(0, k - 1) : k + 2]
+                ev["server_stall_ms"] = float(max([0.0, *(late * 1e-6), *(answer[answer >= 0] * 1e-6)]))
     out["holds"] = events
     out["fault_answered"] = None
     if seg.fault is not None and seg.fault.declared:
@@ -422,19 +445,35 @@ def analyse_segment(seg: Segment, s: Session, runtime: Path, mode: str) -> dict:
     out["timing_raw"] = st.get("timing", {})
     out["rx"] = st.get("rx", {})
     out["stale_cycles"] = safety.get("stale_cycles")
-    out["server"] = {k: srv.get(k) for k in ("states_sent", "commands_received", "command_timeouts", "commands_late")}
+    out["stale_fraction"] = (out["stale_cycles"] or 0) / expected if expected else None
+    if mode == "free":  # when they came (CI and shared machines have their busy spells)
+        out["stale_per_10s"] = stale_windows(cmds)
+    keys = ("states_sent", "commands_received", "command_timeouts", "commands_late")
+    out["server"] = {k: srv.get(k) for k in keys + (SERVER_COUNTERS if srv.get("clock") == "wall" else ())}
     out["server_wall_s"] = srv.get("wall_s")
+    # the wall-clock server's view: its lateness at the send, the answer's arrival, its own work [us]
+    out["server_timing"] = {k: srv[k] for k in ("send_late_us", "answer_us", "work_us", "realtime") if k in srv}
     return out
 
 
-def _summarise(segs: list[Segment], results: list[dict], mode: str, max_slip_mm: float | None) -> dict:
+def _summarise(
+    segs: list[Segment],
+    results: list[dict],
+    mode: str,
+    max_slip_mm: float | None,
+    max_stale_fraction: float = MAX_STALE_FRACTION,
+) -> dict:
     """Totals over the runs, pass/fail and its reasons, and warnings (which do not fail it)."""
     reasons, warnings = [], []
     holds = [e for r in results for e in r["holds"]]
     for e in holds:
         if not e["explained_by"]:
             when = "?" if e["t_s"] is None else f"{e['t_s']:.3f} s"
-            reasons.append(f"unexplained safe hold at {when} (run {e['segment']}): {e['reason']}: {e['text']}")
+            stall = e.get("server_stall_ms")
+            reasons.append(
+                f"unexplained safe hold at {when} (run {e['segment']}): {e['reason']}: {e['text']}"
+                + (f" (the robot server was stalled {stall:.0f} ms there)" if stall and stall >= 1.0 else "")
+            )
     faults = []
     for seg, r in zip(segs, results):
         if r.get("error"):
@@ -464,10 +503,15 @@ def _summarise(segs: list[Segment], results: list[dict], mode: str, max_slip_mm:
         if mode == "lockstep":
             if r["server"]["command_timeouts"]:
                 reasons.append(f"run {seg.index}: {r['server']['command_timeouts']} command timeouts")
-        elif r["step_fraction"] < MIN_STEP_FRACTION:
+        elif r["stale_fraction"] is not None and r["stale_fraction"] > max_stale_fraction:
+            reasons.append(
+                f"run {seg.index}: {r['stale_cycles']} of {r['expected_ticks']} periods without a fresh state "
+                f"({100 * r['stale_fraction']:.2f} % > {100 * max_stale_fraction:g} %)"
+            )
+        elif r["step_fraction"] < (min_step := min(MIN_STEP_FRACTION, 1.0 - max_stale_fraction)):
             reasons.append(
                 f"run {seg.index}: the controller stepped on {100 * r['step_fraction']:.1f} % of the "
-                f"{r['expected_ticks']} periods (< {100 * MIN_STEP_FRACTION:.0f} %): {r['stale_cycles']} cycles "
+                f"{r['expected_ticks']} periods (< {100 * min_step:.0f} %): {r['stale_cycles']} cycles "
                 f"without a fresh state (the robot late), {r['timing_raw'].get('overruns')} overruns (the runtime late)"
             )
         for k in ("malformed", "lost", "stale"):
@@ -506,6 +550,7 @@ def _summarise(segs: list[Segment], results: list[dict], mode: str, max_slip_mm:
         timing[name] = _hist_merge([r["timing_raw"].get(name, {}) for r in results])
     cycles = timing["wakeup_latency"].get("count", 0)
     timing["overrun_fraction"] = timing["overruns"] / cycles if cycles else None
+    expected = total("expected_ticks")
     margins = [r["limits"]["q_cmd_margin_rad"] for r in results if "q_cmd_margin_rad" in r["limits"]]
     qm = [r["limits"]["q_margin_rad"] for r in results if "q_margin_rad" in r["limits"]]
 
@@ -531,7 +576,9 @@ def _summarise(segs: list[Segment], results: list[dict], mode: str, max_slip_mm:
         "timing": timing,
         "rx": {k: sum(r["rx"].get(k, 0) for r in results) for k in results[0]["rx"]} if results[0]["rx"] else {},
         "stale_cycles": total("stale_cycles"),
+        "stale_fraction": total("stale_cycles") / expected if expected else None,
         "server": {k: sum((r["server"].get(k) or 0) for r in results) for k in results[0]["server"]},
+        "server_timing": _worst_server_timing([r.get("server_timing", {}) for r in results]),
         "box": {
             "dropped": any(r["box"]["dropped"] for r in results),
             "slip_max_mm": worst("slip_max_mm"),
@@ -559,6 +606,64 @@ def _summarise(segs: list[Segment], results: list[dict], mode: str, max_slip_mm:
         "reasons": reasons,
         "warnings": warnings,
     }
+
+
+def _worst_server_timing(per_run: list[dict]) -> dict:
+    """The wall-clock server's timing over the runs: each quantile the worst run's [us]."""
+    out = {}
+    for name in ("send_late_us", "answer_us", "work_us"):
+        hs = [h[name] for h in per_run if h.get(name, {}).get("count")]
+        if hs:
+            out[name] = {"count": sum(h["count"] for h in hs)} | {
+                k: max(h[k] for h in hs) for k in ("p50", "p99", "p999", "max")
+            }
+    granted = sorted({h["realtime"] for h in per_run if h.get("realtime")})
+    if granted:
+        out["realtime"] = "; ".join(granted)
+    return out
+
+
+def machine_counters() -> dict:
+    """The machine's CPU time by kind (/proc/stat, USER_HZ ticks) and its pressure stall totals
+    (/proc/pressure: [us]), where Linux has them; {} elsewhere."""
+    out = {}
+    with contextlib.suppress(OSError, ValueError, IndexError):
+        fields = Path("/proc/stat").read_text().split("\n")[0].split()[1:]
+        ticks = [int(v) for v in fields]
+        out["cpu_ticks"], out["steal_ticks"] = sum(ticks[:8]), ticks[7]
+    for kind in ("cpu", "memory", "io"):
+        with contextlib.suppress(OSError, ValueError, IndexError):
+            line = Path(f"/proc/pressure/{kind}").read_text().split("\n")[0]  # some avg10=... total=US
+            out[f"{kind}_some_us"] = int(line.rsplit("total=", 1)[1])
+    out["t"] = time.monotonic()
+    return out
+
+
+def machine_load(a: dict, b: dict) -> dict:
+    """How busy the machine was between two machine_counters(): the share of CPU time stolen by
+    the hypervisor, and of the wall time some task waited for a CPU, memory or I/O (PSI)."""
+    out = {"loadavg_end": list(os.getloadavg())}
+    if "cpu_ticks" in a and "cpu_ticks" in b and b["cpu_ticks"] > a["cpu_ticks"]:
+        out["steal_fraction"] = (b["steal_ticks"] - a["steal_ticks"]) / (b["cpu_ticks"] - a["cpu_ticks"])
+    wall_us = (b["t"] - a["t"]) * 1e6
+    for kind in ("cpu", "memory", "io"):
+        k = f"{kind}_some_us"
+        if k in a and k in b and wall_us > 0:
+            out[f"{kind}_pressure_fraction"] = (b[k] - a[k]) / wall_us
+    return out
+
+
+def stale_windows(cmds: dict, window_s: float = 10.0) -> list[int]:
+    """Free running: the runtime's cycles without a fresh state per `window_s` of the robot's time,
+    as its commands show them: a cycle with no new state answers the state the last one did."""
+    if "state_seq" not in cmds or not len(cmds["state_seq"]):
+        return []
+    run = cmds["mode"] == 0
+    seq = cmds["state_seq"][run]
+    repeat = np.concatenate([[False], seq[1:] == seq[:-1]])
+    t = (seq - 1) * DT
+    n = int(math.ceil((t.max() + DT) / window_s))
+    return np.bincount((t[repeat] // window_s).astype(int), minlength=n).tolist()
 
 
 HEARTBEAT_S = 30.0  # [s] wall time between progress lines while a run goes
@@ -618,14 +723,19 @@ def run_soak(
     max_slip_mm: float | None = None,
     max_hold: float | None = None,
     echo=print,
+    server: str = "c",
+    max_stale_fraction: float = MAX_STALE_FRACTION,
 ) -> dict:
     """Runs the soak and returns its report (also written to out/soak.json unless out is None)."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if server not in SERVERS:
+        raise ValueError(f"server must be one of {SERVERS}, got {server!r}")
     segs = plan(duration, seed, fault, fault_every, loads, hidden_fault_at, max_hold)
     work = Path(work)
     started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     t0 = time.monotonic()
+    machine0 = machine_counters()
     results = []
     for seg in segs:
         folder = work / f"run_{seg.index:02d}"
@@ -640,7 +750,8 @@ def run_soak(
         )
         try:
             with heartbeat(echo, f"run {seg.index + 1}", folder / "runtime_log.csv", seg.duration):
-                s, error = run_segment(seg, folder, mode, seed, dict(settings or {}), Path(runtime)), None
+                s = run_segment(seg, folder, mode, seed, dict(settings or {}), Path(runtime), server)
+                error = None
         except SessionError as exc:  # a process hung or did not start: analyse what it left
             s, error = Session(folder, None, None, "", ""), str(exc)
         r = analyse_segment(seg, s, Path(runtime), mode)
@@ -654,6 +765,8 @@ def run_soak(
             "duration_planned_s": duration,
             "seed": seed,
             "mode": mode,
+            "clock": CLOCKS[mode],
+            "server": "python" if mode == "lockstep" else server,
             "fault": fault,
             "fault_every_s": fault_every,
             "loads": loads,
@@ -664,15 +777,17 @@ def run_soak(
             "work": str(work),
             "started_utc": started,
             "wall_s": round(time.monotonic() - t0, 2),
-            "machine": {"cpus": os.cpu_count(), "loadavg": list(os.getloadavg())},
+            "machine": {"cpus": os.cpu_count(), "loadavg": list(os.getloadavg())}
+            | machine_load(machine0, machine_counters()),
             "criteria": {
                 "max_slip_mm": max_slip_mm,
                 "slip_warning_mm": SLIP_WARN_MM,
                 "max_q_violation_rad": MAX_Q_VIOLATION,
-                "min_step_fraction_free": MIN_STEP_FRACTION,
+                "min_step_fraction_free": min(MIN_STEP_FRACTION, 1.0 - max_stale_fraction),
+                "max_stale_fraction_free": max_stale_fraction,
             },
         },
-        **_summarise(segs, results, mode, max_slip_mm),
+        **_summarise(segs, results, mode, max_slip_mm, max_stale_fraction),
         "schedule": {
             "seed": seed,
             "generator": {
@@ -709,7 +824,7 @@ def summary(report: dict) -> str:
     lat, step = tm["wakeup_latency"], tm["ctl_step"]
     qm = L["q_cmd_margin_rad"] or {}
     lines = [
-        f"soak {s['scenario']} ({s['mode']}, seed {s['seed']}): {report['duration_s']:.1f} s simulated in "
+        f"soak {s['scenario']} ({s['clock']} clock, seed {s['seed']}): {report['duration_s']:.1f} s simulated in "
         f"{s['wall_s']:.0f} s wall, {len(report['runs'])} run(s), {t['control']} controller ticks of {t['expected']}",
         f"  holds: {report['holds']['count']} ({report['holds']['explained']} explained, "
         f"{report['holds']['unexplained']} unexplained): "
@@ -718,6 +833,24 @@ def summary(report: dict) -> str:
         f"p50 {f(lat.get('p50_us'), '.0f')} p99 {f(lat.get('p99_us'), '.0f')} max {f(lat.get('max_us'), '.0f')} us; "
         f"ctl_step p50 {f(step.get('p50_us'), '.0f')} p99 {f(step.get('p99_us'), '.0f')} "
         f"max {f(step.get('max_us'), '.0f')} us",
+        *(
+            [
+                f"  wall clock: {report['stale_cycles']} stale cycles "
+                f"({f(100 * (report['stale_fraction'] or 0), '.3f')} % "
+                f"of the periods), {tm['overruns']} runtime overruns; the robot server: "
+                f"{report['server'].get('overruns')} overruns in {report['server'].get('stalls')} stalls, "
+                f"{report['server'].get('commands_late')} commands late"
+                f" ({(report['server_timing'].get('realtime') or 'python server')})",
+                f"  the machine: load {s['machine']['loadavg'][0]:.1f} at the start, "
+                f"{s['machine'].get('loadavg_end', [0])[0]:.1f} at the end; "
+                f"{f(100 * (s['machine'].get('steal_fraction') or 0), '.1f')} % of the CPU time stolen, "
+                f"a task waiting for a CPU {f(100 * (s['machine'].get('cpu_pressure_fraction') or 0), '.0f')} %, "
+                f"for memory {f(100 * (s['machine'].get('memory_pressure_fraction') or 0), '.0f')} % of the time; "
+                f"stale cycles in the worst 10 s: {max(max(r.get('stale_per_10s') or [0]) for r in report['runs'])}",
+            ]
+            if s["clock"] == "wall"
+            else []
+        ),
         f"  box: slip max {f(b['slip_max_mm'])} mm, drift (quiet) max {f(b['drift_quiet_max_mm'])} mm, "
         f"trend {f(b['drift_trend_mm_per_min'], '.3f')} mm/min, dropped {b['dropped']}",
         f"  limits: q_cmd margin {f(qm.get('min'), '.4f')} rad ({qm.get('joint')}); QP failure ticks "
@@ -737,7 +870,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=ROOT / "results", help="folder for soak.json (default results/)")
     p.add_argument("--fault", choices=FAULTS, default="nan", help="fault injected at the end of each run")
     p.add_argument("--fault-every", type=float, default=0.0, metavar="S", help="one run (and fault) per S s")
-    p.add_argument("--mode", choices=MODES, default="lockstep", help="robot server mode (default lockstep)")
+    p.add_argument("--mode", choices=MODES, default="lockstep", help="the clock: lockstep (default) or free (wall)")
+    p.add_argument("--server", choices=SERVERS, default="c", help="free running's robot server (default c)")
+    p.add_argument(
+        "--max-stale-pct", type=float, default=100 * MAX_STALE_FRACTION, metavar="P",
+        help="free running: fail beyond P %% of the periods without a fresh state (default 1)",
+    )  # fmt: skip
     p.add_argument("--loads", action="store_true", help="place the 800 g and 200 g loads at random times")
     p.add_argument("--work", type=Path, default=ROOT / "build" / "soak", help="folder for the runs' raw outputs")
     p.add_argument("--runtime", type=Path, default=RUNTIME, help="the ctl_runtime binary")
@@ -766,7 +904,8 @@ def main(argv: list[str] | None = None) -> int:
         p.error(str(exc))
     report = run_soak(
         args.out, duration, args.seed, args.mode, args.fault, args.fault_every, args.loads, args.work,
-        settings, args.runtime, args.hidden_fault_at, args.max_slip_mm, args.max_hold,
+        settings, args.runtime, args.hidden_fault_at, args.max_slip_mm, args.max_hold, print, args.server,
+        args.max_stale_pct / 100,
     )  # fmt: skip
     print(summary(report))
     print(f"soak: wrote {Path(args.out) / 'soak.json'}")
