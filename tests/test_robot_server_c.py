@@ -28,11 +28,12 @@ def built():
     subprocess.run(["make", "-s", "robot-server-c"], cwd=rsc.ROOT, check=True, capture_output=True, text=True)
 
 
-def command(seq: int, state_seq: int, q_cmd, mode: int = proto.MODE_RUN, status: int = 0) -> bytes:
-    """A COMMAND packet (runtime_c/rt/README.md's table)."""
+def command(seq: int, state_seq: int, q_cmd, mode: int = proto.MODE_RUN, status: int = 0, grasp=(3, 1)) -> bytes:
+    """A COMMAND packet (runtime_c/rt/README.md's table); grasp: its grasp_mode, grasp_status."""
     head = struct.pack("<IHHII", proto.MAGIC, proto.VERSION, proto.COMMAND, proto.COMMAND_SIZE, seq)
     body = struct.pack("<QQIIIi", time.monotonic_ns(), state_seq * 1_000_000, state_seq, mode, 0, status)
     body += struct.pack(f"<{3 * NJ + 2}d", *q_cmd, *np.zeros(NJ), *np.full(NJ, 0.5), 12.0, 11.0)
+    body += struct.pack("<II", *grasp)
     buf = head + body
     return buf + struct.pack("<I", zlib.crc32(buf))
 
@@ -88,6 +89,7 @@ def test_the_tick_sends_the_protocols_state_paced_and_applies_the_answer(pair):
     assert s1["seq"] == 2 and s1["t_sample_ns"] == 1_000_000
     assert s1["t_send_ns"] >= S.t0_ns + rsc.PERIOD_NS  # paced: not sent before its deadline
     assert list(out.q_cmd) == q1.tolist() and out.internal_force_target == 12.0 and list(out.tau_l_hat) == [0.5] * NJ
+    assert (out.mode, out.mode_status) == (3, 1)  # the COMMAND's grasp mode and status, for the loop's log
     assert (S.commands_received, S.malformed, S.commands_late) == (1, 1, 1)
 
     _, s2, _ = tick(2)  # the fault's tick: the right F/T's fz, in the packet only

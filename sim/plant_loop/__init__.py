@@ -220,7 +220,7 @@ def run_ticks(
                 dist.place(d, sched.loads[index])
             else:
                 r = requests[index]
-                ctl.request(r.code, r.pregrasp, r.move_offset)
+                controller.request(r.code, r.pregrasp, r.move_offset)
         except BaseException as exc:  # noqa: BLE001 (raised after the C call returns)
             errors.append(exc)
 
