@@ -1,6 +1,6 @@
 /* count_ctl: one ctl_step per row of a recorded input sequence, from ctl_init, for counting its
-   instructions under callgrind (bench/run.py: --toggle-collect=ctl_step --dump-after=ctl_step,
-   so each dump is one tick). Built against the plain library (no CTL_PROFILE timers).
+   instructions under callgrind (bench/run.py: --toggle-collect and --dump-after of the spec's
+   ctl_step symbol, walkerx_ctl_step, so each dump is one tick). Built against the plain library (no CTL_PROFILE timers).
    usage: count_ctl INPUTS.bin NTICKS PARAMS.bin
    INPUTS.bin: rows of q, dq, tau (CTL_N each), wrench (12) as little-endian doubles;
    PARAMS.bin: CTL_NP doubles (the parameters the sequence was recorded with). */

@@ -112,12 +112,13 @@ def paced_timing(exe: Path, inputs: Path, n_in: int) -> dict:
 # --------------------------------------------------------------------------- instruction counts
 
 
-def callgrind_counts(command: list[str]) -> list[int]:
-    """Instructions of each ctl_step the command makes: callgrind counting inside ctl_step only,
-    one dump after each call (the dump at program exit is left out)."""
+def callgrind_counts(command: list[str], step: str) -> list[int]:
+    """Instructions of each ctl_step the command makes (step: its symbol, <spec>_ctl_step):
+    callgrind counting inside it only, one dump after each call (the dump at program exit is
+    left out)."""
     out = BUILD / "callgrind.out"
     subprocess.run(
-        ["valgrind", "--tool=callgrind", "--toggle-collect=ctl_step", "--dump-after=ctl_step", "--combine-dumps=yes",
+        ["valgrind", "--tool=callgrind", f"--toggle-collect={step}", f"--dump-after={step}", "--combine-dumps=yes",
          f"--callgrind-out-file={out}", *command],
         check=True, capture_output=True,
     )  # fmt: skip
@@ -125,7 +126,7 @@ def callgrind_counts(command: list[str]) -> list[int]:
     with open(out) as f:
         for line in f:
             if line.startswith("desc: Trigger:"):
-                per_call = "--dump-after=ctl_step" in line
+                per_call = f"--dump-after={step}" in line
             elif line.startswith("totals:") and per_call:
                 counts.append(int(line.split()[1]))
     out.unlink()
@@ -159,14 +160,15 @@ def ctl_step_instructions(lib_dir: Path, gen: Path, seqs: dict, params: np.ndarr
     )  # fmt: skip
     params_file = lib_dir / "params.bin"
     params.astype("<f8").tofile(params_file)
+    step = json.loads((gen / "manifest.json").read_text())["symbol_prefix"] + "ctl_step"
     result = {}
     for name, rows in seqs.items():
         rows = rows[: limits.get(name, len(rows))]
         path = lib_dir / f"{name}_inputs.bin"
         rows.astype("<f8").tofile(path)
-        result[name] = _count_stats(callgrind_counts([str(counter), str(path), str(len(rows)), str(params_file)]))
+        result[name] = _count_stats(callgrind_counts([str(counter), str(path), str(len(rows)), str(params_file)], step))
     files = sorted(str(p) for p in CORPUS.iterdir())[: limits.get("fuzz_corpus")]
-    result["fuzz_corpus"] = {**_count_stats(callgrind_counts([str(replay), *files])), "files": len(files)}
+    result["fuzz_corpus"] = {**_count_stats(callgrind_counts([str(replay), *files], step)), "files": len(files)}
     worst = max(v["max"] for v in result.values())
     result["max_over_golden_median"] = worst / result["golden"]["median"]
     result["tool"] = subprocess.run(["valgrind", "--version"], capture_output=True, text=True).stdout.strip()
@@ -252,7 +254,7 @@ def _run_wall_s(name: str) -> tuple[float, float]:
     t0 = time.perf_counter()
     runner.run(sc, ctl, duration=sc.duration)
     wall = time.perf_counter() - t0
-    ctl.close()  # one controller per process holds the OSQP workspaces
+    ctl.close()  # gives its OSQP workspaces back to the pool
     return sc.duration, wall
 
 

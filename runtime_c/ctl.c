@@ -11,9 +11,7 @@
 #include <string.h>
 
 #include CTL_FUNCTIONS_HEADER
-#include "friction_workspace.h"
-#include "level1_workspace.h"
-#include "level2_workspace.h"
+#include CTL_QP_POOL_HEADER
 #include "osqp.h"
 
 enum { QP_FRICTION = 0, QP_LEVEL1 = 1, QP_LEVEL2 = 2 };
@@ -33,8 +31,20 @@ static long long profile_now(void) {
 #define PROFILE_MARK(k) ((void)0)
 #endif
 
-/* Which CtlState holds the OSQP workspaces (they are globals of OSQP's generated code). */
-static const CtlState* ctl_workspace_owner = 0;
+/* Which CtlState holds set k of the OSQP workspaces (ctl_qp_*_pool[k]; 0: free). A set is
+   claimed by a compare-and-swap where the compiler has one (GCC, Clang): instances may be set up
+   from several threads (an FMU importer's). */
+static const CtlState* volatile pool_owner[CTL_INSTANCES];
+
+static int claim_slot(const CtlState* s, int k) {
+#if defined(__GNUC__)
+  return __sync_bool_compare_and_swap(&pool_owner[k], (const CtlState*)0, s);
+#else
+  if (pool_owner[k] != 0) return 0;
+  pool_owner[k] = s;
+  return 1;
+#endif
+}
 
 static double clampd(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
@@ -62,29 +72,48 @@ void ctl_reset(CtlState* s) {
   if (s->owner) {
     /* back to the generated workspaces' starting point: zero iterates and the initial rho
        (adaptive rho would otherwise carry over from a previous run in the same process) */
-    osqp_cold_start(&CTL_QP_FRICTION_SOLVER);
-    osqp_cold_start(&CTL_QP_LEVEL1_SOLVER);
-    osqp_cold_start(&CTL_QP_LEVEL2_SOLVER);
-    osqp_update_rho(&CTL_QP_FRICTION_SOLVER, CTL_QP_FRICTION_RHO);
-    osqp_update_rho(&CTL_QP_LEVEL1_SOLVER, CTL_QP_LEVEL1_RHO);
-    osqp_update_rho(&CTL_QP_LEVEL2_SOLVER, CTL_QP_LEVEL2_RHO);
+    osqp_cold_start(ctl_qp_friction_pool[s->slot]);
+    osqp_cold_start(ctl_qp_level1_pool[s->slot]);
+    osqp_cold_start(ctl_qp_level2_pool[s->slot]);
+    osqp_update_rho(ctl_qp_friction_pool[s->slot], CTL_QP_FRICTION_RHO);
+    osqp_update_rho(ctl_qp_level1_pool[s->slot], CTL_QP_LEVEL1_RHO);
+    osqp_update_rho(ctl_qp_level2_pool[s->slot], CTL_QP_LEVEL2_RHO);
   }
 }
 
 int ctl_init(CtlState* s, const CtlParams* params) {
-  int k;
-  if (ctl_workspace_owner != 0 && ctl_workspace_owner != s) return CTL_INIT_BUSY;
+  int k, slot = -1;
   for (k = 0; k < CTL_NP; ++k)
     if (!is_finite(params->values[k])) return CTL_INIT_BAD_PARAMS;
+  /* a state initialised again keeps its set (s may be uninitialised memory: only its address
+     is compared) */
+  for (k = 0; k < CTL_INSTANCES && slot < 0; ++k)
+    if (pool_owner[k] == s) slot = k;
+  for (k = 0; k < CTL_INSTANCES && slot < 0; ++k)
+    if (claim_slot(s, k)) slot = k;
+  if (slot < 0) return CTL_INIT_POOL_FULL;
   memset(s, 0, sizeof(*s));
   s->owner = 1;
-  ctl_workspace_owner = s;
+  s->slot = slot;
   ctl_reset(s);
   return CTL_INIT_OK;
 }
 
+const char* ctl_init_message(int result) {
+  switch (result) {
+    case CTL_INIT_OK: return "ok";
+    case CTL_INIT_BAD_PARAMS: return "a parameter is not finite";
+    case CTL_INIT_POOL_FULL:
+      return "every one of the spec's instances (its OSQP workspace pool) is in use in this process: "
+             "release one, or generate the spec with more `instances`";
+    default: return "unknown ctl_init result";
+  }
+}
+
 void ctl_release(CtlState* s) {
-  if (ctl_workspace_owner == s) ctl_workspace_owner = 0;
+  int k;
+  for (k = 0; k < CTL_INSTANCES; ++k)
+    if (pool_owner[k] == s) pool_owner[k] = 0;
   s->owner = 0;
 }
 
@@ -108,18 +137,20 @@ static void clamp_bounds(double* l, double* u, int m) {
   }
 }
 
-/* One QP of the tick: its OSQP workspace, sizes and constant sparsity (CSC, P upper). */
+/* One QP of the tick: its OSQP workspaces (one per instance: pool[state->slot]), sizes and
+   constant sparsity (CSC, P upper). */
 typedef struct {
-  OSQPSolver* solver;
+  OSQPSolver* const* pool;
   int n, m, p_nnz, a_nnz;
   const int *P_colptr, *P_row, *A_colptr, *A_row;
 } QpInfo;
-#define QP_INFO(solver, KEY, key)                                                          \
-  {&solver, CTL_QP_##KEY##_N, CTL_QP_##KEY##_M, CTL_QP_##KEY##_P_NNZ, CTL_QP_##KEY##_A_NNZ, \
+#define QP_INFO(KEY, key)                                                                                 \
+  {ctl_qp_##key##_pool, CTL_QP_##KEY##_N, CTL_QP_##KEY##_M, CTL_QP_##KEY##_P_NNZ, CTL_QP_##KEY##_A_NNZ, \
    ctl_qp_##key##_P_colptr, ctl_qp_##key##_P_row, ctl_qp_##key##_A_colptr, ctl_qp_##key##_A_row}
-static const QpInfo qp_info[3] = {QP_INFO(CTL_QP_FRICTION_SOLVER, FRICTION, friction),
-                                  QP_INFO(CTL_QP_LEVEL1_SOLVER, LEVEL1, level1),
-                                  QP_INFO(CTL_QP_LEVEL2_SOLVER, LEVEL2, level2)};
+static const QpInfo qp_info[3] = {QP_INFO(FRICTION, friction), QP_INFO(LEVEL1, level1), QP_INFO(LEVEL2, level2)};
+
+/* QP k's OSQP workspace of this state's instance. */
+static OSQPSolver* qp_solver(const CtlState* s, int k) { return qp_info[k].pool[s->slot]; }
 
 /* KKT residual, relative to the terms it sums (kkt_scale), up to which an exact solve is taken:
    rounding leaves ~1e-12 of them; an absolute 1e-7 refused answers to wrenches of kN. */
@@ -225,15 +256,14 @@ static int solve_exact(CtlState* s, const QpInfo* qp, const double* p, const dou
     verdict = exact_attempt(s, qp, p, P, q, A, l, u, x, &more, shift);
     *steps += more;
   }
-  if (verdict == CTL_QP_STATUS_SOLVED) osqp_warm_start(qp->solver, x, s->dual);
+  if (verdict == CTL_QP_STATUS_SOLVED) osqp_warm_start(qp->pool[s->slot], x, s->dual);
   return verdict;
 }
 
 /* QP k by OSQP (warm-started from the last tick, iterations capped at CTL_QP_*_ITER_LIMIT); maps
    OSQP's status onto CtlQpStatus. */
-static int solve_osqp(const QpInfo* qp, CtlOutput* out, int k, const double* P, const double* q, const double* A,
-                      const double* l, const double* u, double* x) {
-  OSQPSolver* solver = qp->solver;
+static int solve_osqp(OSQPSolver* solver, const QpInfo* qp, CtlOutput* out, int k, const double* P, const double* q,
+                      const double* A, const double* l, const double* u, double* x) {
   int i, status;
   if (osqp_update_data_mat(solver, P, OSQP_NULL, qp->p_nnz, A, OSQP_NULL, qp->a_nnz) != 0) return CTL_QP_STATUS_FAILED;
   if (osqp_update_data_vec(solver, q, l, u) != 0) return CTL_QP_STATUS_FAILED;
@@ -279,7 +309,7 @@ static int solve(CtlState* s, CtlOutput* out, int k, const double* p, double* P,
     if (verdict != EXACT_UNDECIDED) return verdict;
   }
   out->qp_exact_steps[k] = -1;
-  return solve_osqp(qp, out, k, P, q, A, l, u, x);
+  return solve_osqp(qp_solver(s, k), qp, out, k, P, q, A, l, u, x);
 }
 
 static int worse(int a, int b) { return a > b ? a : b; }
@@ -509,12 +539,12 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   /* the closed-form shortcuts are exact solves too: qp_solver "osqp" leaves every QP to OSQP */
   if (CTL_QP_EXACT && within_bounds_identity(s->dq1_free, s->al, s->au, CTL_N)) {
     memcpy(s->dq1, s->dq1_free, sizeof(s->dq1));
-    osqp_warm_start(&CTL_QP_LEVEL1_SOLVER, s->dq1, OSQP_NULL);
+    osqp_warm_start(qp_solver(s, QP_LEVEL1), s->dq1, OSQP_NULL);
     out->qp_status[QP_LEVEL1] = CTL_QP_STATUS_SOLVED;
     out->qp_exact_steps[QP_LEVEL1] = 0;
   } else if (CTL_QP_EXACT && level1_active_set(s, level1_beyond_dual(s) ? LEVEL1_ACTIVE_STEPS : 1)) {
     memcpy(s->dq1, s->dq1_act, sizeof(s->dq1));
-    osqp_warm_start(&CTL_QP_LEVEL1_SOLVER, s->dq1, OSQP_NULL);
+    osqp_warm_start(qp_solver(s, QP_LEVEL1), s->dq1, OSQP_NULL);
     out->qp_status[QP_LEVEL1] = CTL_QP_STATUS_SOLVED;
     out->qp_exact_steps[QP_LEVEL1] = 0;
   } else {
@@ -531,7 +561,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     PROFILE_MARK(5);
     if (CTL_QP_EXACT && within_bounds_null(s->bA, s->z_free, s->bl, s->bu)) {
       memcpy(s->z, s->z_free, sizeof(s->z));
-      osqp_warm_start(&CTL_QP_LEVEL2_SOLVER, s->z, OSQP_NULL);
+      osqp_warm_start(qp_solver(s, QP_LEVEL2), s->z, OSQP_NULL);
       out->qp_status[QP_LEVEL2] = CTL_QP_STATUS_SOLVED;
       out->qp_exact_steps[QP_LEVEL2] = 0;
     } else {

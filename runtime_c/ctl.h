@@ -6,9 +6,16 @@
  * with OSQP's embedded solver as the fallback, capped to fit the cycle (the spec's qp_solver
  * 'osqp' leaves every QP to OSQP alone, CTL_QP_EXACT 0):
  * input check -> sense -> friction QP (9) -> task -> level-1 QP (15) -> nullspace -> level-2
- * QP (16) -> command. Nothing allocates, nothing prints, and there is no global state beyond
- * the three prefixed OSQP workspaces, which is why only one controller may be initialised per
- * process at a time (ctl_init refuses a second one).
+ * QP (16) -> command. Nothing allocates and nothing prints. The only global state is the pool
+ * of OSQP workspaces (static memory of OSQP's embedded code, CTL_INSTANCES of each QP, the
+ * spec's `instances`): ctl_init hands one set to a CtlState, ctl_release takes it back, so up to
+ * CTL_INSTANCES controllers of a spec run independently in one process (ctl_init refuses one more:
+ * CTL_INIT_POOL_FULL).
+ *
+ * Every function here is compiled once per spec and named after it (the macros below: ctl_step
+ * is walkerx_ctl_step for the spec walkerx), like the generated tables and workspaces
+ * (codegen/emit/config_code.py): controllers of different specs link into one program, each
+ * used from translation units that include its own generated folder.
  *
  * Units: SI ([rad], [rad/s], [N m], [N]). Joint order: left j1..j7, right j1..j7. Wrenches are
  * [fx, fy, fz, mx, my, mz] in each F/T sensor's frame: the wrench the environment applies to
@@ -19,6 +26,17 @@
 
 #include "ctl_generated.h"
 #include "qp_dual.h"
+
+#define ctl_default_params CTL_PREFIXED(ctl_default_params)
+#define ctl_init CTL_PREFIXED(ctl_init)
+#define ctl_init_message CTL_PREFIXED(ctl_init_message)
+#define ctl_reset CTL_PREFIXED(ctl_reset)
+#define ctl_release CTL_PREFIXED(ctl_release)
+#define ctl_step CTL_PREFIXED(ctl_step)
+#define ctl_status_message CTL_PREFIXED(ctl_status_message)
+#define ctl_param_in_range CTL_PREFIXED(ctl_param_in_range)
+#define ctl_state_size CTL_PREFIXED(ctl_state_size)
+#define ctl_qp_status_message CTL_PREFIXED(ctl_qp_status_message)
 
 #ifdef __cplusplus
 extern "C" {
@@ -84,22 +102,27 @@ typedef struct {
   long long int iw[CTL_SZ_IW + 1];
   double w[CTL_SZ_W];
   unsigned long long ticks;
-  int owner;                        /* 1 while this state holds the OSQP workspaces */
+  int owner;                        /* 1 while this state holds a set of OSQP workspaces */
+  int slot;                         /* which set (0 .. CTL_INSTANCES - 1), while owner */
 } CtlState;
 
 typedef enum {
   CTL_INIT_OK = 0,
-  CTL_INIT_BUSY = -1,       /* another CtlState holds the OSQP workspaces: ctl_release it first */
-  CTL_INIT_BAD_PARAMS = -2  /* a parameter is not finite */
+  CTL_INIT_BAD_PARAMS = -2, /* a parameter is not finite */
+  CTL_INIT_POOL_FULL = -3   /* CTL_INSTANCES CtlStates hold every set of OSQP workspaces: ctl_release one */
 } CtlInitResult;
 
 /* Default parameters of the spec the code was generated from. */
 void ctl_default_params(CtlParams* params);
-/* Takes the OSQP workspaces and resets the controller; see CtlInitResult. */
+/* Takes a free set of OSQP workspaces (or keeps the one this state holds) and resets the
+   controller; see CtlInitResult. With GCC or Clang (a compare-and-swap takes the set) it may be
+   called from several threads at once for different states. */
 int ctl_init(CtlState* state, const CtlParams* params);
+/* What a CtlInitResult means. */
+const char* ctl_init_message(int result);
 /* Back to the state before the first tick (the next tick re-reads its set-points). */
 void ctl_reset(CtlState* state);
-/* Gives the OSQP workspaces back. */
+/* Gives the OSQP workspaces back to the pool (nothing when it holds none). */
 void ctl_release(CtlState* state);
 /* One tick; returns out->status. On a bad input, a parameter outside its range (checked every
    tick: they may change between ticks), a level-1 failure or a non-finite result it holds the

@@ -18,6 +18,13 @@
 
 #include "ctl_generated.h"
 
+/* Compiled once per spec (QPD_N_MAX is the spec's): each function is the spec's symbol. */
+#define qpd_solve CTL_PREFIXED(qpd_solve)
+#define qpd_infeasibility_proven CTL_PREFIXED(qpd_infeasibility_proven)
+#define qpd_row_box_bound CTL_PREFIXED(qpd_row_box_bound)
+#define qpd_work_size CTL_PREFIXED(qpd_work_size)
+#define qpd_kkt_error CTL_PREFIXED(qpd_kkt_error)
+
 #ifdef __cplusplus
 extern "C" {
 #endif

@@ -3,8 +3,13 @@
     lib = CtlLibrary()                     # build/runtime/libctl.so, generated/walkerx/manifest.json
     ctl = lib.controller()                 # ctl_init with the spec's default parameters
     out = ctl.step(q, dq, tau, wrench)     # one ctl_step; a dict of numpy arrays and statuses
+    other = lib.controller(params)         # a second, independent instance (its own state and
+                                           # OSQP workspaces)
 
-Only one controller per process may hold the OSQP workspaces (ctl_init refuses a second).
+Each controller() is an instance of its own: up to the spec's `instances` (manifest) at once per
+loaded library, each holding one set of the library's pool of OSQP workspaces until close();
+one more raises CtlError. The library's symbols carry the spec's name (walkerx_ctl_step): use
+function() / symbol() to reach them by their short names.
 """
 
 from __future__ import annotations
@@ -24,13 +29,16 @@ class CtlError(RuntimeError):
     pass
 
 
-def _check_spec_hash(lib: ctypes.CDLL, library: Path, generated: Path, expected: str) -> None:
+def _check_spec_hash(lib: ctypes.CDLL, prefix: str, library: Path, generated: Path, expected: str) -> None:
     """Refuses a library built from another spec than the manifest describes: its structs and
     parameters would be read with the wrong layout, or mean something else."""
     try:
-        get = lib.ctl_spec_hash
+        get = getattr(lib, f"{prefix}ctl_spec_hash")
     except AttributeError:
-        raise CtlError(f"{library} has no ctl_spec_hash (built before it was exported): rerun `make lib`") from None
+        raise CtlError(
+            f"{library} has no {prefix}ctl_spec_hash: it was built from another spec than {generated}/manifest.json "
+            f"describes (its symbols carry its spec's name), or before the symbols were prefixed: rerun `make lib`"
+        ) from None
     get.restype = ctypes.c_char_p
     built = get().decode()
     if built != expected:
@@ -46,7 +54,9 @@ class CtlLibrary:
             raise CtlError(f"{library} not found: run `make lib` first")
         self.manifest = json.loads((Path(generated) / "manifest.json").read_text())
         lib = ctypes.CDLL(str(library))
-        _check_spec_hash(lib, library, Path(generated), self.manifest["spec_hash"])
+        self.prefix = self.manifest["symbol_prefix"]
+        self.instances = self.manifest["instances"]
+        _check_spec_hash(lib, self.prefix, library, Path(generated), self.manifest["spec_hash"])
         dims = self.manifest["dimensions"]
         n, self.n, self.np_, self.ny = dims["n"], dims["n"], dims["np"], dims["ny"]
         self.layouts = self.manifest["layouts"]
@@ -68,33 +78,45 @@ class CtlLibrary:
             ]  # fmt: skip
 
         self.Input, self.Params, self.Output = Input, Params, Output
-        lib.ctl_state_size.restype = ctypes.c_ulong
-        lib.ctl_init.restype = ctypes.c_int
-        lib.ctl_step.restype = ctypes.c_int
-        lib.ctl_status_message.restype = ctypes.c_char_p
-        lib.ctl_status_message.argtypes = [ctypes.c_int]
-        lib.ctl_qp_status_message.restype = ctypes.c_char_p
-        lib.ctl_qp_status_message.argtypes = [ctypes.c_int]
         self.lib = lib
-        self.state_size = lib.ctl_state_size()
+        f = self.function
+        f("ctl_state_size").restype = ctypes.c_ulong
+        f("ctl_init").restype = ctypes.c_int
+        f("ctl_step").restype = ctypes.c_int
+        for name in ("ctl_init_message", "ctl_status_message", "ctl_qp_status_message"):
+            f(name).restype = ctypes.c_char_p
+            f(name).argtypes = [ctypes.c_int]
+        self.state_size = f("ctl_state_size")()
+
+    def function(self, name: str):
+        """The library's function of short name `name` (ctl_step: <spec>_ctl_step)."""
+        return getattr(self.lib, self.prefix + name)
+
+    def symbol(self, ctype, name: str):
+        """The library's variable of short name `name` as a ctype (ctl_q_min: <spec>_ctl_q_min)."""
+        return ctype.in_dll(self.lib, self.prefix + name)
 
     def default_params(self) -> np.ndarray:
         p = self.Params()
-        self.lib.ctl_default_params(ctypes.byref(p))
+        self.function("ctl_default_params")(ctypes.byref(p))
         return np.array(p.values)
 
     def status_message(self, code: int) -> str:
-        return self.lib.ctl_status_message(code).decode()
+        return self.function("ctl_status_message")(code).decode()
 
     def controller(self, params: np.ndarray | None = None) -> CController:
         return CController(self, self.default_params() if params is None else params)
 
 
 class CController:
-    """One CtlState: init on creation, release with close() (or when garbage-collected)."""
+    """One CtlState, an instance of its own: init on creation, release with close() (or when
+    garbage-collected)."""
 
     def __init__(self, lib: CtlLibrary, params: np.ndarray):
         self.lib = lib
+        self.open = False
+        self._init, self._step = lib.function("ctl_init"), lib.function("ctl_step")
+        self._reset, self._release = lib.function("ctl_reset"), lib.function("ctl_release")
         self.state = ctypes.create_string_buffer(lib.state_size)
         self.params = lib.Params()
         self.params.values[:] = np.asarray(params, float)
@@ -106,11 +128,10 @@ class CController:
             np.ctypeslib.as_array(a) for a in (out.y, out.q_cmd, out.dq_cmd, out.tau_l_hat)
         )
         self._step_args = (self.state, ctypes.byref(self.params), ctypes.byref(self.inp), ctypes.byref(self.out))
-        rc = lib.lib.ctl_init(self.state, ctypes.byref(self.params))
-        if rc == -1:
-            raise CtlError("ctl_init: another controller in this process holds the OSQP workspaces")
+        rc = self._init(self.state, ctypes.byref(self.params))
         if rc != 0:
-            raise CtlError(f"ctl_init failed ({rc}): a parameter is not finite")
+            why = lib.function("ctl_init_message")(rc).decode()
+            raise CtlError(f"ctl_init refused a controller ({rc}): {why} ({lib.instances} instances)")
         self.open = True
 
     def state_vector(self) -> np.ndarray:
@@ -122,11 +143,11 @@ class CController:
         self.params.values[:] = np.asarray(params, float)
 
     def reset(self) -> None:
-        self.lib.lib.ctl_reset(self.state)
+        self._reset(self.state)
 
     def close(self) -> None:
         if self.open:
-            self.lib.lib.ctl_release(self.state)
+            self._release(self.state)
             self.open = False
 
     def __del__(self):
@@ -141,7 +162,7 @@ class CController:
         self.inp.t = t
         v_q, v_dq, v_tau, v_wrench = self._inputs
         v_q[:], v_dq[:], v_tau[:], v_wrench[:] = q, dq, tau, np.reshape(wrench, (2, 6))
-        return self.lib.lib.ctl_step(*self._step_args)
+        return self._step(*self._step_args)
 
     def step(self, q, dq, tau, wrench, t: float = 0.0) -> dict:
         """One ctl_step; its output as a dict of copies."""

@@ -42,7 +42,7 @@ def run(
     finally:
         close = getattr(ctl, "close", None)
         if close is not None:
-            close()  # one C controller per process: free it for the next run
+            close()  # its OSQP workspaces back to the library's pool (spec.instances at once)
     m = metrics.compute(log, sc)
     m["variant"] = variant.to_dict()
     m["spec_hash"] = getattr(ctl, "spec_hash", None)

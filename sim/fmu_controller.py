@@ -4,8 +4,9 @@ Every tick: set the 54 inputs, fmi2DoStep / fmi3DoStep over one 1 ms communicati
 ctl_step inside the FMU), read the outputs. The scenario's controller settings become the FMU's
 tunable parameters at initialisation, so the one FMU serves every scenario. The FMU's binary is
 the same C as the `c` backend's libctl.so (runtime_c/ + generated/), built into its own shared
-library, so both can run side by side in one process; the FMU itself allows one instance per
-process (its OSQP workspaces are globals): close() frees it.
+library, so both can run side by side in one process. The FMU allows the spec's `instances`
+instances per loaded binary (canBeInstantiatedOnlyOncePerProcess="false"; its pool of OSQP
+workspaces), refusing one more: close() frees one.
 """
 
 from __future__ import annotations
@@ -44,7 +45,8 @@ class FmuController:
     logging (state changes); its warnings and errors are always collected in `messages`.
     unzipdir: an already extracted copy of the FMU to load the binary from (kept on close); by
     default the FMU is extracted into a fresh temporary folder (removed on close). Instances
-    loaded from one folder share one copy of the binary, hence one set of OSQP workspaces."""
+    loaded from one folder share one copy of the binary, hence its pool of OSQP workspaces (each
+    holds one set of it)."""
 
     name = "fmu"
 

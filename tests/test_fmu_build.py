@@ -86,7 +86,7 @@ def _reference_script():
 @pytest.fixture(scope="module")
 def fresh_c_reference(tmp_path_factory) -> np.ndarray:
     """What the generated C answers to the reference input now (make_fmu_reference.py's
-    computation, on a fresh copy of libctl.so: its OSQP workspaces are its globals)."""
+    computation, on a fresh copy of libctl.so: its pool of OSQP workspaces as generated)."""
     if not DEFAULT_LIBRARY.exists():
         pytest.fail(f"{DEFAULT_LIBRARY} is missing: build it with `make lib` (make test does)")
     ref = _reference_script()

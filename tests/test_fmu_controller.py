@@ -48,9 +48,8 @@ class Lockstep:
 
 
 def _lockstep(scenario, fmi: int, tmp_path: Path, duration: float | None = None):
-    """The C side loads its own copy of libctl.so: OSQP's workspaces are globals of the library,
-    and ctl_init does not restore their adaptive rho, so a library earlier tests have run is
-    not a fresh controller (see test_fmu_instance: reset reproduces a fresh instance)."""
+    """The C side loads its own copy of libctl.so: its pool of OSQP workspaces as generated, as
+    the FMU's binary has (a workspace earlier tests have run keeps their last problem's data)."""
     if not DEFAULT_LIBRARY.exists():
         pytest.fail(f"{DEFAULT_LIBRARY} is missing: build it with `make lib` (make test does)")
     spec = spec_for(scenario)

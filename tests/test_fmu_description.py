@@ -94,7 +94,8 @@ def test_model_description_parses_and_validates(spec, fmi, tmp_path):
     assert validate_model_description(md, validate_variable_names=True, validate_model_structure=True) == []
     token = md.guid if fmi == 2 else md.instantiationToken
     assert token == spec.hash()
-    assert md.coSimulation.canBeInstantiatedOnlyOncePerProcess
+    assert md.coSimulation.canBeInstantiatedOnlyOncePerProcess is False  # up to spec.instances
+    assert f"up to {spec.instances} instances per process" in md.description
     assert md.defaultExperiment.stepSize == "0.001"
     if fmi == 3:
         assert float(md.coSimulation.fixedInternalStepSize) == spec.dt

@@ -1,9 +1,10 @@
 """runtime_c/fmu/ (fmu_instance.c, fmu_fmi2.c, fmu_fmi3.c): the FMI behaviour of both FMUs.
 
 The state machine, refusals with a logged reason (NaN values, calls out of order, bad step
-sizes, bad arguments, NULL pointers), sub-stepping, logging, and the multi-instance decision:
-one instance per loaded copy of the binary (the OSQP workspaces are its globals), a second one
-from the same copy is refused with a clear message.
+sizes, bad arguments, NULL pointers), sub-stepping, logging, and several instances per process
+(canBeInstantiatedOnlyOncePerProcess="false"): up to the spec's `instances` from one loaded copy
+of the binary, each with its own set of the pool of OSQP workspaces and each equal to its run
+alone; one more is refused with a logged reason.
 """
 
 from __future__ import annotations
@@ -68,22 +69,116 @@ def _last_error(c: FmuController) -> str:
     return next(m for m in reversed(c.messages) if m.startswith(f"[{ERROR}]"))
 
 
-@pytest.mark.parametrize("fmi", [2, 3])
-def test_second_instance_of_one_binary_is_refused_with_a_clear_message(make, fmus, fmi, tmp_path, readings):
-    folder = tmp_path / "fmu"
+@pytest.fixture(scope="module")
+def golden_readings():
+    g = dict(np.load(GOLDEN / "closed_loop_inputs.npz"))  # NpzFile decompresses on every access
+    return [SensorReading(g["t"][k], g["q"][k], g["dq"][k], g["tau"][k], g["wrench"][k]) for k in range(len(g["t"]))]
+
+
+def _unzipped(fmus, fmi: int, folder: Path) -> Path:
     zipfile.ZipFile(fmus[fmi]).extractall(folder)
-    first = make(fmi, unzipdir=folder, instance_name="first")
+    return folder
+
+
+def _run(c: FmuController, readings) -> np.ndarray:
+    """y and the statuses of each step, from an initialisation with the first reading."""
+    c.reset(readings[0])
+    rows = []
+    for r in readings:
+        c.step(r)
+        rows.append(np.concatenate([c.last["y"], [c.last["status"]], c.last["qp_status"]]))
+    return np.array(rows)
+
+
+TWO_TICKS = 300
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_two_instances_of_one_binary_step_interleaved_each_as_alone(make, fmus, fmi, tmp_path, golden_readings):
+    """Two instances from one extraction (one loaded binary), on different inputs (golden ticks
+    0.. and 3000..) and parameters, stepped in turn: each equals its run alone in an extraction
+    of its own."""
+    import dataclasses
+
+    specs = (controller_spec(), dataclasses.replace(controller_spec(), k_p=0.3, mu=0.2))
+    inputs = (golden_readings[:TWO_TICKS], golden_readings[3000 : 3000 + TWO_TICKS])
+    folder = _unzipped(fmus, fmi, tmp_path / "shared")
+    pair = [FmuController(s, fmus[fmi], fmi=fmi, unzipdir=folder, instance_name=f"i{k}") for k, s in enumerate(specs)]
+    try:
+        for c, r in zip(pair, inputs):
+            c.reset(r[0])
+        together = [[], []]
+        for j in range(TWO_TICKS):
+            for k, c in enumerate(pair):
+                c.step(inputs[k][j])
+                together[k].append(np.concatenate([c.last["y"], [c.last["status"]], c.last["qp_status"]]))
+    finally:
+        for c in pair:
+            c.close()
+    for k, (s, r) in enumerate(zip(specs, inputs)):
+        alone = FmuController(s, fmus[fmi], fmi=fmi, unzipdir=_unzipped(fmus, fmi, tmp_path / f"alone{k}"))
+        try:
+            np.testing.assert_array_equal(np.array(together[k]), _run(alone, r), err_msg=f"instance {k}")
+        finally:
+            alone.close()
+    assert not np.array_equal(together[0], together[1])
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_one_instance_more_than_the_pool_is_refused_with_a_logged_reason(make, fmus, fmi, tmp_path, readings):
+    folder = _unzipped(fmus, fmi, tmp_path / "fmu")
+    n = controller_spec().instances
+    held = [make(fmi, unzipdir=folder, instance_name=f"i{k}") for k in range(n)]
     with pytest.raises(FmuControllerError, match="instantiate failed") as e:
-        make(fmi, unzipdir=folder, instance_name="second")
-    assert re.search(r"refused: another instance of WalkerXController in this process holds the controller's OSQP "
-                     r"workspaces .*free that instance first", str(e.value)), str(e.value)  # fmt: skip
+        make(fmi, unzipdir=folder, instance_name="one_more")
+    assert re.search(rf"refused: {n} instances of WalkerXController already run in this process, as many as the "
+                     r"controller was generated for .*free one first", str(e.value)), str(e.value)  # fmt: skip
+    first = held[0]
     first.reset(readings[0])
     cmd = first.step(readings[0])
-    assert cmd.status == 0 and np.all(np.isfinite(cmd.q_cmd))  # the first one is unharmed
+    assert cmd.status == 0 and np.all(np.isfinite(cmd.q_cmd))  # the others are unharmed
     first.close()
-    again = make(fmi, unzipdir=folder, instance_name="again")  # once freed, the workspaces are free again
+    again = make(fmi, unzipdir=folder, instance_name="again")  # a freed instance's workspaces are free again
     again.reset(readings[0])
     assert again.step(readings[0]).status == 0
+
+
+def test_fmi2_instantiate_returns_null_for_one_more_and_logs_why(fmus, tmp_path):
+    """At the C API: fmi2Instantiate's NULL and the logger's message, with FMPy's plain calls."""
+    from fmpy import read_model_description
+    from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions
+    from fmpy.fmi2 import defaultCallbacks as default
+
+    from sim.fmu_controller import _FMI2_LOGGER
+
+    folder = _unzipped(fmus, 2, tmp_path / "fmu")
+    md = read_model_description(str(fmus[2]))
+    n = controller_spec().instances
+    slaves = [
+        FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName=f"s{k}")
+        for k in range(n + 1)
+    ]  # fmt: skip
+    for s in slaves[:n]:
+        s.instantiate()
+    logged = []
+    one_more = slaves[n]
+    one_more.dll.fmi2Instantiate.restype = ctypes.c_void_p  # the fmi2Component, None for NULL
+
+    def logger(env, name, status, category, fmt, text):
+        logged.append((text or fmt).decode())
+
+    c_logger = _FMI2_LOGGER(logger)  # fmu_fmi2.c passes the text as the one variadic argument
+    cb = fmi2CallbackFunctions()
+    cb.logger = ctypes.cast(c_logger, type(cb.logger))
+    cb.allocateMemory, cb.freeMemory = default.allocateMemory, default.freeMemory
+    handle = one_more.dll.fmi2Instantiate(
+        b"one_more", 1, md.guid.encode(), (folder.as_uri() + "/resources").encode(), ctypes.byref(cb), 0, 0
+    )
+    assert handle is None
+    assert any(f"{n} instances of WalkerXController already run" in m for m in logged), logged
+    for s in slaves[:n]:
+        s.freeInstance()
 
 
 def test_separately_loaded_copies_are_independent(make, readings):
@@ -248,7 +343,7 @@ def test_outputs_before_the_first_step_hold_the_measured_q(make, fmi, readings):
     c.reset(r)
     out = c.outputs()
     lib = CtlLibrary()
-    q_min, q_max = (np.array((ctypes.c_double * 14).in_dll(lib.lib, n)) for n in ("ctl_q_min", "ctl_q_max"))
+    q_min, q_max = (np.array(lib.symbol(ctypes.c_double * 14, n)) for n in ("ctl_q_min", "ctl_q_max"))
     np.testing.assert_array_equal(out["y"][:14], np.clip(r.q, q_min, q_max))
     assert np.all(out["y"][14:28] == 0.0)
     assert out["status"] == STATUS["NOT_INITIALIZED"]

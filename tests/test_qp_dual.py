@@ -4,13 +4,17 @@ through the built library (make lib)."""
 from __future__ import annotations
 
 import ctypes
+import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
 import pytest
 
-LIB = Path(__file__).resolve().parents[1] / "build" / "runtime" / "libctl.so"
+ROOT = Path(__file__).resolve().parents[1]
+LIB = ROOT / "build" / "runtime" / "libctl.so"
+PREFIX = json.loads((ROOT / "generated" / "walkerx" / "manifest.json").read_text())["symbol_prefix"]
 SOLVED, INFEASIBLE, NOT_CONVEX, DEPENDENT, ITER_LIMIT, BAD_SIZE = range(6)
 N_MAX, M_MAX = 14, 37  # the compiled maxima (the WalkerX QPs' largest n and m)
 
@@ -21,7 +25,10 @@ class Qpd:
     """qpd_solve and qpd_kkt_error of the built library (P column-major, A row-major)."""
 
     def __init__(self):
-        self.lib = lib = ctypes.CDLL(str(LIB))
+        dll = ctypes.CDLL(str(LIB))
+        names = ("qpd_work_size", "qpd_solve", "qpd_kkt_error", "qpd_row_box_bound", "qpd_infeasibility_proven")
+        # the library's functions by their short names (each symbol carries the spec's name)
+        self.lib = lib = SimpleNamespace(**{n: getattr(dll, PREFIX + n) for n in names})
         lib.qpd_work_size.restype = ctypes.c_ulong
         lib.qpd_solve.restype = ctypes.c_int
         lib.qpd_kkt_error.restype = ctypes.c_double

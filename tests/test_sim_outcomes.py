@@ -30,7 +30,7 @@ def outcome(name: str):
     try:
         log = runner.run(scenario, ctl)
     finally:
-        ctl.close()  # one C controller per process holds the OSQP workspaces
+        ctl.close()  # gives its OSQP workspaces back to the library's pool
     return scenario, log, metrics.compute(log, scenario)
 
 

@@ -31,7 +31,7 @@ def _run(name: str, duration: float, variant: Variant, loop: str) -> runner.Log:
     try:
         return runner.run(sc, ctl, duration, variant.seed, NOISE_SETS[variant.noise], None, variant, loop=loop)
     finally:
-        ctl.close()  # one C controller per process
+        ctl.close()  # gives its OSQP workspaces back to the library's pool
 
 
 CASES = {

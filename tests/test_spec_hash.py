@@ -22,15 +22,17 @@ HASH = json.loads((DEFAULT_GENERATED / "manifest.json").read_text())["spec_hash"
 OTHER = "0" * 56 + "deadbeef"
 
 
-def _spec_hash(library: Path) -> str:
-    """ctl_spec_hash() of a copy: dlopen hands back a library already loaded from the same path."""
+def _spec_hash(library: Path, spec_name: str = "walkerx") -> str:
+    """<spec>_ctl_spec_hash() of a copy: dlopen hands back a library already loaded from the same
+    path."""
     fd, copy = tempfile.mkstemp(suffix=".so")
     os.close(fd)
     shutil.copyfile(library, copy)
     lib = ctypes.CDLL(copy)
     os.unlink(copy)
-    lib.ctl_spec_hash.restype = ctypes.c_char_p
-    return lib.ctl_spec_hash().decode()
+    get = getattr(lib, f"{spec_name}_ctl_spec_hash")
+    get.restype = ctypes.c_char_p
+    return get().decode()
 
 
 def _copy_with_hash(dest: Path, spec_hash: str, name: str = "walkerx") -> Path:
@@ -63,7 +65,7 @@ def test_the_loader_refuses_a_library_without_a_spec_hash(tmp_path):
     src.write_text("int ctl_something(void) { return 0; }\n")
     lib = tmp_path / "libempty.so"
     subprocess.run(["cc", "-shared", "-fPIC", "-o", str(lib), str(src)], check=True)
-    with pytest.raises(CtlError, match="no ctl_spec_hash.*make lib"):
+    with pytest.raises(CtlError, match="no walkerx_ctl_spec_hash: it was built from another spec.*make lib"):
         CtlLibrary(lib, DEFAULT_GENERATED)
 
 
@@ -94,7 +96,7 @@ def test_make_lib_builds_an_absolute_gen_into_the_folder_of_its_spec(tmp_path):
         r = subprocess.run(["make", "lib", f"GEN={gen}", "OPT=-O0"], cwd=ROOT, capture_output=True, text=True)
         assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
         assert f"lib: {built}/libctl.so (spec otherx {OTHER[:16]})" in r.stdout
-        assert _spec_hash(built / "libctl.so") == OTHER
+        assert _spec_hash(built / "libctl.so", "otherx") == OTHER
         assert DEFAULT_LIBRARY.resolve().stat().st_mtime_ns == before  # the default's untouched
         assert _spec_hash(DEFAULT_LIBRARY) == HASH
     finally:

@@ -353,7 +353,7 @@ q = np.array(json.loads(sys.argv[3]))
 n = lib.n
 ctl = lib.controller()
 ticks = [ctl.step(q, np.zeros(n), np.zeros(n), np.zeros((2, 6)), t=1e-3 * k) for k in range(3)]
-limits = [list((ctypes.c_double * n).in_dll(lib.lib, s)) for s in ("ctl_q_min", "ctl_q_max")]
+limits = [list(lib.symbol(ctypes.c_double * n, s)) for s in ("ctl_q_min", "ctl_q_max")]
 print(json.dumps({
     "n": n, "limits": limits, "manifest_n": lib.manifest["dimensions"]["n"],
     "ticks": [{"q_cmd": [float(v) for v in t["q_cmd"]], "status": t["status"],
@@ -397,8 +397,8 @@ def _build_and_step(spec, grasp_q) -> dict:
             capture_output=True, text=True,
         )  # fmt: skip
         assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-        # A subprocess: one controller per process may hold the OSQP workspaces, and each
-        # spec's library has its own symbols of the same names.
+        # A subprocess: each example's library stays out of the test process (drawn specs may
+        # share a name, and so the names of their symbols).
         run = subprocess.run(
             [sys.executable, "-c", _STEP, str(out / "libctl.so"), str(gen), json.dumps(list(map(float, grasp_q)))],
             capture_output=True, text=True, cwd=ROOT, timeout=60,

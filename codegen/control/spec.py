@@ -137,6 +137,13 @@ class ControllerSpec:
     # also proves infeasibility; OSQP with a cycle-sized iteration cap only when that fails
     # numerically) or 'osqp' (OSQP's embedded solver alone, at its accuracy settings).
     qp_solver: str = "exact-then-osqp"
+    # How many controllers of this spec one process may run at once: each QP's OSQP workspace is
+    # generated this many times (static memory, codegen/emit/osqp_code.py), ctl_init hands one of
+    # each to a CtlState and refuses one more. Fixed at generation: the memory is in the code.
+    instances: int = _f(
+        4, "1", 1, 64, "controller instances one process may run (a pool of OSQP workspaces)", tunable=False,
+        integer=True,
+    )  # fmt: skip
 
     # ------------------------------------------------------------------
     def numeric_fields(self):

@@ -1,9 +1,9 @@
 """CasADi's C code generation of the controller's stage Functions.
 
 The generated functions take caller-provided work arrays (sizes from <name>_work), allocate
-nothing, use double precision and C99. Each is renamed <robot>_<stage>, so its name says which
-controller it belongs to; the config tables, the OSQP workspaces and runtime_c's ctl_* are not
-prefixed yet, so two generated controllers do not link into one program.
+nothing, use double precision and C99. Each is renamed <robot>_<stage> (and casadi's helpers are
+static or <robot>_functions_ prefixed), like every other symbol of a generated controller
+(config_code.py): two generated controllers link into one program.
 """
 
 from __future__ import annotations

@@ -3,6 +3,14 @@
 <robot>_config.h has macros and extern declarations; <robot>_config.c holds the tables (so a
 translation unit that includes the header but uses no table compiles warning-free). The
 runtime reaches the robot-specific names only through the CTL_ macros defined here.
+
+Every external symbol of a generated controller starts with its spec's name (<robot>_), so
+controllers of different specs link into one program. The tables are defined and declared by
+their prefixed names (walkerx_ctl_q_min); the hand-written runtime_c/ uses the short names
+(ctl_q_min), which this header maps onto them, and maps its own functions (ctl_step,
+qpd_solve) the same way with CTL_PREFIXED in ctl.h and qp_dual.h: one copy of ctl.c, compiled
+once per spec, whose every symbol is that spec's. The CTL_ macros are not prefixed: a
+translation unit sees one spec (a program with two includes each in its own files).
 """
 
 from __future__ import annotations
@@ -16,7 +24,7 @@ from codegen.control.signals import param_ranges, param_values
 from codegen.control.stages import QP_NAMES, ControllerFunctions
 from codegen.control.status import CONTROLLER_STATUS, QP_STATUS
 from codegen.emit.casadi_code import work_sizes
-from codegen.emit.osqp_code import PREFIXES, settings
+from codegen.emit.osqp_code import settings
 
 
 def _c_double(x: float) -> str:
@@ -57,9 +65,18 @@ def qp_shapes(cf: ControllerFunctions) -> dict:
     return shapes
 
 
+def table_names() -> list[str]:
+    """The short names of the tables <robot>_config.c defines (each as <robot>_<short name>)."""
+    names = ["ctl_q_min", "ctl_q_max", "ctl_v_max", "ctl_default_param_values", "ctl_param_lo", "ctl_param_hi"]
+    names += ["ctl_param_lo_open", "ctl_param_info"]
+    names += [f"ctl_qp_{qp}_{mat}_{part}" for qp in QP_NAMES for mat in ("P", "A") for part in ("colptr", "row")]
+    return names + ["ctl_status_messages", "ctl_qp_status_messages", "ctl_spec_hash"]
+
+
 def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     spec, name = cf.spec, cf.spec.name
     up = name.upper()
+    pre = f"{name}_"
     sizes = work_sizes(cf)
     shapes = qp_shapes(cf)
     osqp_settings = settings(spec.qp_solver)
@@ -70,6 +87,18 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
         f"#define CTL_ROBOT_NAME {_c_string(name)}",
         f'#define CTL_FUNCTIONS_HEADER "{name}_functions.h"',
         f"#define CTL_SPEC_HASH {_c_string(spec.hash())}",
+        "",
+        "/* The prefix of every external symbol of this controller (its spec's name): CTL_PREFIXED(ctl_step)",
+        f"   is {pre}ctl_step. */",
+        f"#define CTL_SYMBOL_PREFIX {pre}",
+        "#define CTL_PASTE_(a, b) a##b",
+        "#define CTL_PASTE(a, b) CTL_PASTE_(a, b)",
+        "#define CTL_PREFIXED(name) CTL_PASTE(CTL_SYMBOL_PREFIX, name)",
+        "/* Controllers of this spec one process may run at once (the OSQP workspace pool, spec field",
+        "   `instances`): ctl_init refuses one more. */",
+        f"#define CTL_INSTANCES {spec.instances}",
+        f'#define CTL_QP_POOL_HEADER "{name}_qp_pool.h"',
+        "",
         f"#define CTL_N {cf.robot.n}  /* joints */",
         f"#define CTL_DT {_c_double(spec.dt)}  /* [s] */",
         "",
@@ -90,12 +119,11 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
         " OSQP where that fails numerically; 0: OSQP alone */",
         "",
     ]
-    h.append("/* The three OSQP workspaces (embedded mode 2) and their sizes. */")
+    h.append("/* The three QPs' sizes (their OSQP workspaces, embedded mode 2: CTL_QP_POOL_HEADER). */")
     for qp in QP_NAMES:
         s = shapes[qp]
         key = qp.upper()
         h += [
-            f"#define CTL_QP_{key}_SOLVER {PREFIXES[qp]}solver",
             f"#define CTL_QP_{key}_N {s['n']}",
             f"#define CTL_QP_{key}_M {s['m']}",
             f"#define CTL_QP_{key}_P_NNZ {s['P'].nnz()}",
@@ -118,26 +146,31 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
         "} CtlParamInfo;",
         "",
         f"#define CTL_N_PARAM_BLOCKS {len(cf.p.blocks)}",
-        "extern const double ctl_q_min[CTL_N], ctl_q_max[CTL_N], ctl_v_max[CTL_N];  /* [rad], [rad/s] */",
-        "extern const double ctl_default_param_values[CTL_NP];",
+        "/* The short names runtime_c/ uses for the tables below. */",
+    ]
+    h += [f"#define {short} {pre}{short}" for short in table_names()]
+    h += [
+        f"extern const double {pre}ctl_q_min[CTL_N], {pre}ctl_q_max[CTL_N], {pre}ctl_v_max[CTL_N];"
+        "  /* [rad], [rad/s] */",
+        f"extern const double {pre}ctl_default_param_values[CTL_NP];",
         "/* Each parameter's allowed range (the spec's): lo < v (lo_open) or lo <= v, and v <= hi. */",
-        "extern const double ctl_param_lo[CTL_NP], ctl_param_hi[CTL_NP];",
-        "extern const int ctl_param_lo_open[CTL_NP];",
-        "extern const CtlParamInfo ctl_param_info[CTL_N_PARAM_BLOCKS];",
+        f"extern const double {pre}ctl_param_lo[CTL_NP], {pre}ctl_param_hi[CTL_NP];",
+        f"extern const int {pre}ctl_param_lo_open[CTL_NP];",
+        f"extern const CtlParamInfo {pre}ctl_param_info[CTL_N_PARAM_BLOCKS];",
         "/* The QPs' constant sparsity (CSC: column pointers, row indices; P upper triangle). */",
     ]
     for qp in QP_NAMES:
         key = qp.upper()
         for mat in ("P", "A"):
             h += [
-                f"extern const int ctl_qp_{qp}_{mat}_colptr[CTL_QP_{key}_N + 1], "
-                f"ctl_qp_{qp}_{mat}_row[CTL_QP_{key}_{mat}_NNZ];"
+                f"extern const int {pre}ctl_qp_{qp}_{mat}_colptr[CTL_QP_{key}_N + 1], "
+                f"{pre}ctl_qp_{qp}_{mat}_row[CTL_QP_{key}_{mat}_NNZ];"
             ]
     h += [
-        "extern const char* const ctl_status_messages[CTL_STATUS_COUNT];",
-        "extern const char* const ctl_qp_status_messages[CTL_QP_STATUS_COUNT];",
+        f"extern const char* const {pre}ctl_status_messages[CTL_STATUS_COUNT];",
+        f"extern const char* const {pre}ctl_qp_status_messages[CTL_QP_STATUS_COUNT];",
         "/* CTL_SPEC_HASH as a symbol: a loader compares it with the manifest of the spec it was given. */",
-        "const char* ctl_spec_hash(void);",
+        f"const char* {pre}ctl_spec_hash(void);",
         "",
         f"#endif /* {up}_CONFIG_H */",
     ]
@@ -146,14 +179,14 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     c = [
         f'#include "{name}_config.h"',
         "",
-        f"const double ctl_q_min[CTL_N] = {_array(cf.q_min)};",
-        f"const double ctl_q_max[CTL_N] = {_array(cf.q_max)};",
-        f"const double ctl_v_max[CTL_N] = {_array(cf.v_max)};",
-        f"const double ctl_default_param_values[CTL_NP] = {_array(params)};",
-        f"const double ctl_param_lo[CTL_NP] = {_array(lo)};",
-        f"const double ctl_param_hi[CTL_NP] = {_array(hi)};",
-        f"const int ctl_param_lo_open[CTL_NP] = {_ints(lo_open)};",
-        "const CtlParamInfo ctl_param_info[CTL_N_PARAM_BLOCKS] = {",
+        f"const double {pre}ctl_q_min[CTL_N] = {_array(cf.q_min)};",
+        f"const double {pre}ctl_q_max[CTL_N] = {_array(cf.q_max)};",
+        f"const double {pre}ctl_v_max[CTL_N] = {_array(cf.v_max)};",
+        f"const double {pre}ctl_default_param_values[CTL_NP] = {_array(params)};",
+        f"const double {pre}ctl_param_lo[CTL_NP] = {_array(lo)};",
+        f"const double {pre}ctl_param_hi[CTL_NP] = {_array(hi)};",
+        f"const int {pre}ctl_param_lo_open[CTL_NP] = {_ints(lo_open)};",
+        f"const CtlParamInfo {pre}ctl_param_info[CTL_N_PARAM_BLOCKS] = {{",
     ]
     for b in cf.p.blocks:
         c.append(
@@ -163,13 +196,13 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     for qp in QP_NAMES:
         for mat in ("P", "A"):
             sp = shapes[qp][mat]
-            c.append(f"const int ctl_qp_{qp}_{mat}_colptr[] = {_ints(sp.colind())};")
-            c.append(f"const int ctl_qp_{qp}_{mat}_row[] = {_ints(sp.row())};")
-    c += ["const char* const ctl_status_messages[CTL_STATUS_COUNT] = {"]
+            c.append(f"const int {pre}ctl_qp_{qp}_{mat}_colptr[] = {_ints(sp.colind())};")
+            c.append(f"const int {pre}ctl_qp_{qp}_{mat}_row[] = {_ints(sp.row())};")
+    c += [f"const char* const {pre}ctl_status_messages[CTL_STATUS_COUNT] = {{"]
     c += [f"  {_c_string(m)}," for _, m in CONTROLLER_STATUS] + ["};"]
-    c += ["const char* const ctl_qp_status_messages[CTL_QP_STATUS_COUNT] = {"]
+    c += [f"const char* const {pre}ctl_qp_status_messages[CTL_QP_STATUS_COUNT] = {{"]
     c += [f"  {_c_string(m)}," for _, m in QP_STATUS] + ["};"]
-    c += ["const char* ctl_spec_hash(void) { return CTL_SPEC_HASH; }"]
+    c += [f"const char* {pre}ctl_spec_hash(void) {{ return CTL_SPEC_HASH; }}"]
     folder.mkdir(parents=True, exist_ok=True)
     hp, cp = folder / f"{name}_config.h", folder / f"{name}_config.c"
     hp.write_text("\n".join(h) + "\n")

@@ -233,7 +233,10 @@ def model_description(spec: ControllerSpec, name: str, fmi: int, source_files: l
         raise ValueError(f"fmi must be 2 or 3, got {fmi}")
     vs = variables(spec)
     h = spec.hash()
-    desc = f"{spec.name} clamping controller (Ren, Huang, Zhao): one ctl_step every {spec.dt * 1e3:g} ms"
+    desc = (
+        f"{spec.name} clamping controller (Ren, Huang, Zhao): one ctl_step every {spec.dt * 1e3:g} ms;"
+        f" up to {spec.instances} instances per process"
+    )
     common = dict(
         modelName=name,
         description=desc,
@@ -249,7 +252,7 @@ def model_description(spec: ControllerSpec, name: str, fmi: int, source_files: l
                 modelIdentifier=name,
                 canHandleVariableCommunicationStepSize="false",
                 canInterpolateInputs="false",
-                canBeInstantiatedOnlyOncePerProcess="true",
+                canBeInstantiatedOnlyOncePerProcess="false",  # up to spec.instances (ctl.c's pool)
                 canGetAndSetFMUstate="false",
                 canSerializeFMUstate="false",
                 providesDirectionalDerivative="false",
@@ -264,7 +267,7 @@ def model_description(spec: ControllerSpec, name: str, fmi: int, source_files: l
             "  <CoSimulation"
             + _attrs(
                 modelIdentifier=name,
-                canBeInstantiatedOnlyOncePerProcess="true",
+                canBeInstantiatedOnlyOncePerProcess="false",  # up to spec.instances (ctl.c's pool)
                 canGetAndSetFMUState="false",
                 canSerializeFMUState="false",
                 providesDirectionalDerivatives="false",

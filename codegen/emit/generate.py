@@ -20,7 +20,7 @@ import casadi
 import osqp
 
 from codegen.control.spec import ControllerSpec, SpecError
-from codegen.control.stages import build
+from codegen.control.stages import QP_NAMES, build
 from codegen.emit import casadi_code, config_code, osqp_code
 from codegen.emit.stamp import GENERATOR, VERSION, stamp
 from codegen.robot.functions import load
@@ -36,9 +36,11 @@ def generate(spec: ControllerSpec, out: Path) -> list[Path]:
             old.unlink()
     files = casadi_code.generate(cf, out)
     qp_settings = osqp_code.settings(spec.qp_solver)
-    for name, shape in config_code.qp_shapes(cf).items():
+    shapes = config_code.qp_shapes(cf)
+    for name, shape in shapes.items():
         qp_shape = osqp_code.QPShape(name, shape["n"], shape["m"], shape["P"], shape["A"])
-        files += osqp_code.generate_workspace(qp_shape, out, qp_settings)
+        files += osqp_code.generate_workspaces(qp_shape, out, qp_settings, spec.name, spec.instances)
+    files += osqp_code.generate_pool(spec.name, QP_NAMES, spec.instances, out)
     files += config_code.generate(cf, out)
     files = sorted(set(files))
     h = spec.hash()
@@ -47,6 +49,8 @@ def generate(spec: ControllerSpec, out: Path) -> list[Path]:
     manifest = {
         "generator": f"{GENERATOR} {VERSION}",
         "robot": spec.name,
+        "symbol_prefix": f"{spec.name}_",
+        "instances": spec.instances,
         "spec_hash": h,
         "casadi": casadi.__version__,
         "osqp": osqp.__version__,

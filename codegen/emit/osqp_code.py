@@ -3,6 +3,11 @@
 Each workspace is set up once on a problem with the exact sparsity the stage Functions output
 (casadi CSC order = OSQP CSC order, so the runtime passes the Function's nonzeros straight to
 osqp_update_data_mat) and placeholder values that keep every structural entry non-zero.
+
+An OSQP workspace is static memory that one solver instance iterates in, so each QP's is
+generated ControllerSpec.instances times (OSQP's codegen run once per copy, prefix
+<spec>_<qp>_<k>_: every symbol carries the spec's name), and <spec>_qp_pool.c lists them:
+ctl_init hands copy k of every QP to one CtlState (runtime_c/ctl.c), nothing is allocated.
 """
 
 from __future__ import annotations
@@ -63,7 +68,9 @@ def settings(qp_solver: str) -> dict:
     return {name: {**s, "max_iter": FALLBACK_MAX_ITER[name]} for name, s in SETTINGS.items()}
 
 
-PREFIXES = {"friction": "friction_", "level1": "level1_", "level2": "level2_"}
+def workspace_prefix(spec_name: str, qp: str, k: int) -> str:
+    """The prefix of every symbol and file of copy k of QP qp's OSQP workspace."""
+    return f"{spec_name}_{qp}_{k}_"
 
 
 @dataclass(frozen=True)
@@ -92,15 +99,48 @@ def placeholder_problem(shape: QPShape):
     return P, np.zeros(shape.n), A, -np.ones(shape.m), np.ones(shape.m)
 
 
-def generate_workspace(shape: QPShape, folder: Path, qp_settings: dict) -> list[Path]:
-    """OSQP's code of one QP with qp_settings (settings(), by QP name) into folder."""
+def generate_workspaces(shape: QPShape, folder: Path, qp_settings: dict, spec_name: str, instances: int) -> list[Path]:
+    """OSQP's code of one QP with qp_settings (settings(), by QP name) into folder, `instances`
+    copies (workspace_prefix)."""
     P, q, A, l, u = placeholder_problem(shape)
     solver = osqp.OSQP()
     solver.setup(P, q, A, l, u, **qp_settings[shape.name])
-    prefix = PREFIXES[shape.name]
-    solver.codegen(
-        str(folder), parameters="matrices", prefix=prefix, include_codegen_src=False, extension_name=None,
-        force_rewrite=True, printing_enable=False, profiling_enable=False, interrupt_enable=False,
-    )  # fmt: skip
-    (folder / "emosqp.c").unlink(missing_ok=True)  # OSQP's demo main: not part of the controller
-    return [folder / f"{prefix}workspace.c", folder / f"{prefix}workspace.h", folder / "osqp_configure.h"]
+    files = [folder / "osqp_configure.h"]
+    for k in range(instances):
+        prefix = workspace_prefix(spec_name, shape.name, k)
+        solver.codegen(
+            str(folder), parameters="matrices", prefix=prefix, include_codegen_src=False, extension_name=None,
+            force_rewrite=True, printing_enable=False, profiling_enable=False, interrupt_enable=False,
+        )  # fmt: skip
+        (folder / "emosqp.c").unlink(missing_ok=True)  # OSQP's demo main: not part of the controller
+        files += [folder / f"{prefix}workspace.c", folder / f"{prefix}workspace.h"]
+    return files
+
+
+def generate_pool(spec_name: str, qp_names: tuple[str, ...], instances: int, folder: Path) -> list[Path]:
+    """<spec>_qp_pool.h/.c: per QP the table of its workspace copies, CTL_INSTANCES long (the
+    short name ctl_qp_<qp>_pool, which ctl.c uses, is mapped onto the prefixed symbol)."""
+    up = spec_name.upper()
+    h = [
+        f"#ifndef {up}_QP_POOL_H",
+        f"#define {up}_QP_POOL_H",
+        "",
+        '#include "osqp_api_types.h"',
+        f'#include "{spec_name}_config.h"',
+        "",
+        "/* Each QP's OSQP workspaces, one per controller instance: ctl_init hands entry k of every",
+        "   table to one CtlState (CTL_INSTANCES of them, the spec's `instances`). */",
+    ]
+    c = [f'#include "{spec_name}_qp_pool.h"', ""]
+    c += [f'#include "{workspace_prefix(spec_name, qp, k)}workspace.h"' for qp in qp_names for k in range(instances)]
+    c.append("")
+    for qp in qp_names:
+        symbol = f"{spec_name}_ctl_qp_{qp}_pool"
+        h += [f"#define ctl_qp_{qp}_pool {symbol}", f"extern OSQPSolver* const {symbol}[CTL_INSTANCES];"]
+        entries = ", ".join(f"&{workspace_prefix(spec_name, qp, k)}solver" for k in range(instances))
+        c.append(f"OSQPSolver* const {symbol}[CTL_INSTANCES] = {{{entries}}};")
+    h += ["", f"#endif /* {up}_QP_POOL_H */"]
+    hp, cp = folder / f"{spec_name}_qp_pool.h", folder / f"{spec_name}_qp_pool.c"
+    hp.write_text("\n".join(h) + "\n")
+    cp.write_text("\n".join(c) + "\n")
+    return [hp, cp]

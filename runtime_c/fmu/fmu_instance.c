@@ -146,16 +146,17 @@ FmuStatus fmu_setup(FmuInstance* inst, const char* name, const char* token, FmuL
   reset_values(inst);
   memset(&inst->scratch, 0, sizeof(inst->scratch));
   rc = ctl_init(&inst->ctl, &inst->params);
-  if (rc == CTL_INIT_BUSY) {
+  if (rc == CTL_INIT_POOL_FULL) {
     log_msg(inst, FMU_ERROR, "logStatusError",
-            "%s: refused: another instance of " FMU_MODEL_NAME
-            " in this process holds the controller's OSQP workspaces (globals of OSQP's embedded code; "
-            "canBeInstantiatedOnlyOncePerProcess=\"true\"): free that instance first",
-            fn);
+            "%s: refused: %d instances of " FMU_MODEL_NAME
+            " already run in this process, as many as the controller was generated for (its spec's `instances`, "
+            "the pool of OSQP workspaces): free one first",
+            fn, CTL_INSTANCES);
     return FMU_ERROR;
   }
   if (rc != CTL_INIT_OK) {
-    log_msg(inst, FMU_ERROR, "logStatusError", "%s: ctl_init refused the default parameters (%d)", fn, rc);
+    log_msg(inst, FMU_ERROR, "logStatusError", "%s: ctl_init refused the default parameters (%d: %s)", fn, rc,
+            ctl_init_message(rc));
     return FMU_ERROR;
   }
   inst->phase = FMU_PHASE_INSTANTIATED;

@@ -6,9 +6,9 @@
  * Variables are addressed by value reference through the generated table fmu_variables
  * (fmu_variables.h, written by codegen/emit/fmu_description.py from the controller's layouts).
  *
- * One instance per process: the controller's OSQP workspaces are globals of OSQP's embedded
- * code, and ctl_init refuses a second CtlState while one holds them; fmu_setup then logs
- * why and returns NULL (canBeInstantiatedOnlyOncePerProcess="true").
+ * Up to CTL_INSTANCES instances per process (canBeInstantiatedOnlyOncePerProcess="false"): each
+ * holds one set of the controller's OSQP workspaces (a generated pool, the spec's `instances`);
+ * ctl_init refuses one more, and fmu_setup then logs why and the adapter returns NULL.
  *
  * Statuses are FMI's (OK, Warning, Discard, Error, Fatal = 0..4 in both versions). After an
  * Error the instance accepts only getters, reset and free. Nothing here crashes on a bad call:
@@ -44,7 +44,7 @@ typedef struct {
   void* logger_env;
   int logging_on;           /* logEvents messages; warnings and errors are always logged */
   FmuPhase phase;
-  CtlState ctl;             /* holds the OSQP workspaces from fmu_setup to fmu_release */
+  CtlState ctl;             /* holds a set of OSQP workspaces from fmu_setup to fmu_release */
   CtlState scratch;         /* never initialised: ctl_step on it gives the hold command */
   CtlParams params;
   double u[FMU_NU];         /* inputs, in the controller's input layout */
@@ -55,9 +55,9 @@ typedef struct {
   int last_status;          /* for logging status changes only */
 } FmuInstance;
 
-/* Sets up an instance in zeroed memory the adapter allocated and takes the OSQP workspaces;
-   FMU_ERROR and a logged reason on a bad name or token or when another instance holds them
-   (the adapter then frees the memory without fmu_release). */
+/* Sets up an instance in zeroed memory the adapter allocated and takes a set of OSQP workspaces;
+   FMU_ERROR and a logged reason on a bad name or token or when CTL_INSTANCES instances hold
+   them all (the adapter then frees the memory without fmu_release). */
 FmuStatus fmu_setup(FmuInstance* inst, const char* name, const char* token, FmuLogger logger, void* logger_env,
                     int logging_on, const char* fn);
 /* Gives the OSQP workspaces back; the adapter then frees the memory. */

@@ -1,7 +1,8 @@
 /* fuzz_replay.c: the ctl_step harness (fuzz_ctl_step.c) without libFuzzer, run once on each file
    named on the command line (its corpus), built with the plain compiler against a plain
    libctl.a (make replay): make bench counts the instructions of every ctl_step the corpus makes
-   under callgrind (--toggle-collect=ctl_step: the harness's decoding and checks are not counted)
+   under callgrind (--toggle-collect=walkerx_ctl_step, the spec's ctl_step: the harness's decoding
+   and checks are not counted)
    and tests/test_bounded_tick.py reads the ticks it prints with FUZZ_VERBOSE=1.
    usage: fuzz_ctl_step_replay FILE... */
 #include <stdint.h>

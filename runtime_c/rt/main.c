@@ -497,7 +497,7 @@ int main(int argc, char** argv) {
   sigaction(SIGTERM, &sa, 0);
 
   if ((rc = ctl_init(&ctl, &cfg.params)) != CTL_INIT_OK) {
-    fprintf(stderr, "ctl_runtime: error: ctl_init failed (%d)\n", rc);
+    fprintf(stderr, "ctl_runtime: error: ctl_init failed (%d: %s)\n", rc, ctl_init_message(rc));
     return 2;
   }
   if (rt_udp_open(&udp, cfg.local_address, cfg.local_port, cfg.robot_address, cfg.robot_port, err, sizeof(err)) != 0) {

@@ -104,7 +104,7 @@ def run_ticks(
     ctl = controller.ctl
     lib = ctl.lib
     L = PlLoop()
-    L.step = ctypes.cast(lib.lib.ctl_step, P).value
+    L.step = ctypes.cast(lib.function("ctl_step"), P).value
     L.state, L.params = ctypes.addressof(ctl.state), ctypes.addressof(ctl.params)
     L.inp, L.out = ctypes.addressof(ctl.inp), ctypes.addressof(ctl.out)
     Inp, Out = lib.Input, lib.Output

@@ -73,10 +73,10 @@ def reference_outputs(spec, lib: CtlLibrary, u: np.ndarray) -> list[list]:
     # Row 0: ctl_step of a state ctl_init never saw (the FMU's outputs before its first step).
     blank = ctypes.create_string_buffer(lib.state_size)
     params, inp, out = lib.Params(), lib.Input(), lib.Output()
-    lib.lib.ctl_default_params(ctypes.byref(params))
+    lib.function("ctl_default_params")(ctypes.byref(params))
     inp.q[:], inp.dq[:], inp.tau[:] = u[0, :n], u[0, n : 2 * n], u[0, 2 * n : 3 * n]
     inp.wrench[0][:], inp.wrench[1][:] = u[0, 42:48], u[0, 48:54]
-    lib.lib.ctl_step(blank, ctypes.byref(params), ctypes.byref(inp), ctypes.byref(out))
+    lib.function("ctl_step")(blank, ctypes.byref(params), ctypes.byref(inp), ctypes.byref(out))
     rows = [[0.0] + pick({"y": np.array(out.y), "status": out.status, "qp_status": list(out.qp_status)})]
     ctl = lib.controller()
     try:
