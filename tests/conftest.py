@@ -32,6 +32,8 @@ SLOW = {
     "test_runtime_bundle.py::test_it_builds_with_only_a_c_compiler_and_make",
     "test_spec_hash.py::test_another_folder_of_older_files_built_into_the_same_place_rebuilds",
     "test_spec_hash.py::test_make_lib_builds_an_absolute_gen_into_the_folder_of_its_spec",
+    "test_codegen_build.py::test_two_specs_link_into_one_program_and_step_side_by_side_each_as_alone",
+    "test_ctl_library.py::test_instances_stepping_interleaved_each_equal_their_run_alone",
 }
 
 

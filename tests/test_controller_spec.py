@@ -30,6 +30,9 @@ from models.walkerx.controller import constant_12n_spec, controller_spec
         ({"name": "walker x"}, r"^name: 'walker x' must be a C identifier"),
         ({"cone_faces": 3}, r"^cone_faces: 3 is outside the allowed range \[4, 32\]"),
         ({"qp_solver": "qpoases"}, r"^qp_solver: 'qpoases', allowed 'exact-then-osqp' or 'osqp'$"),
+        ({"instances": 0}, r"^instances: 0 is outside the allowed range \[1, 64\] \[1\]"),
+        ({"instances": 65}, r"^instances: 65 is outside the allowed range \[1, 64\] \[1\]"),
+        ({"instances": 2.0}, r"^instances: 2.0 is not an integer; allowed \[1, 64\] \[1\]"),
     ],
 )
 def test_bad_field_is_named_with_its_range(change, message):
