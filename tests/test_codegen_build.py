@@ -186,6 +186,7 @@ def test_two_specs_link_into_one_program_and_step_side_by_side_each_as_alone(var
     run alone (the same program, one spec) bit for bit, and those equal its library's through
     ctypes (so neither run reads the other spec's tables or workspaces)."""
     var_lib, var_gen = variant
+    ny_a = json.loads((GEN / "manifest.json").read_text())["dimensions"]["ny"] + 1  # y and the status
     for qp in ("friction", "level1", "level2"):  # its pool: instances = 2
         assert len(list(var_gen.glob(f"walkerx_b_{qp}_*_workspace.c"))) == 2
     c_dir, ticks, offset = ROOT / "tests" / "c", 600, 3000
@@ -210,10 +211,10 @@ def test_two_specs_link_into_one_program_and_step_side_by_side_each_as_alone(var
         r = subprocess.run([str(exe), str(inputs), str(n_rows), str(ticks), str(offset), which, str(out)],
                            capture_output=True, text=True)  # fmt: skip
         assert r.returncode == 0, r.stdout + r.stderr
-        assert "walkerx (102 outputs) and walkerx_b" in r.stdout, r.stdout
+        assert f"walkerx ({ny_a} outputs) and walkerx_b" in r.stdout, r.stdout
         return np.fromfile(out)
 
-    both, ny_a = run("both"), 102
+    both = run("both")
     alone_a, alone_b = run("a").reshape(ticks, ny_a), run("b")
     ny_b = alone_b.size // ticks
     both = both.reshape(ticks, ny_a + ny_b)

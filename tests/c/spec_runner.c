@@ -16,6 +16,7 @@ static int runner_step(const double* row, double* result) {
   CtlInput in;
   CtlOutput out;
   int k;
+  memset(&in, 0, sizeof(in)); /* inputs beyond the sensors' (if the spec has any) at zero */
   in.t = row[0];
   memcpy(in.q, row + 1, sizeof(in.q));
   memcpy(in.dq, row + 1 + CTL_N, sizeof(in.dq));
