@@ -250,5 +250,5 @@ def _binding(controller) -> tuple:
     if hasattr(controller, "plant_loop_step"):
         return controller.plant_loop_step()
     ctl = controller.ctl
-    step = ctypes.cast(ctl.lib.lib.ctl_step, P).value
+    step = ctypes.cast(ctl.lib.function("ctl_step"), P).value
     return step, ctypes.addressof(ctl.state), ctypes.addressof(ctl.params), ctl.inp, ctl.out
