@@ -23,12 +23,12 @@ from __future__ import annotations
 import numpy as np
 
 from codegen.control.grasp_modes import MODE, MODE_STATUS_CODE, MODES
+from sim.metrics import CONTACT_LOST, _windows  # the hand-over's drop rule: a plate off this long
 from sim.runner import Log
 from sim.scenarios import Scenario
 
 GRASP_BAND = 0.05  # the grasp is established with the squeeze within 5 % of its target
 FAILED_MODE_STATUS = ("REFUSED", "REFUSED_LOADED", "REFUSED_TOO_FAR", "NO_CONTACT", "NOT_REACHED", "LOST", "NOT_PLACED")
-CONTACT_LOST = 0.02  # [s] a plate without pad contact this long while carrying: dropped
 KEYS = (
     "contact_peak_ratio",
     "grasp_time_s",
@@ -91,8 +91,7 @@ def compute(log: Log, scenario: Scenario, box_half_width: float) -> dict:
         carried_end = _mode_end(log, k_place, "PLACE") if k_place is not None else n
         one_off = log.grip_contacts[k_lift:carried_end].min(axis=1) == 0
         need = max(1, int(round(CONTACT_LOST / (t[1] - t[0]))))
-        run = np.convolve(one_off.astype(int), np.ones(need, dtype=int), "valid") if one_off.size >= need else []
-        out["box_dropped"] = bool(np.any(np.asarray(run) >= need))
+        out["box_dropped"] = any(b - a >= need for a, b in _windows(one_off))
     from codegen.control.status import STATUS
 
     out["box_dropped"] = bool(out["box_dropped"]) or bool(np.any(log.status == STATUS["OBJECT_LOST"]))
