@@ -14,7 +14,7 @@ OSQP   := build/osqp
 DEFAULT_GEN := generated/walkerx
 GEN_ABS     := $(abspath $(GEN))
 SPEC_NAME   := $(patsubst %_config.h,%,$(notdir $(wildcard $(GEN_ABS)/*_config.h)))
-SPEC_HASH   := $(shell sed -n 's/^.define CTL_SPEC_HASH "\([0-9a-f]*\)".*/\1/p' $(GEN_ABS)/*_config.h 2>/dev/null)
+SPEC_HASH    = $(shell sed -n 's/^.define CTL_SPEC_HASH "\([0-9a-f]*\)".*/\1/p' $(GEN_ABS)/*_config.h 2>/dev/null)
 SPEC_OUT    := $(abspath build/$(SPEC_NAME))
 LIB    := $(SPEC_OUT)/libctl.so
 SUBMAKE = $(MAKE) -C runtime_c -j2 GEN=$(GEN_ABS) OSQP=$(abspath $(OSQP)) OUT=$(SPEC_OUT)
