@@ -282,15 +282,21 @@ static int solve_osqp(OSQPSolver* solver, const QpInfo* qp, CtlOutput* out, int 
 }
 
 /* Every number of the QP's data finite (l, u may be infinite): else no solver has an answer. */
+/* Beyond this the solvers' products overflow (a viscous friction of 1e300 in the fuzz corpus made
+   level 2's q 1e300 times a velocity): such data is no QP of a robot, and fails at once too. */
+#define QP_DATA_MAX 1e100
+
+static int usable(double v) { return is_finite(v) && fabs(v) <= QP_DATA_MAX; }
+
 static int finite_data(const QpInfo* qp, const double* P, const double* q, const double* A, const double* l,
                        const double* u) {
   int k;
   for (k = 0; k < qp->p_nnz; ++k)
-    if (!is_finite(P[k])) return 0;
+    if (!usable(P[k])) return 0;
   for (k = 0; k < qp->a_nnz; ++k)
-    if (!is_finite(A[k])) return 0;
+    if (!usable(A[k])) return 0;
   for (k = 0; k < qp->n; ++k)
-    if (!is_finite(q[k])) return 0;
+    if (!usable(q[k])) return 0;
   for (k = 0; k < qp->m; ++k)
     if (l[k] != l[k] || u[k] != u[k]) return 0;
   return 1;
@@ -298,7 +304,8 @@ static int finite_data(const QpInfo* qp, const double* P, const double* q, const
 
 /* Solves QP `k` with this tick's data: exactly when the spec's qp_solver allows it and the exact
    methods (solve_exact) decide (solved or proven infeasible), else by OSQP; data that
-   is not finite (an overflow upstream) fails at once (OSQP ran to its cap on it). */
+   is not finite or beyond QP_DATA_MAX (an overflow upstream) fails at once (OSQP ran to its cap
+   on it). */
 static int solve(CtlState* s, CtlOutput* out, int k, const double* p, double* P, double* q, double* A, double* l,
                  double* u, double* x) {
   const QpInfo* qp = &qp_info[k];
@@ -435,6 +442,8 @@ static void fill_output(CtlOutput* out) {
   out->internal_force_target = out->y[CTL_Y_INTERNAL_FORCE_TARGET];
   out->internal_force = out->y[CTL_Y_INTERNAL_FORCE];
   out->priority_violation = out->y[CTL_Y_PRIORITY_VIOLATION];
+  out->mu_estimate = out->y[CTL_Y_MU_ESTIMATE];
+  out->mu_confidence = out->y[CTL_Y_MU_CONFIDENCE];
   out->mode = (int)out->y[CTL_Y_MODE];
   out->mode_status = (int)out->y[CTL_Y_MODE_STATUS];
   out->mode_answer = (int)out->y[CTL_Y_MODE_ANSWER];
@@ -478,6 +487,10 @@ static void hold(const CtlState* s, CtlOutput* out) {
     double q = initialized ? s->x[CTL_X_Q_REF + k] : s->u[CTL_U_Q + k];
     if (!is_finite(q)) q = 0.5 * (ctl_q_min[k] + ctl_q_max[k]);
     out->y[CTL_Y_Q_CMD + k] = clampd(q, ctl_q_min[k], ctl_q_max[k]);
+  }
+  if (initialized) { /* the friction estimate is the state's: a held tick does not forget it */
+    out->y[CTL_Y_MU_ESTIMATE] = s->x[CTL_X_MU_HAT];
+    out->y[CTL_Y_MU_CONFIDENCE] = s->x[CTL_X_MU_CONF];
   }
   fill_output(out);
 }

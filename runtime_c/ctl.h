@@ -66,6 +66,8 @@ typedef struct {
   double tau_l_hat[CTL_N];          /* estimated arm disturbance torques [N m] */
   double tau_ext_hat[CTL_N];        /* momentum observer estimate [N m] */
   double priority_violation;        /* |J_c (dq_cmd - dq_1)|_inf */
+  double mu_estimate;               /* the estimated true sliding friction (friction_estimate.py) */
+  double mu_confidence;             /* 0 its start value, 0.5 a lower bound, 1 measured by a slip */
   int status;                       /* CtlStatus: the worst of this tick */
   int bad_input_index;              /* offset in the input vector of the first bad value, or -1 */
   int bad_param_index;              /* offset (CTL_P_*) of the first bad parameter, or -1 */

@@ -59,6 +59,8 @@ class ControllerCommand:
     qp_failures: int = 0
     mode: int = -1
     mode_status: int = 0
+    mu_estimate: float = float("nan")
+    mu_confidence: float = float("nan")
 
 
 class Controller(Protocol):

@@ -74,7 +74,8 @@ class CtlLibrary:
         class Output(ctypes.Structure):
             _fields_ = [
                 ("q_cmd", D * n), ("dq_cmd", D * n), ("internal_force_target", D), ("internal_force", D),
-                ("tau_l_hat", D * n), ("tau_ext_hat", D * n), ("priority_violation", D), ("status", ctypes.c_int),
+                ("tau_l_hat", D * n), ("tau_ext_hat", D * n), ("priority_violation", D),
+                ("mu_estimate", D), ("mu_confidence", D), ("status", ctypes.c_int),
                 ("bad_input_index", ctypes.c_int), ("bad_param_index", ctypes.c_int), ("qp_status", ctypes.c_int * 3),
                 ("qp_iter", ctypes.c_int * 3),
                 ("qp_exact_steps", ctypes.c_int * 3), ("mode", ctypes.c_int), ("mode_status", ctypes.c_int),
@@ -196,6 +197,8 @@ class CController:
             "tau_l_hat": np.array(out.tau_l_hat),
             "tau_ext_hat": np.array(out.tau_ext_hat),
             "priority_violation": out.priority_violation,
+            "mu_estimate": out.mu_estimate,
+            "mu_confidence": out.mu_confidence,
             "status": out.status,
             "bad_input_index": out.bad_input_index,
             "bad_param_index": out.bad_param_index,

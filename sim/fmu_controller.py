@@ -242,6 +242,8 @@ class FmuController:
             qp_failures=sum(1 for q in out["qp_status"] if q not in (0, 4)),
             mode=int(y[idx["mode"]]),
             mode_status=int(y[idx["mode_status"]]),
+            mu_estimate=float(y[idx["mu_estimate"]]),
+            mu_confidence=float(y[idx["mu_confidence"]]),
         )
 
     def close(self) -> None:

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from codegen.control.grasp_modes import MODE
 from sim.runner import Log
 from sim.scenarios import Scenario
 
@@ -21,6 +22,7 @@ LOST_SLIP = 0.020  # [m] a total contact loss with this much slip is a drop, eve
 STARTUP = 0.2  # [s] the observer's start-up transient: tau_l_hat's error is reported apart before this
 SETTLE = 1.0  # [s] after a box push or a load step the box is still settling: not arm-caused motion
 RETURN = 1.0  # [s] after a box push the box is back where it was (box_return_mm)
+MU_SETTLE_BAND = 0.15  # the friction estimate has settled once it stays within 15 % of the true mu
 LOAD_SETTLE = 0.5  # [s] the start of a load phase (its load's hand ramp) is left out of its mean squeeze
 KEYS = (
     "scenario",
@@ -56,6 +58,11 @@ KEYS = (
     "object_lost_detected_ms",
     "object_lost_reported_t",
     "squeeze_mean_n",
+    "squeeze_need_ratio",
+    "mu_true",
+    "mu_estimate",
+    "mu_estimate_error",
+    "mu_estimate_settle_s",
 )
 
 
@@ -245,11 +252,13 @@ def _compute(log: Log, scenario: Scenario) -> dict:
     dt_ms = (t[1] - t[0] if t.size > 1 else 1e-3) * 1e3
     reported = _reported(log)
     squeeze = log.grip_force.mean(axis=1)
-    squeeze_means = []
+    squeeze_means, need_ratios = [], []
     for a, b in _load_phases(scenario, float(t[-1]) if t.size else 0.0):
         sel = (t >= min(a + LOAD_SETTLE, b)) & (t < b)
         if sel.any():
             squeeze_means.append(_mean(squeeze[sel]))
+            need = _squeeze_needed(log, scenario, a)
+            need_ratios.append(squeeze_means[-1] / need if need and squeeze_means[-1] is not None else None)
     lo, hi = log.q_limits[:, 0], log.q_limits[:, 1]
     violation = np.maximum(log.q - hi, lo - log.q).max() if t.size else 0.0
     step_us = log.step_time * 1e6
@@ -292,7 +301,46 @@ def _compute(log: Log, scenario: Scenario) -> dict:
         "object_lost_detected_ms": _detection_ms(t, reported, lost),
         "object_lost_reported_t": float(t[reported[0]]) if reported.size else None,
         "squeeze_mean_n": squeeze_means,
+        "squeeze_need_ratio": need_ratios,
+        **_friction_estimate(log, scenario),
     }
+
+
+def _squeeze_needed(log: Log, scenario: Scenario, start: float) -> float | None:
+    """m g / (2 mu) [N] of the load phase starting at `start`: the squeeze the true friction needs
+    for the box and the loads set down by then (None without the scene's mu or masses)."""
+    if not log.true_mu or log.box_mass is None:
+        return None
+    mass = log.box_mass + sum(log.load_masses.get(p.load, 0.0) for p in scenario.schedule.loads if p.at <= start + 1e-9)
+    return mass * log.gravity / (2 * log.true_mu)
+
+
+def _friction_estimate(log: Log, scenario: Scenario) -> dict:
+    """The controller's friction estimate against the scene's: at the end, its relative error, and
+    the time from the grasp (the hand-over's release, or the first tick in CLAMP from open hands)
+    after which it stays within MU_SETTLE_BAND of the true value (None: not by the end)."""
+    mu_true, est = log.true_mu, log.arrays.get("mu_estimate")
+    out = {"mu_true": mu_true, "mu_estimate": None, "mu_estimate_error": None, "mu_estimate_settle_s": None}
+    if est is None or not np.isfinite(est).any():
+        return out
+    k_end = int(np.flatnonzero(np.isfinite(est))[-1])
+    out["mu_estimate"] = float(est[k_end])
+    if not mu_true:
+        return out
+    out["mu_estimate_error"] = float(est[k_end] / mu_true - 1.0)
+    if scenario.operator:
+        clamped = np.flatnonzero(log.mode == MODE["CLAMP"])
+        if not clamped.size:
+            return out
+        t_grasp = float(log.t[clamped[0]])
+    else:
+        t_grasp = scenario.schedule.handover.release
+    outside = np.flatnonzero(~(np.abs(est / mu_true - 1.0) <= MU_SETTLE_BAND))
+    if outside.size and outside[-1] == est.size - 1:
+        return out
+    t_in = float(log.t[outside[-1] + 1]) if outside.size else float(log.t[0])
+    out["mu_estimate_settle_s"] = max(0.0, t_in - t_grasp)
+    return out
 
 
 def _reported(log: Log) -> np.ndarray:
@@ -341,6 +389,13 @@ def summary(metrics: dict) -> str:
         f" status != 0 in {metrics['status_nonzero_ticks']} ticks",
         "  controller step [us]: median {median:.1f}, p99 {p99:.1f}, max {max:.1f}".format(**metrics["step_time_us"]),
     ]
+    if metrics.get("mu_estimate") is not None:
+        lines.append(
+            f"  friction estimate {metrics['mu_estimate']:.3f} (true {f(metrics['mu_true'], '.3f')}), settled"
+            f" {f(metrics['mu_estimate_settle_s'], '.2f', ' s')} after the grasp; squeeze per load phase "
+            + ", ".join(f"{v:.1f}" for v in metrics["squeeze_mean_n"] if v is not None)
+            + " N"
+        )
     if "grasp_time_s" in metrics:  # the grasp lifecycle's
         lines += [
             f"  grasp {f(metrics['grasp_time_s'], '.2f', ' s')} after GRASP, contact peak"

@@ -61,6 +61,8 @@ class _Backend:
             qp_failures=int(qp_failures),
             mode=int(ys["mode"][0]),
             mode_status=int(ys["mode_status"][0]),
+            mu_estimate=float(ys["mu_estimate"][0]),
+            mu_confidence=float(ys["mu_confidence"][0]),
         )
 
 
@@ -130,6 +132,8 @@ class CBackend(_Backend):
             qp_failures=sum(1 for s in out.qp_status if s not in (0, 4)),
             mode=out.mode,
             mode_status=out.mode_status,
+            mu_estimate=out.mu_estimate,
+            mu_confidence=out.mu_confidence,
         )
 
     def close(self) -> None:

@@ -45,7 +45,9 @@ class Log:
     saturated (n,) bool: some servo is at its force limit; plate_gap (n,) [m]: distance
     between the two contact sites; q_servo (n, 14) [rad]: the command the servos received this
     tick (q_cmd of latency_ms ticks before); mode, mode_status (n,): the controller's grasp
-    lifecycle (-1: a controller without modes); request (n,): the operator's request input.
+    lifecycle (-1: a controller without modes); request (n,): the operator's request input;
+    mu_estimate, mu_confidence (n,): the controller's friction estimate (friction_estimate.py; NaN
+    from a controller without one).
     object_stiffness: the controller's K_a (6,) if it
     lets the object sag under loads, no weight feed-forward (the metrics remove that designed sag
     with it); latency_ms: the loop's added latency.
@@ -62,6 +64,8 @@ class Log:
     latency_ms: int = 0
     load_masses: dict = field(default_factory=dict)  # name -> [kg]
     gravity: float = 9.81  # [m/s^2]
+    true_mu: float | None = None  # the pads' sliding friction in the scene (MuJoCo's pad-box pairs)
+    box_mass: float | None = None  # [kg] the box's (the object's) mass in the scene
 
     def __getattr__(self, name: str) -> np.ndarray:
         try:
@@ -74,6 +78,17 @@ def plate_pads(model: mujoco.MjModel) -> tuple[frozenset[int], frozenset[int]]:
     """Geom ids of the left and of the right plate's pads (the geoms named side_pad*)."""
     names = [model.geom(i).name for i in range(model.ngeom)]
     return tuple(frozenset(i for i, n in enumerate(names) if n.startswith(f"{side}_pad")) for side in ("left", "right"))
+
+
+def pad_friction(model: mujoco.MjModel) -> float | None:
+    """The sliding friction of the pad-box contact pairs (their mean; None without pairs)."""
+    pads = set().union(*plate_pads(model))
+    mu = [
+        model.pair_friction[k, 0]
+        for k in range(model.npair)
+        if model.pair_geom1[k] in pads or model.pair_geom2[k] in pads
+    ]
+    return float(np.mean(mu)) if mu else None
 
 
 class GripForces:
@@ -156,6 +171,8 @@ def run(
         latency_ms=variant.latency_ms,
         load_masses={name: float(m.body_mass[b]) for name, b in zip(LOADS, loads)},
         gravity=float(-m.opt.gravity[2]),
+        true_mu=pad_friction(m),
+        box_mass=float(m.body_mass[m.body("object").id]),
     )
 
     plant.reset(None if scenario.start_opening is None else open_posture(scenario.start_opening))
@@ -245,6 +262,8 @@ def _python_loop(controller, plant, sensors, dist, grip, sites, loads, latency, 
         qp_failures=np.array([c.qp_failures for c in commands], dtype=int),
         mode=np.array([c.mode for c in commands], dtype=int),
         mode_status=np.array([c.mode_status for c in commands], dtype=int),
+        mu_estimate=np.array([c.mu_estimate for c in commands], dtype=float),
+        mu_confidence=np.array([c.mu_confidence for c in commands], dtype=float),
         step_time=np.array(step_time),
         site_pos=np.array(site_pos)[:, sites],
         load_pos=np.array(body_pos)[:, loads],
@@ -285,6 +304,8 @@ def _assemble(log: Log, raw: dict, n: int, plant: Plant, dist: Disturbances, frc
         qp_failures=raw["qp_failures"].astype(int),
         mode=raw["mode"].astype(int),
         mode_status=raw["mode_status"].astype(int),
+        mu_estimate=raw["mu_estimate"],
+        mu_confidence=raw["mu_confidence"],
         request=_request_series(requests, n),
         step_time=raw["step_time"],
         box_pos=site_pos[:, 0],

@@ -105,6 +105,12 @@ def test_every_command_sent_is_within_the_limits(over_udp):
     assert len(q) == over_udp.stats["tx"]["sent"] - over_udp.stats["tx"]["hello"]  # one row per command
 
 
+def test_the_log_carries_the_friction_estimate(over_udp):
+    log = over_udp.csv()
+    # the spec's default: the estimate off, so it stays at its start mu * friction_safety = 0.2
+    assert np.allclose(log["mu_estimate"], 0.2) and np.all(log["mu_confidence"] == 0.0)
+
+
 def test_deadline_mode_against_a_free_running_robot(tmp_path):
     """The robot PC's mode: the server keeps its own 1 kHz clock, the runtime its deadlines.
     Wall-clock timing decides which states the runtime sees, so this asserts only what holds

@@ -87,6 +87,18 @@ def state_layout(n: int) -> Layout:
             Block("release_from", (1, 1), "N", "the squeeze target when RELEASE started"),
             Block("place_weight", (1, 1), "N", "the weight carried when PLACE started"),
             Block("unloaded_t", (1, 1), "s", "PLACE: how long the plates have carried at most place_load"),
+            Block("mu_hat", (1, 1), "1", "the estimated true sliding friction coefficient"),
+            Block("mu_conf", (1, 1), "1", "its confidence: 0 the start value, 0.5 a lower bound, 1 from a slip"),
+            Block("probe", (1, 1), "1", "1 while a friction probe runs"),
+            Block("mu_probe", (1, 1), "1", "the probe's mu for QP (9)"),
+            Block("probe_ref", (1, 1), "N", "the support when the probe began"),
+            Block("probe_peak", (1, 1), "1", "the largest friction ratio held in the probe"),
+            Block("probe_weight", (1, 1), "N", "the support the last probe began with (0: none yet)"),
+            Block("ratio_f", (1, 1), "1", "tangential over normal force of both plates, low-passed"),
+            Block("support_f", (1, 1), "N", "the vertical force on the plates, low-passed over support_filter_s"),
+            Block("ratio_ref", (1, 1), "1", "the ratio while the support was not short of the weight"),
+            Block("slip_t", (1, 1), "s", "how long the slip condition has held"),
+            Block("probe_age", (1, 1), "s", "time since the last friction probe ended (squeeze_hold_s at the start)"),
         ],
     )
 
@@ -115,6 +127,11 @@ def output_layout(n: int) -> Layout:
             ),
             Block("mode_status", (1, 1), "1", "outcome of the last request or mode event (grasp_modes.MODE_STATUS)"),
             Block("mode_answer", (1, 1), "1", "the request code mode_status answers (0: none yet)"),
+            Block("mu_estimate", (1, 1), "1", "the estimated true sliding friction (QP (9) uses it / friction_safety)"),
+            Block(
+                "mu_confidence", (1, 1), "1", "0 the start value, 0.5 a lower bound (no slip in the probe), 1 measured"
+            ),
+            Block("friction_probe", (1, 1), "1", "1 while a friction probe lowers the squeeze"),
         ],
     )
 
@@ -126,14 +143,16 @@ TUNABLE_SCALARS = (
     "k_p", "k_i", "k_d", "pid_integral_limit", "rho", "mu", "lam", "delta_y", "delta_z",
     "normal_force_max", "internal_force_min", "regularisation", "constant_internal_force",
     "max_command_lead", "coulomb_velocity", "squeeze_filter_s", "squeeze_lead_s", "squeeze_hold_s",
-    "squeeze_fall_rate", "grasp_arm_fraction", "loss_force_fraction", "loss_dwell",
+    "squeeze_hold_band", "squeeze_fall_rate", "grasp_arm_fraction", "loss_force_fraction", "loss_dwell",
     "loss_gap_margin", "weight_feedforward", "weight_filter_s", "weight_band", "weight_min", "weight_grasp_s",
     "weight_dwell_s", "weight_adopt_s", "internal_wrench_full",
     "squeeze_for_measured", "joint_damping_measured",
     "start_clamped", "approach_speed", "approach_rate", "approach_gain", "approach_tol", "approach_tol_rad",
     "approach_time_max", "close_speed", "close_travel", "contact_force", "squeeze_ramp_s", "move_speed",
     "move_offset_max", "place_speed", "place_extra", "place_load", "place_dwell_s", "release_ramp_s", "release_gap",
-    "release_load_max",
+    "release_load_max", "friction_estimation", "friction_safety", "mu_estimate_min", "probe_rate",
+    "probe_force_min", "probe_mu_max", "probe_settle_s", "probe_reprobe", "ratio_filter_s", "support_filter_s",
+    "slip_fraction", "slip_dwell_s", "slip_ratio_margin",
 )  # fmt: skip
 
 

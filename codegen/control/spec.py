@@ -92,6 +92,7 @@ class ControllerSpec:
     squeeze_filter_s: float = _f(0.02, "s", 0, 1, "time constant of the squeeze target's low-pass", lo_open=True)
     squeeze_lead_s: float = _f(0.05, "s", 0, 1, "lead on a rising squeeze target (its rate times this)")
     squeeze_hold_s: float = _f(0.5, "s", 0, 10, "how long a falling squeeze target keeps its peak")
+    squeeze_hold_band: float = _f(0.5, "N", 0, 10000, "a falling squeeze target within this of its peak is not held")
     squeeze_fall_rate: float = _f(
         20.0, "N/s", 0, 10000, "how fast the squeeze target may fall after the hold", lo_open=True
     )
@@ -124,6 +125,28 @@ class ControllerSpec:
     weight_grasp_s: float = _f(0.2, "s", 0, 10, "settled this long after the grasp: the weight is known")
     weight_dwell_s: float = _f(1.0, "s", 0, 100, "settled this long after a change: a new load, not a push")
     weight_adopt_s: float = _f(0.3, "s", 0, 100, "time constant of adopting a new load's weight", lo_open=True)
+    # Online friction estimate (codegen/control/friction_estimate.py): QP (9) is posed with
+    # mu_hat / friction_safety, mu_hat from probes of the squeeze and from slips; it starts at
+    # mu * friction_safety. friction_estimation = 0 is the paper's fixed mu.
+    friction_estimation: int = _f(
+        0, "1", 0, 1, "1: QP (9) uses the online friction estimate, 0: the fixed mu", integer=True
+    )
+    friction_safety: float = _f(
+        0.2 / 0.15, "1", 1, 10, "the estimate over the mu QP (9) is posed with (the paper's 0.2 / 0.15)"
+    )
+    mu_estimate_min: float = _f(0.05, "1", 0, 2, "the least friction the estimate may reach", lo_open=True)
+    probe_rate: float = _f(1.6, "1/s", 0, 10, "probe: relative rise per second of the QP's mu", lo_open=True)
+    probe_force_min: float = _f(2.0, "N", 0, 10000, "probe: the least squeeze it may go down to", lo_open=True)
+    probe_mu_max: float = _f(1.5, "1", 0, 2, "probe: the QP's mu at which it ends without a slip", lo_open=True)
+    probe_settle_s: float = _f(0.3, "s", 0, 100, "probe: the weight and the mode steady this long before it")
+    probe_reprobe: float = _f(0.2, "1", 0, 10, "probe again once the weight changed by this part of it")
+    ratio_filter_s: float = _f(0.01, "s", 0, 1, "time constant of the friction ratio's low-pass", lo_open=True)
+    support_filter_s: float = _f(
+        0.02, "s", 0, 1, "time constant of the support's low-pass (slip detection)", lo_open=True
+    )
+    slip_fraction: float = _f(0.025, "1", 0, 1, "a slip: the support this part below the weight", lo_open=True)
+    slip_dwell_s: float = _f(0.01, "s", 0, 1, "a slip: the support that far down this long")
+    slip_ratio_margin: float = _f(0.05, "1", 0, 1, "a slip outside a probe: the ratio this part below the QP's mu")
     # The grasp lifecycle (codegen/control/grasp_modes.py): the mode the controller starts in,
     # the transitions the operator's requests may take and the modes' speeds, tolerances and guards.
     start_clamped: int = _f(

@@ -4,9 +4,13 @@
     rate_f       its rate, low-passed over the same time
     want         target_f + squeeze_lead_s * max(0, rate_f): the force loop (10), (11) lags a
                  rising load by about its 30 ms time constant, so the squeeze is led
-    target_peak  rises with `want` at once; once `want` falls it is held for squeeze_hold_s (the
-                 end of a load's rise, a push ramping off: the box is still settling), then let
-                 down at squeeze_fall_rate. It is the shaped target.
+    target_peak  rises with `want` at once; once `want` falls more than squeeze_hold_band below
+                 it, it is held for squeeze_hold_s (the end of a load's rise, a push ramping off:
+                 the box is still settling), then let down at squeeze_fall_rate. Within the band
+                 it is let down at once: the noise of the sensors moves `want` by a few tenths of
+                 a newton, and holding those peaks kept the squeeze above its target (1 % in the
+                 1.4 kg phase of optimized, typical noise).
+                 It is the shaped target.
 At rest `want` equals the QP's target, so the steady squeeze stays m g / (2 mu).
 """
 
@@ -26,5 +30,6 @@ def squeeze_shaping(raw, x: dict, p: dict, dt: float) -> dict:
     rising = want >= x["target_peak"]
     age = ca.if_else(rising, 0.0, x["peak_age"] + dt)
     let_down = ca.fmax(want, x["target_peak"] - p["squeeze_fall_rate"] * dt)
-    peak = ca.if_else(rising, want, ca.if_else(age > p["squeeze_hold_s"], let_down, x["target_peak"]))
+    hold = ca.logic_and(age <= p["squeeze_hold_s"], x["target_peak"] - want > p["squeeze_hold_band"])
+    peak = ca.if_else(rising, want, ca.if_else(hold, x["target_peak"], let_down))
     return {"target_f": target_f, "rate_f": rate_f, "target_peak": peak, "peak_age": age}

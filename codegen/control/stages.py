@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from codegen.control import friction_qp, grasp_modes, hqp
+from codegen.control import friction_estimate, friction_qp, grasp_modes, hqp
 from codegen.control.contact_wrench import contact_wrench
 from codegen.control.grasp_loss import grasp_loss
 from codegen.control.grasp_map import grasp_matrices, object_pose
@@ -91,6 +91,7 @@ def _clamp_fresh(ip) -> dict:
     out = {name: 0.0 for name in CLAMP_FRESH_ZERO}
     least = ip["internal_force_min"]
     out.update({"target": least, "target_f": least, "target_peak": least, "weight_at_grasp": 1.0})
+    out.update(friction_estimate.fresh(ip))  # a new object: its friction not yet known
     return out
 
 
@@ -230,9 +231,14 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     x1["q_ref"] = x1["q_ref"] + back
     b_m, b_M = hqp.velocity_bounds(q, x1["q_ref"], q_min, q_max, v_max, ip["max_command_lead"], dt)
     b_m, b_M = ca.fmax(b_m, -v_max - back / dt), ca.fmin(b_M, v_max - back / dt)
+    # The friction estimate from this reading; QP (9) is posed with its mu (the spec's mu when off).
+    can_probe, can_slip = grasp_modes.is_mode(x1["mode"], "CLAMP"), grasp_modes.is_mode(x1["mode"], "CLAMP", "LIFT")
+    est = friction_estimate.estimate(W_c, W_a[2], x1, ip, dt, can_probe, can_slip)
+    x1.update({k: est[k] for k in friction_estimate.STATE})
     fqp = friction_qp.friction_qp_data(
-        G, E, W_a, ip["mu"], ip["lam"], ip["delta_y"], ip["delta_z"], ip["normal_force_max"],
-        ip["internal_force_min"], ip["regularisation"], spec.cone_faces,
+        G, E, W_a, friction_estimate.qp_mu(x1, ip), ip["lam"], ip["delta_y"], ip["delta_z"], ip["normal_force_max"],
+        friction_estimate.qp_force_min(x1, ip), ip["regularisation"], spec.cone_faces,
+        friction_estimate.cone_turns(W_c, ip),
     )  # fmt: skip
     c1 = C1.pack(
         {
@@ -274,7 +280,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     clamp = k1["clamp"] > 0.5
     in_close, in_release = grasp_modes.is_mode(mode, "CLOSE"), grasp_modes.is_mode(mode, "RELEASE")
     Ew = k1["E"] @ w  # the internal wrench of QP (9)'s contact wrenches
-    optimized = ca.fmax(Ew[0], ip["internal_force_min"])
+    optimized = ca.fmax(Ew[0], friction_estimate.qp_force_min(xs, ip))
     # ok: 1 QP (9) solved; 2 infeasible (more load than the safe cones hold below normal_force_max):
     # the best the plates can do is their most, normal_force_max; 0 failed otherwise, or 3 not run
     # in this mode: keep the last
@@ -288,7 +294,12 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     # plates' impact on the object reads as a load for a few ms, which they would hold for
     # squeeze_hold_s.
     shaped["target_peak"] = ca.if_else(in_close, shaped["target_f"], shaped["target_peak"])
-    shaped["peak_age"] = ca.if_else(in_close, 0.0, shaped["peak_age"])
+    # A friction probe lowers the squeeze on purpose and then raises it to the safe one: neither
+    # is a load to hold the peak of (the return keeps its lead, the object may be sliding).
+    probing = ca.logic_or(xs["probe"] > 0.5, xs["probe_age"] < ip["squeeze_hold_s"])
+    want = shaped["target_f"] + ip["squeeze_lead_s"] * ca.fmax(0.0, shaped["rate_f"])
+    shaped["target_peak"] = ca.if_else(probing, want, shaped["target_peak"])
+    shaped["peak_age"] = ca.if_else(ca.logic_or(in_close, probing), 0.0, shaped["peak_age"])
     target = ca.if_else(ip["constant_mode"] > 0.5, ip["constant_internal_force"], shaped["target_peak"])
     target = ca.fmin(target, ip["normal_force_max"])
     # each plate's own normal force (contact x is the normal out of the object: pressing is f_x < 0)
@@ -331,6 +342,10 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     weight["weight_f0"] = ca.if_else(placing, weight["weight_f"], weight["weight_f0"])
     feed = (ip["weight_feedforward"] > 0.5) * weight["weight"]
     W_a_less_weight = k1["W_a"] - ca.vertcat(0.0, 0.0, feed, 0.0, 0.0, 0.0)
+    # In a friction probe a support short of the weight is the object starting to slide, not a
+    # push from below: complying with it would lift the plates off the falling object.
+    lift = ca.if_else(xs["probe"] > 0.5, ca.fmax(W_a_less_weight[2], 0.0), W_a_less_weight[2])
+    W_a_less_weight = ca.vertcat(W_a_less_weight[0:2], lift, W_a_less_weight[3:6])
     xdot_a_c = held * (object_admittance(W_a_less_weight, k1["xt_a"], ip["K_a"], ip["B_a"]) + k1["xdot_a_d"])
     xdot_clamp = _blockdiag_rot(k1["R1"], k1["R2"]) @ (k1["Q"].T @ ca.vertcat(xdot_a_c, xdot_r_c))
     xdot_cmd = ca.if_else(clamp, xdot_clamp, k1["xdot_free"])
@@ -432,6 +447,9 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             "mode": xs["mode"],
             "mode_status": xs["mode_status"],
             "mode_answer": xs["mode_answer"],
+            "mu_estimate": xs["mu_hat"],
+            "mu_confidence": xs["mu_conf"],
+            "friction_probe": xs["probe"],
         }  # fmt: skip
     )
     command = ca.Function(

@@ -20,7 +20,7 @@ static void write_header(FILE* f) {
   for (k = 0; k < 12; ++k) fprintf(f, ",wrench_%d_%d", k / 6, k % 6);
   for (k = 0; k < CTL_N; ++k) fprintf(f, ",q_cmd_%d", k);
   for (k = 0; k < CTL_N; ++k) fprintf(f, ",dq_cmd_%d", k);
-  fprintf(f, ",internal_force_target,internal_force,latency_us,compute_us\n");
+  fprintf(f, ",internal_force_target,internal_force,mu_estimate,mu_confidence,latency_us,compute_us\n");
 }
 
 static void write_values(FILE* f, const double* v, int n) {
@@ -37,8 +37,8 @@ static void write_record(FILE* f, const RtLogRecord* r) {
   write_values(f, r->wrench, 12);
   write_values(f, r->q_cmd, CTL_N);
   write_values(f, r->dq_cmd, CTL_N);
-  fprintf(f, ",%.17g,%.17g,%.3f,%.3f\n", r->internal_force_target, r->internal_force, (double)r->latency_ns * 1e-3,
-          (double)r->compute_ns * 1e-3);
+  fprintf(f, ",%.17g,%.17g,%.17g,%.17g,%.3f,%.3f\n", r->internal_force_target, r->internal_force, r->mu_estimate,
+          r->mu_confidence, (double)r->latency_ns * 1e-3, (double)r->compute_ns * 1e-3);
 }
 
 static void report_transitions(RtLog* log) {

@@ -25,6 +25,7 @@ typedef struct {
   double q[CTL_N], dq[CTL_N], tau[CTL_N], wrench[12];
   double q_cmd[CTL_N], dq_cmd[CTL_N]; /* as sent */
   double internal_force_target, internal_force;
+  double mu_estimate, mu_confidence; /* the controller's friction estimate and its confidence */
   int64_t latency_ns, compute_ns;
 } RtLogRecord;
 

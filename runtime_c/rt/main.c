@@ -219,6 +219,8 @@ static void log_cycle(unsigned long long cycle, int stepped, const RtSafeCommand
   memcpy(r.dq_cmd, c->dq_cmd, sizeof(r.dq_cmd));
   r.internal_force_target = o->internal_force_target;
   r.internal_force = o->internal_force;
+  r.mu_estimate = o->mu_estimate;
+  r.mu_confidence = o->mu_confidence;
   r.latency_ns = latency;
   r.compute_ns = compute;
   rt_log_push(&rt_log, &r);

@@ -60,7 +60,8 @@ class PlLoop(ctypes.Structure):
         ("q_servo", DP), ("status", IP), ("qp_failures", IP), ("grip_contacts", IP),
         ("event", EVENT), ("qfrc", DP),
         ("nreq", I), ("next_req", I), ("req_tick", IP), ("out_mode", I), ("out_mode_status", I),
-        ("mode", IP), ("mode_status", IP),
+        ("mode", IP), ("mode_status", IP), ("out_mu", I), ("out_mu_conf", I), ("mu_estimate", DP),
+        ("mu_confidence", DP),
     ]  # fmt: skip
 
 
@@ -118,6 +119,10 @@ def run_ticks(
     L.out_ift, L.out_if = Out.internal_force_target.offset, Out.internal_force.offset
     L.out_status, L.out_qp_status = Out.status.offset, Out.qp_status.offset
     L.out_mode, L.out_mode_status = Out.mode.offset, Out.mode_status.offset
+    # a controller without a friction estimate (the wall-clock robot server's): -1, logged NaN
+    L.out_mu, L.out_mu_conf = (
+        getattr(Out, f).offset if hasattr(Out, f) else -1 for f in ("mu_estimate", "mu_confidence")
+    )
     if Inp.q.size != 8 * NJ or Inp.wrench.size != 8 * 12:
         raise RuntimeError("plant loop: the controller's input does not have 14 joints and 2 wrenches")
 
@@ -188,7 +193,8 @@ def run_ticks(
     f64 = {
         "q": (NJ,), "q_meas": (NJ,), "dq_meas": (NJ,), "tau_meas": (NJ,), "wrench": (2, 6), "q_cmd": (NJ,),
         "internal_force_target": (), "internal_force": (), "tau_l_hat": (NJ,), "step_time": (), "site_pos": (3, 3),
-        "load_pos": (2, 3), "actuator_force": (NJ,), "grip_force": (2,), "q_servo": (NJ,),
+        "load_pos": (2, 3), "actuator_force": (NJ,), "grip_force": (2,), "q_servo": (NJ,), "mu_estimate": (),
+        "mu_confidence": (),
     }  # fmt: skip
     for name, shape in f64.items():
         raw[name] = np.zeros((n, *shape))
@@ -204,6 +210,7 @@ def run_ticks(
     L.actuator_force, L.grip_force, L.q_servo = _dp(raw["actuator_force"]), _dp(raw["grip_force"]), _dp(raw["q_servo"])
     L.status, L.qp_failures, L.grip_contacts = _ip(raw["status"]), _ip(raw["qp_failures"]), _ip(raw["grip_contacts"])
     L.mode, L.mode_status = _ip(raw["mode"]), _ip(raw["mode_status"])
+    L.mu_estimate, L.mu_confidence = _dp(raw["mu_estimate"]), _dp(raw["mu_confidence"])
     req_tick = np.array([r.tick for r in requests], dtype=np.intc)
     L.nreq, L.next_req, L.req_tick = len(requests), 0, _ip(req_tick)
     qfrc = np.zeros(m.nv)

@@ -84,6 +84,8 @@ typedef struct {
   const int* req_tick;
   int out_mode, out_mode_status;  /* byte offsets of the int fields in out */
   int *mode, *mode_status;
+  int out_mu, out_mu_conf;    /* byte offsets of mu_estimate, mu_confidence in out (-1: none) */
+  double *mu_estimate, *mu_confidence;
 } PlLoop;
 
 #define AT(base, off) ((double*)((char*)(base) + (off)))
@@ -241,6 +243,8 @@ int pl_run(PlLoop* L, const mjModel* m, mjData* d, int k0, int k1) {
     L->status[k] = status;
     L->mode[k] = *(const int*)((char*)L->out + L->out_mode);
     L->mode_status[k] = *(const int*)((char*)L->out + L->out_mode_status);
+    L->mu_estimate[k] = L->out_mu >= 0 ? *AT(L->out, L->out_mu) : NAN;
+    L->mu_confidence[k] = L->out_mu_conf >= 0 ? *AT(L->out, L->out_mu_conf) : NAN;
     const int* qs = (const int*)((char*)L->out + L->out_qp_status);
     int fails = 0;
     for (int i = 0; i < 3; i++) fails += qs[i] != 0 && qs[i] != 4;

@@ -1,0 +1,175 @@
+"""Online estimate of the sliding friction coefficient from the wrist F/T readings alone.
+
+WalkerX has no tactile or slip sensor at the plates. What the wrist sensors show of a slip is
+the load: a sliding object is carried by mu f_n, less than its weight. Both plates in sum (a
+plate's own sensor bias then counts half):
+
+    ratio   = (|f_t,1| + |f_t,2|) / (f_n,1 + f_n,2)     (contact frames: f_n = -f_x)
+    support = W_a,z                                      what the plates hold the object up with
+
+low-passed over ratio_filter_s and support_filter_s. mu_hat estimates the TRUE coefficient;
+QP (9) is posed with mu_hat / friction_safety (the paper's 0.2 / 0.15 by default) and starts
+from mu_hat = mu * friction_safety, so the spec's mu is where the QP starts. With the estimate
+on, QP (9)'s pyramid is turned so that a vertex lies on each plate's measured tangential force
+(friction_qp.py): the estimate measures the round cone in that direction.
+
+Probing (CLAMP, the weight known, the support steady for probe_settle_s and not short of the
+weight; again once the support moved probe_reprobe of itself from where the last probe began):
+the QP's mu rises by probe_rate (relative, per second) from the ratio held now, so the squeeze
+falls from where it is towards where the friction no longer carries the object (never below
+probe_force_min; internal_force_min is lifted for the probe only, the shaping holds no peak and
+the object admittance does not comply with a support short of the weight: that is the object
+starting to slide, and lifting the plates off it doubled the slip). The support then stays what
+it was at the start (weight_f, the steadier low-pass) until the object slides. A drop of
+slip_fraction for slip_dwell_s ends the probe: mu_hat is the largest ratio the plates held in it,
+confidence 1, and the squeeze returns to the safe one at once (its lead kept, no peak held for
+squeeze_hold_s). Reaching probe_mu_max or the least squeeze without a slip gives a lower bound
+(confidence 0.5); a rising support (a load, a push from above) or another mode ends the probe
+without an estimate. An upward push during a probe reads as a slip (MuJoCo's sliding ratio
+dips 1-2 % at the onset, so the ratio cannot tell them apart): the estimate then errs low, which
+squeezes more, and the next probe corrects it.
+
+Slip outside a probe (CLAMP, LIFT): the support short of the weight by slip_fraction for
+slip_dwell_s, the ratio not lower than it was before (an upward push at a held squeeze lowers
+it with the support) and below the QP's mu (not the QP's own ratio being tracked). mu_hat drops
+at once to the ratio measured, by one safety step at most (to the mu the QP was posed with):
+the wrist sensors read an upward push whose squeeze follows it down the same way. The next step
+waits squeeze_hold_s; a probe follows once the grasp is steady.
+
+What the wrist sensors cannot show: an object creeping at a steady speed is carried by exactly
+its weight (MuJoCo's soft friction creeps below the cone's edge). With the preset above the true
+friction the box can creep before the first probe (true 0.12 with the paper's 0.15, typical
+noise: 1.2-1.7 mm in 4 of 5 seeds, 25 mm in one, lost later at 1.2 kg).
+
+friction_estimation = 0 is the paper's fixed mu: QP (9) is posed as before (unturned pyramid),
+the estimate stays at its start.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from codegen.control.low_pass import low_pass
+
+# The estimator's state blocks, in the order estimate() returns them.
+STATE = ("mu_hat", "mu_conf", "probe", "mu_probe", "probe_ref", "probe_peak", "probe_weight", "ratio_f", "support_f",
+         "ratio_ref", "slip_t", "probe_age")  # fmt: skip
+
+
+def fresh(p) -> dict:
+    """The estimator's states at the start of a grasp (a new object: its friction unknown)."""
+    out = {name: 0.0 for name in STATE}
+    out["mu_hat"] = p["mu"] * p["friction_safety"]
+    out["probe_age"] = p["squeeze_hold_s"]  # long enough ago: the shaping holds its peaks
+    return out
+
+
+def qp_mu(x: dict, p: dict):
+    """The mu QP (9) is posed with, from the estimator's states x."""
+    on = p["friction_estimation"] > 0.5
+    return ca.if_else(on, ca.if_else(x["probe"] > 0.5, x["mu_probe"], x["mu_hat"] / p["friction_safety"]), p["mu"])
+
+
+def cone_turns(W_c, p: dict):
+    """Per contact (cos, sin) of the measured tangential force's direction in the contact plane,
+    for QP (9)'s pyramid (friction_qp.py); unturned with the estimate off or below 0.1 N."""
+    on = p["friction_estimation"] > 0.5
+    out = []
+    for k in (0, 6):
+        f_t = ca.sqrt(W_c[k + 1] ** 2 + W_c[k + 2] ** 2)
+        use = ca.logic_and(on, f_t > 0.1)
+        out.append(
+            (ca.if_else(use, W_c[k + 1] / ca.fmax(f_t, 0.1), 1.0), ca.if_else(use, W_c[k + 2] / ca.fmax(f_t, 0.1), 0.0))
+        )
+    return tuple(out)
+
+
+def qp_force_min(x: dict, p: dict):
+    """The least squeeze QP (9) may plan: probe_force_min while probing, else internal_force_min."""
+    probing = (p["friction_estimation"] > 0.5) * (x["probe"] > 0.5)
+    return ca.if_else(probing, ca.fmin(p["probe_force_min"], p["internal_force_min"]), p["internal_force_min"])
+
+
+def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> dict:
+    """The estimator's next states from the measured contact wrenches W_c (12, contact frames)
+    and vertical support W_a,z [N]; x holds its states and the grasp's (armed, lost, weight,
+    weight_at_grasp, weight_f, weight_settled, mode_t); can_probe / can_slip: the mode allows a
+    probe (CLAMP) / slip detection (CLAMP, LIFT). Also `slip` (1 the tick a slip outside a probe
+    is found) and `probe_end` (1 the tick a probe found its estimate)."""
+    on = p["friction_estimation"] > 0.5
+    f_n = ca.fmax(-W_c[0] - W_c[6], 1e-3)
+    f_t = ca.sqrt(W_c[1] ** 2 + W_c[2] ** 2) + ca.sqrt(W_c[7] ** 2 + W_c[8] ** 2)
+    ratio_f = low_pass(x["ratio_f"], f_t / f_n, p["ratio_filter_s"], dt)
+    support_f = low_pass(x["support_f"], support, p["support_filter_s"], dt)
+    weight = x["weight"]
+    held = ca.logic_and(x["armed"] > 0.5, x["lost"] < 0.5)
+    known = ca.logic_and(held, ca.logic_and(x["weight_at_grasp"] < 0.5, weight >= p["weight_min"]))
+    mu_now = qp_mu(x, p)
+
+    # ---- probe ------------------------------------------------------------------------
+    probing = x["probe"] > 0.5
+    steady = ca.logic_and(x["weight_settled"] >= p["probe_settle_s"], x["mode_t"] >= p["probe_settle_s"])
+    # a new load: the support (not the weight estimate, which adopts a load only after
+    # weight_dwell_s) away from where the last probe ended
+    changed = ca.fabs(x["weight_f"] - x["probe_weight"]) > p["probe_reprobe"] * x["weight_f"]
+    # not while the support is short of the weight (an upward push, a slip): the probe compares
+    # the support with what it was at its start
+    carried = x["weight_f"] >= ca.fmax(weight * (1 - p["slip_fraction"]), p["weight_min"])
+    start = on * can_probe * known * steady * changed * carried * ca.logic_not(probing)
+    grown = ca.if_else(probing, x["mu_probe"] * (1 + p["probe_rate"] * dt), x["mu_probe"])
+    # from the ratio held now: the squeeze starts where it is (a step down shakes the support)
+    mu_probe = ca.if_else(start, ratio_f, grown)
+    # the support to compare with: the weight's low-pass (weight_filter_s), steadier than support_f
+    probe_ref = ca.if_else(start, x["weight_f"], x["probe_ref"])
+    peak = ca.if_else(start, ratio_f, ca.fmax(x["probe_peak"], ratio_f))
+    drop = (probe_ref - support_f) / ca.fmax(probe_ref, 1e-3)
+    # An upward push in a probe reads as a slip (the estimate then errs low: more squeeze); the
+    # ratio does not tell them apart in MuJoCo, where the sliding ratio dips by 1-2 % at the onset.
+    slid = drop >= p["slip_fraction"]
+    disturbed = -drop >= p["slip_fraction"]
+    # lower bound: the QP's mu at its most, or the least squeeze reached (the weight shared by two plates)
+    bound = ca.logic_or(mu_probe >= p["probe_mu_max"], probe_ref / (2 * mu_probe) <= p["probe_force_min"])
+    in_probe = ca.logic_and(probing, ca.logic_not(start))
+    slip_t_probe = ca.if_else(ca.logic_and(in_probe, slid), x["slip_t"] + dt, 0.0)
+    found = ca.logic_and(in_probe, slip_t_probe >= p["slip_dwell_s"] - 0.5 * dt)
+    bounded = ca.logic_and(in_probe, ca.logic_and(bound, ca.logic_not(found)))
+    aborted = ca.logic_and(probing, ca.logic_or(ca.logic_not(on * can_probe * held), disturbed))
+    aborted = ca.logic_and(aborted, ca.logic_not(found))
+    ends = ca.logic_or(found, ca.logic_or(bounded, aborted))
+    probe = ca.if_else(start, 1.0, ca.if_else(ends, 0.0, x["probe"]))
+
+    # ---- slip outside a probe -----------------------------------------------------------
+    short = (weight - support_f) / ca.fmax(weight, 1e-3)
+    ratio_ref = ca.if_else(short < 0.5 * p["slip_fraction"], ratio_f, x["ratio_ref"])
+    watch = on * can_slip * known * ca.logic_not(probing) * ca.logic_not(start)
+    sliding = ca.logic_and(short >= p["slip_fraction"], ratio_f >= ratio_ref * (1 - 0.5 * short))
+    sliding = ca.logic_and(sliding, ratio_f < mu_now * (1 - p["slip_ratio_margin"]))
+    # after a slip, slip_t restarts from -squeeze_hold_s: the next step down waits for the squeeze
+    slip_t_hold = ca.if_else(watch * sliding, x["slip_t"] + dt, ca.fmin(x["slip_t"] + dt, 0.0))
+    slip = ca.logic_and(watch, slip_t_hold >= p["slip_dwell_s"] - 0.5 * dt)
+
+    mu_hat = ca.if_else(ca.logic_or(found, bounded), ca.fmax(peak, p["mu_estimate_min"]), x["mu_hat"])
+    # A slip outside a probe lowers the estimate to the ratio measured, but by one safety step at
+    # most (to the mu the QP was posed with): an upward push at a squeeze that follows it down
+    # reads the same on the wrist sensors. A probe once steady again finds the friction.
+    mu_hat = ca.if_else(slip, ca.fmin(mu_hat, ca.fmax(ca.fmax(ratio_f, mu_now), p["mu_estimate_min"])), mu_hat)
+    conf = ca.if_else(ca.logic_or(found, slip), 1.0, ca.if_else(bounded, ca.fmax(x["mu_conf"], 0.5), x["mu_conf"]))
+    probe_weight = ca.if_else(ca.logic_or(found, bounded), probe_ref, ca.if_else(slip, 0.0, x["probe_weight"]))
+    return {
+        "mu_hat": ca.if_else(on, mu_hat, x["mu_hat"]),
+        "mu_conf": ca.if_else(on, conf, x["mu_conf"]),
+        "probe": probe,
+        "mu_probe": mu_probe,
+        "probe_ref": probe_ref,
+        "probe_peak": peak,
+        "probe_weight": probe_weight,
+        "ratio_f": ratio_f,
+        "support_f": support_f,
+        "ratio_ref": ratio_ref,
+        "slip_t": ca.if_else(
+            ca.logic_or(probing, start), slip_t_probe, ca.if_else(slip, -p["squeeze_hold_s"], slip_t_hold)
+        ),
+        "slip": slip,
+        "probe_age": ca.if_else(ca.logic_or(start, probing), 0.0, x["probe_age"] + dt),
+        "probe_end": ca.logic_or(found, bounded),
+    }

@@ -1,0 +1,196 @@
+"""codegen/control/friction_estimate.py: probes that find the friction where the support drops, slips
+that lower it by one safety step, pushes that do not; and in closed loop (MuJoCo, generated C) the
+issue's targets: the estimate, the squeeze it saves, the slip, a preset that is too high."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from codegen.control import friction_estimate as fe
+from codegen.control.spec import SpecError
+from models.walkerx.controller import controller_spec
+
+DT = 0.001
+SAFETY = 0.2 / 0.15
+P = {"friction_estimation": 1, "friction_safety": SAFETY, "mu": 0.15, "internal_force_min": 10.0,
+     "mu_estimate_min": 0.05, "probe_rate": 1.6, "probe_force_min": 2.0, "probe_mu_max": 1.5, "probe_settle_s": 0.3,
+     "probe_reprobe": 0.2, "ratio_filter_s": 0.01, "support_filter_s": 0.02, "slip_fraction": 0.025,
+     "slip_dwell_s": 0.01, "slip_ratio_margin": 0.05, "weight_band": 0.5, "weight_min": 1.5,
+     "squeeze_hold_s": 0.5}  # fmt: skip
+
+
+def _grasp(weight: float, p=P) -> dict:
+    """The estimator's fresh states with a grasp whose weight [N] is known and steady."""
+    x = {k: float(v) for k, v in fe.fresh({k: ca.DM(v) for k, v in p.items()}).items()}
+    x.update(ratio_f=p["mu"], support_f=weight)  # held at the QP's ratio: the squeeze W / (2 mu)
+    x.update(armed=1.0, lost=0.0, weight=weight, weight_f=weight, weight_at_grasp=0.0, weight_settled=10.0, mode_t=10.0)
+    return x
+
+
+def _wrenches(f_n: float, support: float) -> ca.DM:
+    """Both plates pressing with f_n [N] and carrying half the support each (contact y axis)."""
+    W = np.zeros(12)
+    W[0] = W[6] = -f_n
+    W[1], W[7] = -support / 2, support / 2
+    return ca.DM(W)
+
+
+def _step(x: dict, f_n: float, support: float, p=P, probe_mode=1.0, slip_mode=1.0) -> tuple[dict, dict]:
+    pc = {k: ca.DM(v) for k, v in p.items()}
+    out = fe.estimate(_wrenches(f_n, support), ca.DM(support), {k: ca.DM(v) for k, v in x.items()}, pc, DT,
+                      ca.DM(probe_mode), ca.DM(slip_mode))  # fmt: skip
+    new = dict(x)
+    new.update({k: float(out[k]) for k in fe.STATE})
+    return new, {"slip": float(out["slip"]), "probe_end": float(out["probe_end"]), "qp_mu": float(fe.qp_mu(new, pc))}
+
+
+def _object(weight: float, mu: float, qp_mu: float, squeeze_max: float = 80.0) -> tuple[float, float]:
+    """An ideal force loop on a rigid object: the squeeze QP (9) asks for (never below what the
+    probe allows) and the support the friction gives: the weight while it sticks, 2 mu f_n once
+    it slides."""
+    f_n = min(max(weight / (2 * qp_mu), 2.0), squeeze_max)
+    return f_n, min(weight, 2 * mu * f_n)
+
+
+@pytest.mark.parametrize("mu_true", [0.12, 0.2, 0.3, 0.5])
+def test_a_probe_finds_the_friction_where_the_support_drops(mu_true):
+    weight = 11.77
+    x = _grasp(weight)
+    x["ratio_f"] = min(P["mu"], mu_true)  # what the plates carry with: a sliding object at most mu
+    qp_mu, found_at = P["mu"], None
+    for k in range(int(4.0 / DT)):
+        f_n, support = _object(weight, mu_true, qp_mu)
+        x, info = _step(x, f_n, support)
+        qp_mu = info["qp_mu"]
+        if info["probe_end"]:
+            found_at = k * DT
+            break
+    assert found_at is not None and found_at < 1.5  # from 0.15: 0.5 takes ln(0.5 / 0.15) / 1.6 = 0.75 s
+    assert x["mu_conf"] == 1.0 and x["probe"] == 0.0
+    assert x["mu_hat"] == pytest.approx(mu_true, rel=0.02)  # the ratio the plates held at most
+    assert qp_mu == pytest.approx(x["mu_hat"] / SAFETY)  # the QP back at the safe cone at once
+    assert x["probe_weight"] == pytest.approx(weight, rel=0.01)
+
+
+def test_no_probe_again_until_the_load_changes_by_probe_reprobe():
+    x = _grasp(11.77)
+    x.update(probe_weight=11.77, mu_hat=0.3, ratio_f=0.225)
+    for _ in range(500):
+        x, info = _step(x, 11.77 / (2 * 0.225), 11.77)
+    assert x["probe"] == 0.0
+    x.update(weight_f=15.0)  # an added load on the plates (its 21 % more than the probed support)
+    x, info = _step(x, 11.77 / (2 * 0.225), 15.0)
+    assert x["probe"] == 1.0
+
+
+def test_the_estimate_off_poses_the_qp_with_the_specs_mu_and_keeps_its_start():
+    off = dict(P, friction_estimation=0)
+    x = _grasp(11.77, off)
+    for _ in range(800):  # the support drops as in a slip
+        x, info = _step(x, 20.0, 9.0, off)
+        assert info["qp_mu"] == pytest.approx(0.15)
+    assert x["mu_hat"] == pytest.approx(0.2) and x["probe"] == 0.0 and x["mu_conf"] == 0.0
+
+
+def test_an_upward_push_at_a_held_squeeze_is_not_a_slip():
+    x = _grasp(11.77)
+    x.update(probe_weight=11.77, mu_hat=0.3, ratio_f=0.225, ratio_ref=0.225)  # probed: no probe starts
+    f_n = 11.77 / (2 * 0.225)
+    for k in range(1000):  # a 5 N push from below ramping in over 0.3 s, the squeeze held
+        x, info = _step(x, f_n, 11.77 - 5.0 * min(1.0, k / 300))
+        assert not info["slip"]
+    assert x["mu_hat"] == 0.3
+
+
+def test_a_slip_outside_a_probe_lowers_the_estimate_by_one_safety_step_at_a_time():
+    weight, mu_true = 11.77, 0.08  # far below the start's 0.2 / 0.15
+    x = _grasp(weight)
+    x.update(probe_weight=weight)  # a probe is not due: the slip path alone
+    qp_mu, steps = P["mu"], []
+    for k in range(int(1.5 / DT)):
+        f_n, support = _object(weight, mu_true, qp_mu)
+        x, info = _step(x, f_n, support, probe_mode=0.0)
+        qp_mu = info["qp_mu"]
+        if info["slip"]:
+            steps.append((k * DT, x["mu_hat"]))
+    # 0.2 -> 0.15 (the QP's mu then), then 0.1125 once the squeeze had squeeze_hold_s to rise
+    assert [round(m, 4) for _, m in steps[:2]] == [0.15, 0.1125]
+    assert steps[1][0] - steps[0][0] >= P["squeeze_hold_s"]
+    assert x["mu_conf"] == 1.0
+
+
+def test_no_probe_starts_while_the_support_is_short_of_the_weight():
+    x = _grasp(11.77)
+    x.update(weight_f=6.0)  # a push from below held for 0.5 s: steady, but not the weight
+    x, _ = _step(x, 20.0, 6.0)
+    assert x["probe"] == 0.0
+
+
+def test_a_probe_that_reaches_the_least_squeeze_gives_a_lower_bound():
+    weight = 3.92  # 0.4 kg on plates of true mu 1.2: the squeeze reaches probe_force_min first
+    x = _grasp(weight)
+    qp_mu = P["mu"]
+    for _ in range(int(3.0 / DT)):
+        f_n, support = _object(weight, 1.2, qp_mu)
+        x, info = _step(x, f_n, support)
+        qp_mu = info["qp_mu"]
+        if info["probe_end"]:
+            break
+    assert x["probe"] == 0.0 and x["mu_conf"] == 0.5
+    assert x["mu_hat"] == pytest.approx(weight / (2 * P["probe_force_min"]), rel=0.05)  # the ratio held
+
+
+def test_the_spec_rejects_a_safety_factor_below_one_naming_the_field():
+    with pytest.raises(SpecError, match="friction_safety"):
+        controller_spec(friction_safety=0.9)
+    with pytest.raises(SpecError, match="friction_estimation"):
+        controller_spec(friction_estimation=2)
+
+
+# ---- closed loop: MuJoCo, the generated C, typical sensor noise ------------------------------
+
+
+def _run(mu: float, seed: int, box_mass: float | None = None, estimate: int = 1, **params):
+    from sim import metrics, runner, scenarios
+    from sim.paper_controller import CBackend, spec_for
+    from sim.sensors import TYPICAL_NOISE
+    from sim.variant import Variant
+
+    v = Variant(mu=mu, box_mass=box_mass, params=(("friction_estimation", estimate), *params.items()))
+    sc = scenarios.with_variant(scenarios.get("optimized"), v)
+    ctl = CBackend(spec_for(sc))
+    try:
+        log = runner.run(sc, ctl, seed=seed, noise=TYPICAL_NOISE, variant=v)
+    finally:
+        ctl.close()
+    return log, metrics.compute(log, sc)
+
+
+def test_closed_loop_a_friction_of_0_3_is_found_and_the_squeeze_follows_it():
+    log, m = _run(0.3, seed=2)
+    assert not m["box_dropped"] and m["box_slip_mm"] <= 3.0  # the probes' slips, all of them
+    assert m["mu_true"] == pytest.approx(0.3)
+    assert abs(m["mu_estimate_error"]) <= 0.15 and m["mu_estimate_settle_s"] <= 3.0
+    need = [mass * 9.81 / (2 * 0.3) for mass in (1.2, 1.4)]  # the load phases after the estimate
+    for squeeze, n in zip(m["squeeze_mean_n"][1:], need):
+        assert 10.0 <= squeeze <= 1.35 * n  # the fixed mu = 0.15 squeezes 2x what is needed
+    assert np.isfinite(log.mu_estimate).all() and set(np.unique(log.mu_confidence)) <= {0.0, 0.5, 1.0}
+
+
+def test_closed_loop_a_preset_above_the_true_friction_is_caught_before_a_drop():
+    # the paper's preset 0.15 on a true 0.12 drops the box 1.3 s after the hand-over
+    _, m = _run(0.12, seed=1)
+    assert not m["box_dropped"] and m["box_slip_mm"] <= 10.0
+    assert abs(m["mu_estimate_error"]) <= 0.15
+
+
+def test_closed_loop_a_heavier_load_holds_with_less_squeeze_than_the_fixed_mu():
+    # 2.0 kg at the end (box 1.0 kg and the loads): the fixed 0.15 squeezes 66 N of the 80 N
+    # the plates may, the estimate about 43 N
+    _, fixed = _run(0.3, seed=1, box_mass=1.0, estimate=0)
+    _, est = _run(0.3, seed=1, box_mass=1.0)
+    assert not fixed["box_dropped"] and not est["box_dropped"] and est["box_slip_mm"] <= 3.0
+    assert est["squeeze_mean_n"][-1] <= 0.75 * fixed["squeeze_mean_n"][-1]
+    assert est["qp_failures"] == 0
