@@ -85,6 +85,7 @@ def export(spec: RobotSpec) -> Path:
     cmd = [str(BINARY), str(spec.urdf), str(tmp), ",".join(spec.joints), ",".join(spec.frames)]
     if spec.armature:
         cmd.append(",".join(repr(float(a)) for a in spec.armature))
+    cmd += spec.exporter_args()  # locked joints' values, offset frames
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     seconds = time.perf_counter() - t0

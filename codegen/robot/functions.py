@@ -54,9 +54,7 @@ class RobotFunctions:
 
 def joint_limits(spec: RobotSpec) -> JointLimits:
     """The URDF's limits in the controller's joint order (numeric Pinocchio)."""
-    import pinocchio as pin
-
-    model = pin.buildModelFromUrdf(str(spec.urdf))
+    model, _ = spec.numeric_model()
     iq = [model.joints[model.getJointId(n)].idx_q for n in spec.joints]
     iv = [model.joints[model.getJointId(n)].idx_v for n in spec.joints]
     return JointLimits(

@@ -1,6 +1,7 @@
 // Shared declarations of the robot-layer exporter.
 //
-// The exporter loads a URDF, keeps the two arm chains (every other joint is locked at zero),
+// The exporter loads a URDF, keeps the two arm chains (every other joint is locked, at zero or
+// at the value --lock gives), adds the --frame frames (fixed offsets from named frames),
 // casts the model to casadi::SX and writes casadi Functions whose joint order is the order of
 // the chains given on the command line (left chain, then right chain), not Pinocchio's.
 #pragma once

@@ -1,9 +1,16 @@
 // robot_exporter: command-line entry of the robot-layer exporter.
 //
-// usage: robot_exporter URDF OUTDIR JOINTS FRAMES [ARMATURE]
+// usage: robot_exporter URDF OUTDIR JOINTS FRAMES [ARMATURE] [--lock J,VALUE]... [--frame F,PARENT,T,R]...
 //   JOINTS    comma-separated joint names, left chain then right chain (1-DoF joints only)
-//   FRAMES    comma-separated frame names to export placements and Jacobians of
+//   FRAMES    comma-separated frame names to export placements and Jacobians of (URDF frames or
+//             frames added by --frame)
 //   ARMATURE  comma-separated rotor inertias [kg m^2], one per joint (default 0)
+//   --lock J,VALUE   the locked joint J (not in JOINTS, 1 coordinate) held at VALUE [rad or m]
+//                    instead of 0 (Pinocchio's neutral configuration)
+//   --frame F,PARENT,tx,ty,tz,r00,r01,r02,r10,r11,r12,r20,r21,r22   a frame F fixed to the frame
+//                    PARENT: origin t [m] and rotation R (row-major; its columns are F's axes)
+//                    in PARENT's axes; added to the reduced model, so Pinocchio computes its
+//                    placement and Jacobian like any other frame's
 // Exit code 2 with a message naming the bad argument on any invalid input.
 #include "exporter.hpp"
 
@@ -11,6 +18,7 @@
 #include <pinocchio/parsers/urdf.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -79,7 +87,24 @@ void save(const Problem& pb, const casadi::Function& f) {
 
 int main(int argc, char** argv) {
   using namespace exporter;
-  if (argc < 5 || argc > 6) fail("usage: robot_exporter URDF OUTDIR JOINTS FRAMES [ARMATURE]");
+  if (argc < 5) fail("usage: robot_exporter URDF OUTDIR JOINTS FRAMES [ARMATURE] [--lock J,VALUE]... [--frame ...]...");
+  std::string armature;
+  std::vector<std::vector<std::string>> locks, added;
+  for (int k = 5; k < argc; ++k) {
+    const std::string arg = argv[k];
+    if (arg == "--lock" || arg == "--frame") {
+      if (k + 1 >= argc) fail(arg + " needs a value");
+      const auto parts = split(argv[++k]);
+      if (arg == "--lock" && parts.size() != 2) fail("--lock " + std::string(argv[k]) + ": expected JOINT,VALUE");
+      if (arg == "--frame" && parts.size() != 14)
+        fail("--frame " + std::string(argv[k]) + ": expected NAME,PARENT and 12 numbers (t, R row-major)");
+      (arg == "--lock" ? locks : added).push_back(parts);
+    } else if (k == 5) {
+      armature = arg;
+    } else {
+      fail("unexpected argument '" + arg + "'");
+    }
+  }
   const std::string urdf = argv[1];
   const auto t0 = std::chrono::steady_clock::now();
 
@@ -101,24 +126,60 @@ int main(int argc, char** argv) {
     if (full.nqs[id] != 1 || full.nvs[id] != 1)
       fail("joint '" + j + "' has nq=" + std::to_string(full.nqs[id]) + ", only 1-DoF joints are supported");
   }
-  for (const auto& f : frames)
-    if (!full.existFrame(f)) fail("unknown frame '" + f + "' in " + urdf);
+  auto number = [](const std::string& what, const std::string& text) {
+    try {
+      size_t used = 0;
+      const double v = std::stod(text, &used);
+      if (used == text.size() && std::isfinite(v)) return v;
+    } catch (const std::exception&) {
+    }
+    fail(what + ": '" + text + "' is not a finite number");
+  };
+  for (const auto& f : frames) {
+    bool is_added = false;
+    for (const auto& a : added) is_added = is_added || a[0] == f;
+    if (!is_added && !full.existFrame(f)) fail("unknown frame '" + f + "' in " + urdf);
+  }
 
-  // Lock every joint that is not in the chains, at zero.
+  // Lock every joint that is not in the chains: at zero (neutral), or at its --lock value.
   std::vector<pinocchio::JointIndex> locked;
   for (pinocchio::JointIndex id = 1; id < static_cast<pinocchio::JointIndex>(full.njoints); ++id) {
     bool keep = false;
     for (const auto& j : joints) keep = keep || (full.names[id] == j);
     if (!keep) locked.push_back(id);
   }
-  const Eigen::VectorXd q_ref = pinocchio::neutral(full);
+  Eigen::VectorXd q_ref = pinocchio::neutral(full);
+  for (const auto& lock : locks) {
+    const std::string& j = lock[0];
+    if (!full.existJointName(j)) fail("--lock: unknown joint '" + j + "' in " + urdf);
+    const auto id = full.getJointId(j);
+    for (const auto& a : joints)
+      if (a == j) fail("--lock: joint '" + j + "' is in an arm chain, not locked");
+    if (full.nqs[id] != 1) fail("--lock: joint '" + j + "' has nq=" + std::to_string(full.nqs[id]) + ", only 1");
+    q_ref[full.idx_qs[id]] = number("--lock " + j, lock[1]);
+  }
   pinocchio::Model reduced = pinocchio::buildReducedModel(full, locked, q_ref);
+  for (const auto& a : added) {
+    const std::string &name = a[0], &parent = a[1];
+    if (reduced.existFrame(name)) fail("--frame: frame '" + name + "' exists in " + urdf + " already");
+    if (!reduced.existFrame(parent)) fail("--frame " + name + ": unknown parent frame '" + parent + "' in " + urdf);
+    Eigen::Vector3d t;
+    Eigen::Matrix3d R;
+    for (int i = 0; i < 3; ++i) t[i] = number("--frame " + name + " translation", a[2 + i]);
+    for (int i = 0; i < 9; ++i) R(i / 3, i % 3) = number("--frame " + name + " rotation", a[5 + i]);
+    if (!((R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <= 1e-9 && R.determinant() > 0))
+      fail("--frame " + name + ": the rotation is not orthonormal with det +1");
+    const auto pid = reduced.getFrameId(parent);
+    const pinocchio::Frame& pf = reduced.frames[pid];
+    reduced.addFrame(
+        pinocchio::Frame(name, pf.parentJoint, pid, pf.placement * pinocchio::SE3(R, t), pinocchio::OP_FRAME));
+  }
   if (reduced.nq != static_cast<int>(joints.size()))
     fail("reduced model has nq=" + std::to_string(reduced.nq) + " but " + std::to_string(joints.size()) +
          " joints were named (a joint named twice?)");
 
-  if (argc == 6) {
-    const auto arm = split(argv[5]);
+  if (!armature.empty()) {
+    const auto arm = split(armature);
     if (arm.size() != joints.size())
       fail("ARMATURE has " + std::to_string(arm.size()) + " values, expected " + std::to_string(joints.size()));
     for (size_t k = 0; k < joints.size(); ++k) {
