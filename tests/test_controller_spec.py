@@ -54,3 +54,19 @@ def test_params_cover_every_tunable_field():
     assert tunable == {b.name for b in layout.blocks} - {"constant_mode"}
     assert values["constant_mode"] == 1.0 and values["constant_internal_force"] == 12.0
     assert layout.pack_numeric(values).shape == (layout.size,)
+
+
+def test_per_joint_defaults_fit_the_robot_and_arms_of_6_or_7_joints_only():
+    """K_obs, Lambda_j, B_j, K_j default to one value per joint of the spec's robot (plain tuples:
+    WalkerX's hash is what it was); arms of other lengths than 6 or 7 are refused."""
+    import dataclasses
+
+    spec = controller_spec()
+    for name in ("K_obs", "Lambda_j", "B_j", "K_j"):
+        assert type(getattr(spec, name)) is tuple and len(getattr(spec, name)) == 14
+    short = dataclasses.replace(
+        spec.robot, left_joints=spec.robot.left_joints[:5], right_joints=spec.robot.right_joints[:5], armature=()
+    )
+    short.validate()  # a valid robot spec: the contact frames are carried by the (locked) wrists
+    with pytest.raises(SpecError, match=r"^robot.left_joints: 5 joints; the controller takes arms of 6 or 7 joints"):
+        controller_spec(robot=short, viscous_friction=(0.0,) * 10, coulomb_friction=(0.0,) * 10)

@@ -94,3 +94,27 @@ def test_bounds_keep_the_command_close_to_the_measurement(walkerx):
     # A command leading the measurement by 0.2 rad (> 0.15) must come back, as fast as allowed.
     assert len(b_m) == n
     assert np.all(b_m == -lim.velocity) and np.all(b_M == -lim.velocity)
+
+
+def test_an_arm_of_six_joints_has_a_zero_null_vector_and_level2_keeps_level1():
+    """6x6: no null space, the null vector is zero (not an error); level 2's exact answer is 0
+    for that arm (the void column) while the other arm's stays what it was; 5 or 8 joints are
+    refused with the shapes that are allowed."""
+    rng = np.random.default_rng(3)
+    J6 = ca.DM(rng.normal(size=(6, 6)))
+    assert np.all(np.array(ca.evalf(hqp.arm_null_vector(ca.SX(J6)))) == 0.0)
+    for cols in (5, 8):
+        with pytest.raises(ValueError, match=r"6x7 \(one redundant joint\) or 6x6 \(none\), got 6x" + str(cols)):
+            hqp.arm_null_vector(ca.SX(ca.DM(rng.normal(size=(6, cols)))))
+    n = 13  # a 7-joint left arm beside a 6-joint right one: each column separately
+    N = ca.SX.sym("N", n, 2)
+    dq1, dq_c, l, u = (ca.SX.sym(s, n) for s in ("dq1", "dq_c", "l", "u"))
+    f = ca.Function("z", [N, dq1, dq_c, l, u], [hqp.level2_exact(N, dq1, dq_c, l, u)])
+    f_void = ca.Function("z", [N, dq1, dq_c, l, u], [hqp.level2_exact(N, dq1, dq_c, l, u, void=(1,))])
+    Nv = np.zeros((n, 2))
+    Nv[:7, 0] = rng.normal(size=7)
+    Nv[:7, 0] /= np.linalg.norm(Nv[:7, 0])
+    args = (Nv, rng.normal(size=n), rng.normal(size=n), -np.ones(n), np.ones(n))
+    z, z_void = np.array(f(*args)).ravel(), np.array(f_void(*args)).ravel()
+    assert z_void[1] == 0.0 and z_void[0] == z[0]
+    assert not np.isfinite(z[1])  # what the void flag avoids: a zero column read as a constraint 0 z in [l, u]

@@ -14,6 +14,17 @@ Level 2 (16): min |qdot - qdot_c|^2, J_c qdot = J_c qdot_1*, b_m <= qdot <= b_M,
     equality then holds exactly whatever the solver's tolerance, and the QP has 2 variables:
     P = N^T N, q = N^T (qdot_1* - qdot_c), A = N, l = min(b_m - qdot_1*, 0), u = max(b_M - qdot_1*, 0).
 J_c and xdot_cmd in base axes (J_c is LOCAL_WORLD_ALIGNED).
+
+Arms of 6 joints (a UR5) have no null space: a 6x6 contact Jacobian maps qdot onto the whole
+contact twist, so J_c qdot = J_c qdot_1* leaves nothing to choose. Level 2 then degenerates
+cleanly: that arm's null vector is the zero vector (as for a 7-joint arm at a singularity), so
+N keeps its shape n x 2 and its sparsity (the runtime, the generated code and the QP
+workspaces are the same for 6 and 7 joints), the QP's P is 1e-12 I, q = 0, A = 0, z = 0 is its
+exact optimum (level2_exact returns it, the runtime takes it without a solve), and the command
+is level 1's result: qdot = qdot_1* (priority violation 0). The joint admittance (14) still
+runs but steers nothing: on such an arm the null-space task is void. Other arm lengths are
+refused (ControllerSpec.validate): below 6 joints the contact task is not achievable, above 7
+the null space is more than one vector.
 """
 
 from __future__ import annotations
@@ -36,13 +47,20 @@ def level1_data(J_c, xdot_cmd, b_m, b_M, rho):
     return P, -J_c.T @ xdot_cmd, ca.SX.eye(n), b_m, b_M
 
 
+ARM_JOINTS = (6, 7)  # the arm lengths level 2 handles: no null space, or one null vector
+
+
 def arm_null_vector(J_arm):
     """Unit vector spanning the null space of a 6x7 Jacobian (zero at a singularity): the
-    generalized cross product of its rows, n_k = (-1)^k det(J without column k)."""
+    generalized cross product of its rows, n_k = (-1)^k det(J without column k). A 6x6
+    Jacobian has no null space: the zero vector (level 2 then keeps level 1's answer)."""
     rows, cols = J_arm.shape
+    if (rows, cols) == (6, 6):
+        return ca.SX.zeros(cols)
     if (rows, cols) != (6, 7):
         raise ValueError(
-            f"level 2 needs each arm's contact Jacobian to be 6x7 (one redundant joint), got {rows}x{cols}"
+            f"level 2 needs each arm's contact Jacobian to be 6x7 (one redundant joint) or 6x6 (none),"
+            f" got {rows}x{cols}"
         )
     n = ca.vertcat(*[(-1) ** k * ca.det(ca.horzcat(J_arm[:, :k], J_arm[:, k + 1 :])) for k in range(cols)])
     norm = ca.norm_2(n)
@@ -82,14 +100,18 @@ def box_qp_with_fixed(P_upper, q, fixed, x_fixed):
     return x, P @ x + q
 
 
-def level2_exact(N, dq1, dq_c, l, u):
+def level2_exact(N, dq1, dq_c, l, u, void=()):
     """Level 2's exact optimum. With unit null vectors N^T N = I, so the objective separates
     per arm and each arm's z is one number: its bound-free optimum n^T (dq_c - dq1) clamped
     into the interval where l <= n z <= u (which holds z = 0). The runtime checks the bounds
-    and falls back to OSQP if they fail (a singular arm, rounding)."""
+    and falls back to OSQP if they fail (a singular arm, rounding). Columns in `void` (the arms
+    of 6 joints, whose null vector is zero by construction) have z = 0."""
     z_free = N.T @ (dq_c - dq1)
     out = []
     for j in range(N.shape[1]):
+        if j in void:
+            out.append(ca.SX(0.0))
+            continue
         n = N[:, j]
         lo, hi = -ca.inf, ca.inf
         for k in range(N.shape[0]):

@@ -11,13 +11,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import re
 from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
 from codegen.control.grasp_modes import DEFAULT_TRANSITIONS, validate_transitions
-from codegen.robot.spec import RobotSpec
+from codegen.control.hqp import ARM_JOINTS
+from codegen.robot.spec import IDENTIFIER, RobotSpec
 
 
 class SpecError(ValueError):
@@ -30,13 +30,21 @@ def _f(default, unit: str, lo: float, hi: float, doc: str, tunable: bool = True,
 
 
 # What casadi's code generator accepts as a name (and a C identifier): ASCII letters and digits,
-# single underscores between them.
-_NAME = re.compile(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*")
+# single underscores between them (the robot spec's frame names follow the same rule).
+_NAME = IDENTIFIER
 
 
 INF = math.inf
 QP_SOLVERS = ("exact-then-osqp", "osqp")  # ControllerSpec.qp_solver
-N = 14  # joints of the WalkerX-like robot; other robots give their own vectors
+
+
+class PerJoint(tuple):
+    """A per-joint default: one value, repeated for each of the robot's joints when the spec is
+    made (ControllerSpec.__post_init__), so the defaults fit any arm length (14 joints for the
+    WalkerX-like robot, 12 for two UR5). A spec always holds plain tuples."""
+
+    def __new__(cls, value: float):
+        return super().__new__(cls, (value,))
 
 
 @dataclass(frozen=True)
@@ -66,11 +74,11 @@ class ControllerSpec:
         (60.0, 200.0, 200.0, 4.0, 4.0, 4.0), "N s/m | N m s/rad", 0, INF, "internal damping (11)", lo_open=True
     )
     # (13) momentum observer
-    K_obs: tuple = _f((50.0,) * N, "1/s", 0, 500, "momentum observer gain (13)", lo_open=True)
+    K_obs: tuple = _f(PerJoint(50.0), "1/s", 0, 500, "momentum observer gain (13)", lo_open=True)
     # (14) joint admittance
-    Lambda_j: tuple = _f((0.3,) * N, "kg m^2", 0, INF, "joint admittance inertia (14)", lo_open=True)
-    B_j: tuple = _f((4.0,) * N, "N m s/rad", 0, INF, "joint admittance damping (14)")
-    K_j: tuple = _f((10.0,) * N, "N m/rad", 0, INF, "joint admittance stiffness (14)")
+    Lambda_j: tuple = _f(PerJoint(0.3), "kg m^2", 0, INF, "joint admittance inertia (14)", lo_open=True)
+    B_j: tuple = _f(PerJoint(4.0), "N m s/rad", 0, INF, "joint admittance damping (14)")
+    K_j: tuple = _f(PerJoint(10.0), "N m/rad", 0, INF, "joint admittance stiffness (14)")
     # (15) level-1 damping
     rho: float = _f(1e-4, "1", 0, 1, "damping of the level-1 QP against singular configurations (15)")
     # (9) friction-cone QP
@@ -174,6 +182,16 @@ class ControllerSpec:
     )  # fmt: skip
 
     # ------------------------------------------------------------------
+    def __post_init__(self):
+        try:
+            n = len(self.robot.joints)
+        except (AttributeError, TypeError):
+            return  # validate names the bad robot
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, PerJoint):
+                object.__setattr__(self, f.name, (value[0],) * n)
+
     def numeric_fields(self):
         """(name, value, metadata) of every number-valued field."""
         return [(f.name, getattr(self, f.name), f.metadata) for f in fields(self) if f.metadata]
@@ -186,6 +204,14 @@ class ControllerSpec:
     def validate(self) -> None:
         """Raises SpecError naming the first bad field and its allowed range."""
         self.robot.validate()
+        for side in ("left", "right"):
+            k = len(getattr(self.robot, f"{side}_joints"))
+            if k not in ARM_JOINTS:
+                raise SpecError(
+                    f"robot.{side}_joints: {k} joints; the controller takes arms of"
+                    f" {' or '.join(map(str, ARM_JOINTS))} joints (codegen/control/hqp.py: level 2 needs"
+                    " at most one null vector per arm, and the contact task 6 joints)"
+                )
         if len(self.robot.ft_frames) != 2:
             raise SpecError("ft_frames: the controller needs the robot's left and right F/T sensor frames")
         n = len(self.robot.joints)

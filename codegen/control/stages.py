@@ -9,7 +9,7 @@
                                                               (11), (14)
     [solve QP (15)]         -> dq1
     nullspace(c2, dq1)      -> level-2 data (16), on the null space of J_c
-    [solve QP (16)]         -> z (2)
+    [solve QP (16)]         -> z (2; an arm of 6 joints has no null space: its z is 0, hqp.py)
     command(u, p, c2, dq1, z) -> y, x_next                    dq = dq1 + N z, q_cmd, priority violation
 
 All math is here; whoever runs the tick (the Python reference, the generated C) only calls the
@@ -382,7 +382,9 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     k2 = C2.unpack(c2s)
     N = _with_sparsity(k2["N"], _null_sparsity(n, len(rs.left_joints)))
     l2 = hqp.level2_data(N, dq1, k2["dq_c"], k2["b_m"], k2["b_M"])
-    l2_free = hqp.level2_exact(N, dq1, k2["dq_c"], l2[3], l2[4])
+    # an arm of 6 joints has no null space: its column of N is zero, its z is 0 (hqp.py)
+    void = tuple(k for k, arm in enumerate((rs.left_joints, rs.right_joints)) if len(arm) == 6)
+    l2_free = hqp.level2_exact(N, dq1, k2["dq_c"], l2[3], l2[4], void)
     nullspace = ca.Function(
         "nullspace", [c2s, dq1], _dense_vectors([*l2, l2_free]), ["c2", "dq1"], [*QP_OUT, "free"], {"cse": True}
     )
