@@ -41,6 +41,9 @@ SLOW = {
     "test_spec_hash.py::test_make_lib_builds_an_absolute_gen_into_the_folder_of_its_spec",
     "test_codegen_build.py::test_two_specs_link_into_one_program_and_step_side_by_side_each_as_alone",
     "test_ctl_library.py::test_instances_stepping_interleaved_each_equal_their_run_alone",
+    "test_dual_ur5.py::test_c_matches_the_reference",  # the dual UR5's C library (generated, built once)
+    "test_dual_ur5.py::test_c_statuses_match_and_level2_keeps_level1",
+    "test_dual_ur5.py::test_the_sequence_exercises_the_clamp",
 }
 
 

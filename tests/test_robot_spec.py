@@ -133,6 +133,19 @@ def test_generator_names_are_what_casadi_accepts():
         assert not IDENTIFIER.fullmatch(name)
 
 
+def test_a_frame_name_the_generator_cannot_use_is_rejected_with_what_is_allowed():
+    from models.dual_ur5.robot import robot_spec
+
+    spec = robot_spec(nominal=False)
+    bad = dataclasses.replace(spec, ft_frames=("left_wrist_3_link-tool0_fixed_joint", "right_ft"))
+    with pytest.raises(RobotSpecError, match=r"^ft_frames: frame name 'left_wrist_3_link-tool0_fixed_joint'") as err:
+        bad.validate()
+    assert "allowed are ASCII letters and digits" in str(err.value) and "offset_frames" in str(err.value)
+    # the same URDF frame through an offset frame of a valid name exports (as the dual UR5's F/T frames)
+    assert [f.parent for f in spec.offset_frames if f.name == "left_ft"] == ["left_wrist_3_link-tool0_fixed_joint"]
+    spec.validate()
+
+
 def _rotation_z(deg: float):
     c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
     return ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
@@ -162,6 +175,16 @@ def test_a_wrong_frame_convention_names_the_axis(walkerx_spec, grasp_q, side, ro
     with pytest.raises(RobotSpecError, match=message):
         spec.validate()
     dataclasses.replace(spec, nominal_q=()).validate()  # without a nominal posture: not checked
+
+
+def test_ur5_tool0_as_contact_is_caught_and_says_which_axis_is_the_normal():
+    """UR's tool0 has z along the flange normal: taken as the contact frame it fails the check,
+    and the message says the normal out of the object is its -z axis."""
+    from models.dual_ur5.robot import robot_spec
+
+    spec = dataclasses.replace(robot_spec(), left_contact="left_tool0")
+    with pytest.raises(RobotSpecError, match=r"^left_contact: .* here that is the frame's -z axis"):
+        spec.validate()
 
 
 def _baxter_urdf() -> Path:

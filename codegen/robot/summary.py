@@ -46,7 +46,7 @@ def summary(spec: RobotSpec) -> str:
         )
     lines.append(
         f"total moving mass {sum(model.inertias[j].mass for j in range(1, model.njoints)):.3f} kg"
-        " (fixed F/T sensor and plate links merged into link 7)"
+        " (fixed links, such as F/T sensors and plates, merged into the link of their joint)"
     )
     lines += ["", "frames (placement at q = 0, base frame):"]
     q0 = np.zeros(robot.n)

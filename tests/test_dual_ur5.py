@@ -1,0 +1,214 @@
+"""Two 6-joint UR5 arms (models/dual_ur5): the robot layer from example-robot-data's URDF with
+offset contact frames, and the generated C against the Python reference on 1000 ticks.
+
+The closed loop of the C test is a simple plant, not MuJoCo (there is no dual-UR5 scene): the
+joints follow the C's position command through a 20 ms first-order servo lag; the box between
+the plates is a spring (its width BOX_SIZE[1]) that pushes each plate out along its contact
+normal, its weight shared by the plates, with a load added, a push on the box and a pull on the
+left arm; the F/T sensors read those forces at the sensor origin in sensor axes, the joint
+torques are g(q) less the plates' forces through J^T. Every tick the reference starts from the
+C's state (as tests/test_codegen_equivalence.py), within that file's tolerances.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from test_codegen_equivalence import TOLERANCE
+
+from codegen.control.reference import ReferenceController
+from codegen.control.signals import pack_input, param_values
+from codegen.control.stages import QP_NAMES, build
+from codegen.control.status import QP
+from codegen.robot.functions import load
+from models.dual_ur5 import grasp
+from models.dual_ur5.controller import controller_spec
+from models.dual_ur5.robot import CONTACT_IN_TOOL0, PLATE_OFFSET, robot_spec, ur5_urdf
+
+ROOT = Path(__file__).resolve().parents[1]
+TICKS = 1000
+SERVO_TAU = 0.02  # joint servo lag [s]
+BOX_STIFFNESS = 20000.0  # [N/m], the box's squeeze spring
+BOX_PRELOAD = 12.0  # [N] at the nominal plate gap (the spring's rest width is that much wider)
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return load(robot_spec())
+
+
+def test_no_urdf_is_copied_into_the_repository():
+    """The UR5 comes from the installed package; the two-arm URDF is composed under build/."""
+    files = [p.name for p in (ROOT / "models" / "dual_ur5").iterdir()]
+    assert "robot.py" in files and not [f for f in files if f.endswith((".urdf", ".xacro", ".xml"))]
+    spec = robot_spec()
+    assert Path(spec.urdf).is_relative_to(ROOT / "build")
+    single = pin.buildModelFromUrdf(str(ur5_urdf()))
+    both = pin.buildModelFromUrdf(str(spec.urdf))
+    assert both.nq == 2 * single.nq == 12
+    mass = [sum(m.inertias[j].mass for j in range(1, m.njoints)) for m in (single, both)]
+    assert abs(mass[1] - 2 * mass[0]) < 1e-12
+
+
+def test_nominal_posture_puts_the_plates_on_the_box_faces(ur5):
+    q = np.array(grasp.NOMINAL_Q)
+    for side, (p, R) in grasp.contact_targets().items():
+        p_c, R_c = (np.array(v) for v in ur5.frame[f"{side}_contact"](q))
+        assert np.abs(p_c.ravel() - p).max() < 1e-5
+        assert np.abs(R_c - R).max() < 1e-5
+    assert np.abs(grasp.solve() - q).max() < 1e-5  # the committed posture is the solver's
+
+
+def test_offset_frames_match_numeric_pinocchio_on_the_urdf_itself(ur5):
+    """The exporter's offset frames (symbolic) against tool0 of the plain URDF times the offset
+    (numeric, without RobotSpec.numeric_model): placements and LOCAL_WORLD_ALIGNED Jacobians."""
+    model = pin.buildModelFromUrdf(str(ur5.spec.urdf))
+    data = model.createData()
+    idx = [model.joints[model.getJointId(n)].idx_q for n in ur5.spec.joints]
+    offset = pin.SE3(np.array(CONTACT_IN_TOOL0), np.array([0.0, 0.0, PLATE_OFFSET]))
+    rng = np.random.default_rng(16)
+    for _ in range(10):
+        q = rng.uniform(-3.0, 3.0, 12)
+        qp = pin.neutral(model)
+        qp[idx] = q
+        pin.computeJointJacobians(model, data, qp)
+        pin.framesForwardKinematics(model, data, qp)
+        for side in ("left", "right"):
+            oMc = data.oMf[model.getFrameId(f"{side}_tool0")] * offset
+            p, R = (np.array(v) for v in ur5.frame[f"{side}_contact"](q))
+            assert np.abs(p.ravel() - oMc.translation).max() < 1e-12
+            assert np.abs(R - oMc.rotation).max() < 1e-12
+            # the Jacobian of a point fixed to the flange: v_c = v_tool0 + w x (p_c - p_tool0)
+            J0 = pin.getFrameJacobian(model, data, model.getFrameId(f"{side}_tool0"), pin.LOCAL_WORLD_ALIGNED)[:, idx]
+            r = oMc.translation - data.oMf[model.getFrameId(f"{side}_tool0")].translation
+            Jc = J0.copy()
+            Jc[:3] -= pin.skew(r) @ J0[3:]
+            assert np.abs(np.array(ur5.jacobian[f"{side}_contact"](q)) - Jc).max() < 1e-12
+            p_ft, _ = ur5.frame[f"{side}_ft"](q)
+            p_tool0 = data.oMf[model.getFrameId(f"{side}_tool0")].translation
+            assert np.abs(np.array(p_ft).ravel() - p_tool0).max() < 1e-12
+
+
+def test_level2_has_no_null_space_to_use(ur5):
+    """6-joint arms: the null basis is zero, level 2's exact answer is z = 0 and dq = dq1."""
+    cf = build(controller_spec(), ur5)
+    assert cf.c2.block("N").shape == (12, 2)
+    c2 = np.random.default_rng(1).normal(size=cf.c2.size)
+    c2[cf.c2.offset("N") : cf.c2.offset("N") + 24] = 0.0
+    dq1 = np.random.default_rng(2).normal(size=12)
+    *_, z_free = cf.nullspace(c2, dq1)
+    assert np.all(np.array(z_free) == 0.0)
+
+
+def _wrenches(robot, q, squeeze, weight, push):
+    """F/T readings (2, 6) of the plates' forces at q: each plate pushed out along its contact
+    normal by `squeeze`, down by half the weight and along the push [N] (halved), at the
+    contact point, read at the sensor origin in sensor axes; and the joint torques they cost."""
+    w, tau = np.zeros((2, 6)), np.zeros(12)
+    for k, side in enumerate(("left", "right")):
+        p_c, R_c = (np.array(v) for v in robot.frame[f"{side}_contact"](q))
+        p_s, R_s = (np.array(v) for v in robot.frame[f"{side}_ft"](q))
+        f = squeeze * R_c[:, 0] + np.array([0.0, 0.0, -weight / 2]) + push / 2
+        m = np.cross(p_c.ravel() - p_s.ravel(), f)
+        w[k] = np.r_[R_s.T @ f, R_s.T @ m]
+        J = np.array(robot.jacobian[f"{side}_contact"](q))
+        tau -= J[:3].T @ f  # the motors hold the plate against the force
+    return w, tau
+
+
+def _closed_loop_inputs(robot, dt):
+    """The plant's tick k: (q, dq, tau, wrench, t) from the previous command."""
+
+    def plate_gap(q):
+        p = [np.array(robot.frame[f"{side}_contact"](q)[0]).ravel() for side in ("left", "right")]
+        return float(np.linalg.norm(p[0] - p[1]))
+
+    q, dq = np.array(grasp.NOMINAL_Q), np.zeros(12)
+    gap0 = plate_gap(q)
+    q_cmd = q.copy()
+    pull = np.zeros(12)
+    for k in range(TICKS):
+        t = k * dt
+        squeeze = max(0.0, BOX_PRELOAD + BOX_STIFFNESS * (gap0 - plate_gap(q)))
+        mass = grasp.BOX_MASS + (0.8 if k >= 300 else 0.0)  # a load put into the box
+        push = np.array([6.0, 0.0, 0.0]) if 550 <= k < 700 else np.zeros(3)
+        w, tau_plates = _wrenches(robot, q, squeeze, mass * 9.81, push)
+        pull[:] = 0.0
+        if 780 <= k < 900:  # a hand pulls the left arm's elbow sideways (joint torques only)
+            pull[1], pull[2] = 4.0, -2.0
+        tau = np.array(robot.g(q)).ravel() + tau_plates + pull
+        q_cmd = yield q, dq, tau, w, t
+        q_new = q + (q_cmd - q) * (dt / SERVO_TAU)
+        dq, q = (q_new - q) / dt, q_new
+
+
+@pytest.fixture(scope="module")
+def c_runs(ur5):
+    from codegen.emit.lib_build import build_library
+    from sim.ctl_library import CtlLibrary
+
+    spec = controller_spec()
+    out = ROOT / "build" / "dual_ur5-c"
+    lib = CtlLibrary(build_library(spec, out), out / "gen")
+    assert lib.n == 12
+    cf = build(spec, ur5)
+    params = cf.p.pack_numeric(param_values(spec) | {"start_clamped": 1})  # on the box from the first tick
+    ref = ReferenceController(cf, params)
+    c = lib.controller(params)
+    rows = []
+    plant = _closed_loop_inputs(ur5, spec.dt)
+    try:
+        q, dq, tau, w, t = next(plant)
+        while True:
+            u = pack_input(cf.u, {"q": q, "dq": dq, "tau": tau, "wrench": w.T})
+            y, _, info = ref.step(u, c.state_vector())
+            out = c.step(q, dq, tau, w, t)
+            out["y"] = cf.y.unpack(out["y"])
+            rows.append((cf.y.unpack(y), info, out))
+            try:
+                q, dq, tau, w, t = plant.send(np.array(out["q_cmd"]))
+            except StopIteration:
+                break
+    finally:
+        c.close()
+    assert len(rows) == TICKS
+    return rows
+
+
+@pytest.mark.parametrize("field", sorted(TOLERANCE))
+def test_c_matches_the_reference(c_runs, field):
+    err = np.array([np.max(np.abs(np.atleast_1d(r[field]) - np.atleast_1d(o[field]))) for r, _, o in c_runs])
+    bad = np.nonzero(err > TOLERANCE[field])[0]
+    assert not len(bad), f"{field}: |C - reference| = {err[bad[0]]:.3e} > {TOLERANCE[field]:g} first at tick {bad[0]}"
+    print(f"{field}: max |C - reference| {err.max():.3e} (tolerance {TOLERANCE[field]:g}) over {len(err)} ticks")
+
+
+def test_c_statuses_match_and_level2_keeps_level1(c_runs):
+    for k, (_, info, out) in enumerate(c_runs):
+        assert out["qp_status"] == [info["qp_status"][n] for n in QP_NAMES], k
+        assert out["status"] == info["status"], k
+        assert out["qp_status"][2] == QP["SOLVED"], k
+        assert np.array_equal(out["y"]["dq_cmd"], out["y"]["dq_1"]), k
+        assert out["priority_violation"] == 0.0, k  # no null space: the command is level 1's
+    steps = np.array([o["qp_exact_steps"] for _, _, o in c_runs])
+    iters = np.array([o["qp_iter"] for _, _, o in c_runs])
+    assert (steps >= 0).all() and not iters.any()  # every QP exact, OSQP never reached
+
+
+def test_the_sequence_exercises_the_clamp(c_runs):
+    target = np.array([r["internal_force_target"][0] for r, _, _ in c_runs])
+    assert target[900] > 1.5 * target[250]  # the load raised the squeeze
+    assert all(info["qp_status"]["friction"] == QP["SOLVED"] for _, info, _ in c_runs)
+    moved = np.abs(np.array([o["dq_cmd"] for _, _, o in c_runs])).max()
+    assert moved > 1e-3  # the arms were commanded to move
+
+
+def test_the_spec_is_sized_for_12_joints():
+    spec = controller_spec()
+    assert len(spec.robot.joints) == 12
+    for name in ("K_obs", "Lambda_j", "B_j", "K_j"):  # the spec's per-joint defaults
+        assert type(getattr(spec, name)) is tuple and len(getattr(spec, name)) == 12
+    assert spec.robot.nominal_q == grasp.NOMINAL_Q  # validate checked the frame convention there
