@@ -43,7 +43,7 @@ SLOW = {
     "test_ctl_library.py::test_instances_stepping_interleaved_each_equal_their_run_alone",
     "test_dual_ur5.py::test_c_matches_the_reference",  # the dual UR5's C library (generated, built once)
     "test_dual_ur5.py::test_c_statuses_match_and_level2_keeps_level1",
-    "test_dual_ur5.py::test_the_sequence_exercises_the_clamp",
+    "test_dual_ur5.py::test_the_sequences_exercise_what_they_should",
 }
 
 

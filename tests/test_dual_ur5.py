@@ -1,13 +1,15 @@
 """Two 6-joint UR5 arms (models/dual_ur5): the robot layer from example-robot-data's URDF with
 offset contact frames, and the generated C against the Python reference on 1000 ticks.
 
-The closed loop of the C test is a simple plant, not MuJoCo (there is no dual-UR5 scene): the
-joints follow the C's position command through a 20 ms first-order servo lag; the box between
-the plates is a spring (its width BOX_SIZE[1]) that pushes each plate out along its contact
-normal, its weight shared by the plates, with a load added, a push on the box and a pull on the
-left arm; the F/T sensors read those forces at the sensor origin in sensor axes, the joint
-torques are g(q) less the plates' forces through J^T. Every tick the reference starts from the
-C's state (as tests/test_codegen_equivalence.py), within that file's tolerances.
+The closed loops of the C tests use a simple plant, not MuJoCo (there is no dual-UR5 scene):
+the joints follow the C's position command through a 20 ms first-order servo lag; the box
+between the plates is a spring (20 kN/m) that pushes each plate out along its contact normal,
+its weight shared by the plates; the F/T sensors read those forces at the sensor origin in
+sensor axes, the joint torques are g(q) less the plates' forces through J^T. Two sequences of
+1000 ticks (2 s at dt = 2 ms): `clamped` (start_clamped: a load, a push on the box, a pull on
+the left arm) and `from-open-hands` (GRASP, CLOSE, CLAMP, LIFT with the operator's requests).
+Every tick the reference starts from the C's state (as tests/test_codegen_equivalence.py),
+within that file's tolerances.
 """
 
 from __future__ import annotations
@@ -19,8 +21,9 @@ import pinocchio as pin
 import pytest
 from test_codegen_equivalence import TOLERANCE
 
+from codegen.control.grasp_modes import MODE, REQUEST
 from codegen.control.reference import ReferenceController
-from codegen.control.signals import pack_input, param_values
+from codegen.control.signals import param_values
 from codegen.control.stages import QP_NAMES, build
 from codegen.control.status import QP
 from codegen.robot.functions import load
@@ -119,91 +122,145 @@ def _wrenches(robot, q, squeeze, weight, push):
     return w, tau
 
 
-def _closed_loop_inputs(robot, dt):
-    """The plant's tick k: (q, dq, tau, wrench, t) from the previous command."""
+def _plate_gap(robot, q) -> float:
+    p = [np.array(robot.frame[f"{side}_contact"](q)[0]).ravel() for side in ("left", "right")]
+    return float(np.linalg.norm(p[0] - p[1]))
 
-    def plate_gap(q):
-        p = [np.array(robot.frame[f"{side}_contact"](q)[0]).ravel() for side in ("left", "right")]
-        return float(np.linalg.norm(p[0] - p[1]))
 
+def _clamped(robot, dt):
+    """On the box from the first tick (start_clamped): a load, a push on the box, an arm pull.
+    Yields (q, dq, tau, wrench, t, request), receives the C's q_cmd and mode."""
     q, dq = np.array(grasp.NOMINAL_Q), np.zeros(12)
-    gap0 = plate_gap(q)
-    q_cmd = q.copy()
-    pull = np.zeros(12)
+    gap0 = _plate_gap(robot, q)
     for k in range(TICKS):
-        t = k * dt
-        squeeze = max(0.0, BOX_PRELOAD + BOX_STIFFNESS * (gap0 - plate_gap(q)))
+        squeeze = max(0.0, BOX_PRELOAD + BOX_STIFFNESS * (gap0 - _plate_gap(robot, q)))
         mass = grasp.BOX_MASS + (0.8 if k >= 300 else 0.0)  # a load put into the box
         push = np.array([6.0, 0.0, 0.0]) if 550 <= k < 700 else np.zeros(3)
         w, tau_plates = _wrenches(robot, q, squeeze, mass * 9.81, push)
-        pull[:] = 0.0
-        if 780 <= k < 900:  # a hand pulls the left arm's elbow sideways (joint torques only)
+        pull = np.zeros(12)
+        if 780 <= k < 900:  # a hand pulls the left arm sideways (joint torques only)
             pull[1], pull[2] = 4.0, -2.0
         tau = np.array(robot.g(q)).ravel() + tau_plates + pull
-        q_cmd = yield q, dq, tau, w, t
+        q_cmd, _ = yield q, dq, tau, w, k * dt, None
         q_new = q + (q_cmd - q) * (dt / SERVO_TAU)
         dq, q = (q_new - q) / dt, q_new
 
 
+OPENING = 0.01  # each plate this far out of the box at the start of the grasp sequence [m]
+
+
+def _from_open_hands(robot, dt):
+    """Open hands OPENING either side of the box resting on a table: GRASP (the pre-grasp poses
+    where the plates are: APPROACH ends at once), CLOSE until both plates touch and the squeeze
+    ramps up, CLAMP, then LIFT 3 cm: the plates take the box's weight over from the table."""
+    q, dq = grasp.solve(OPENING), np.zeros(12)
+    width = _plate_gap(robot, grasp.NOMINAL_Q)
+    poses = [[np.array(v) for v in robot.frame[f"{side}_contact"](q)] for side in ("left", "right")]
+    pregrasp = np.array([np.r_[p.ravel(), pin.log3(R)] for p, R in poses])
+    lift_at = None
+    mode = 0
+    for k in range(TICKS):
+        request = None
+        if k == 5:
+            request = (REQUEST["GRASP"], pregrasp, np.zeros(3))
+        elif lift_at is None and mode == MODE["CLAMP"]:
+            lift_at = k + 50
+        if k == lift_at:
+            request = (REQUEST["LIFT"], pregrasp, np.array([0.0, 0.0, 0.03]))
+        elif lift_at is not None and k == lift_at + 1:
+            request = (REQUEST["NONE"], pregrasp, np.array([0.0, 0.0, 0.03]))
+        squeeze = max(0.0, BOX_STIFFNESS * (width - _plate_gap(robot, q)))
+        carried = 0.0 if lift_at is None or k < lift_at else min(1.0, (k - lift_at) * dt / 0.2)
+        w, tau_plates = _wrenches(robot, q, squeeze, carried * grasp.BOX_MASS * 9.81, np.zeros(3))
+        tau = np.array(robot.g(q)).ravel() + tau_plates
+        q_cmd, mode = yield q, dq, tau, w, k * dt, request
+        q_new = q + (q_cmd - q) * (dt / SERVO_TAU)
+        dq, q = (q_new - q) / dt, q_new
+
+
+SEQUENCES = {"clamped": (_clamped, 1), "from-open-hands": (_from_open_hands, 0)}
+
+
 @pytest.fixture(scope="module")
-def c_runs(ur5):
+def library():
     from codegen.emit.lib_build import build_library
     from sim.ctl_library import CtlLibrary
 
-    spec = controller_spec()
     out = ROOT / "build" / "dual_ur5-c"
-    lib = CtlLibrary(build_library(spec, out), out / "gen")
+    lib = CtlLibrary(build_library(controller_spec(), out), out / "gen")
     assert lib.n == 12
+    return lib
+
+
+@pytest.fixture(scope="module", params=sorted(SEQUENCES))
+def c_runs(request, ur5, library):
+    spec = controller_spec()
     cf = build(spec, ur5)
-    params = cf.p.pack_numeric(param_values(spec) | {"start_clamped": 1})  # on the box from the first tick
+    sequence, start_clamped = SEQUENCES[request.param]
+    params = cf.p.pack_numeric(param_values(spec) | {"start_clamped": start_clamped})
     ref = ReferenceController(cf, params)
-    c = lib.controller(params)
+    c = library.controller(params)
     rows = []
-    plant = _closed_loop_inputs(ur5, spec.dt)
+    plant = sequence(ur5, spec.dt)
+    operator = {"mode_request": 0, "pregrasp": np.zeros((6, 2)), "move_offset": np.zeros(3)}
     try:
-        q, dq, tau, w, t = next(plant)
+        q, dq, tau, w, t, req = next(plant)
         while True:
-            u = pack_input(cf.u, {"q": q, "dq": dq, "tau": tau, "wrench": w.T})
+            if req is not None:
+                operator = {"mode_request": req[0], "pregrasp": req[1].T, "move_offset": req[2]}
+                c.request(*req)
+            u = cf.u.pack_numeric({"q": q, "dq": dq, "tau": tau, "wrench": w.T, **operator})
             y, _, info = ref.step(u, c.state_vector())
             out = c.step(q, dq, tau, w, t)
             out["y"] = cf.y.unpack(out["y"])
             rows.append((cf.y.unpack(y), info, out))
             try:
-                q, dq, tau, w, t = plant.send(np.array(out["q_cmd"]))
+                q, dq, tau, w, t, req = plant.send((np.array(out["q_cmd"]), out["mode"]))
             except StopIteration:
                 break
     finally:
         c.close()
     assert len(rows) == TICKS
-    return rows
+    return request.param, rows
 
 
 @pytest.mark.parametrize("field", sorted(TOLERANCE))
 def test_c_matches_the_reference(c_runs, field):
-    err = np.array([np.max(np.abs(np.atleast_1d(r[field]) - np.atleast_1d(o[field]))) for r, _, o in c_runs])
+    name, rows = c_runs
+    err = np.array([np.max(np.abs(np.atleast_1d(r[field]) - np.atleast_1d(o[field]))) for r, _, o in rows])
     bad = np.nonzero(err > TOLERANCE[field])[0]
     assert not len(bad), f"{field}: |C - reference| = {err[bad[0]]:.3e} > {TOLERANCE[field]:g} first at tick {bad[0]}"
-    print(f"{field}: max |C - reference| {err.max():.3e} (tolerance {TOLERANCE[field]:g}) over {len(err)} ticks")
+    print(f"{name} {field}: max |C - reference| {err.max():.3e} (tolerance {TOLERANCE[field]:g}) over {len(err)} ticks")
 
 
 def test_c_statuses_match_and_level2_keeps_level1(c_runs):
-    for k, (_, info, out) in enumerate(c_runs):
+    _, rows = c_runs
+    for k, (ref, info, out) in enumerate(rows):
         assert out["qp_status"] == [info["qp_status"][n] for n in QP_NAMES], k
         assert out["status"] == info["status"], k
+        assert (out["mode"], out["mode_status"]) == (int(ref["mode"][0]), int(ref["mode_status"][0])), k
         assert out["qp_status"][2] == QP["SOLVED"], k
         assert np.array_equal(out["y"]["dq_cmd"], out["y"]["dq_1"]), k
         assert out["priority_violation"] == 0.0, k  # no null space: the command is level 1's
-    steps = np.array([o["qp_exact_steps"] for _, _, o in c_runs])
-    iters = np.array([o["qp_iter"] for _, _, o in c_runs])
-    assert (steps >= 0).all() and not iters.any()  # every QP exact, OSQP never reached
+    steps = np.array([o["qp_exact_steps"] for _, _, o in rows])
+    iters = np.array([o["qp_iter"] for _, _, o in rows])
+    ran = np.array([o["qp_status"] for _, _, o in rows]) != QP["SKIPPED"]  # QP (9) before contact
+    assert (steps[ran] >= 0).all() and not iters.any()  # every QP posed solved exactly, OSQP never reached
 
 
-def test_the_sequence_exercises_the_clamp(c_runs):
-    target = np.array([r["internal_force_target"][0] for r, _, _ in c_runs])
-    assert target[900] > 1.5 * target[250]  # the load raised the squeeze
-    assert all(info["qp_status"]["friction"] == QP["SOLVED"] for _, info, _ in c_runs)
-    moved = np.abs(np.array([o["dq_cmd"] for _, _, o in c_runs])).max()
-    assert moved > 1e-3  # the arms were commanded to move
+def test_the_sequences_exercise_what_they_should(c_runs):
+    name, rows = c_runs
+    target = np.array([r["internal_force_target"][0] for r, _, _ in rows])
+    modes = [o["mode"] for _, _, o in rows]
+    assert np.abs(np.array([o["dq_cmd"] for _, _, o in rows])).max() > 1e-3  # the arms were commanded to move
+    if name == "clamped":
+        assert set(modes) == {MODE["CLAMP"]}
+        assert target[900] > 1.5 * target[250]  # the load raised the squeeze
+        assert all(info["qp_status"]["friction"] == QP["SOLVED"] for _, info, _ in rows)
+    else:
+        assert {MODE["OPEN"], MODE["CLOSE"], MODE["CLAMP"], MODE["LIFT"]} <= set(modes)
+        assert modes[0] == MODE["OPEN"] and modes[-1] == MODE["LIFT"]
+        assert target[-1] > 5.0  # squeezing the lifted box
 
 
 def test_the_spec_is_sized_for_12_joints():
