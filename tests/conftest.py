@@ -31,6 +31,7 @@ SLOW = {
     "test_friction_estimate.py::test_closed_loop_a_friction_of_0_3_is_found_and_the_squeeze_follows_it",
     "test_friction_estimate.py::test_closed_loop_a_preset_above_the_true_friction_is_caught_before_a_drop",
     "test_friction_estimate.py::test_closed_loop_a_heavier_load_holds_with_less_squeeze_than_the_fixed_mu",
+    "test_friction_estimate.py::test_the_generated_c_equals_the_reference_through_probes_and_slips",
     "test_weight_feedforward.py::test_closed_loop_the_box_keeps_its_height_under_its_loads",
     "test_sim_plant_loop.py",
     "test_sim_sweep.py",

@@ -194,3 +194,45 @@ def test_closed_loop_a_heavier_load_holds_with_less_squeeze_than_the_fixed_mu():
     assert not fixed["box_dropped"] and not est["box_dropped"] and est["box_slip_mm"] <= 3.0
     assert est["squeeze_mean_n"][-1] <= 0.75 * fixed["squeeze_mean_n"][-1]
     assert est["qp_failures"] == 0
+
+
+def test_the_generated_c_equals_the_reference_through_probes_and_slips(controller_functions):
+    """The readings of a closed loop with the estimate on (true mu 0.3: two probes, their slips)
+    replayed through both: each tick the reference steps from the C state, so each comparison is
+    one step of the generated code against the CasADi spec."""
+    from codegen.control.reference import ReferenceController
+    from codegen.control.signals import pack_input, param_values
+    from sim import scenarios
+    from sim.ctl_library import CtlLibrary
+    from sim.paper_controller import spec_for
+    from sim.variant import Variant
+
+    log, _ = _run(0.3, seed=2)
+    f = controller_functions
+    v = Variant(mu=0.3, params=(("friction_estimation", 1),))
+    params = f.p.pack_numeric(param_values(spec_for(scenarios.with_variant(scenarios.get("optimized"), v))))
+    ref, c = ReferenceController(f, params), CtlLibrary().controller(params)
+    n = int(6.0 / DT)  # both probes (0.4 kg, 1.2 kg)
+    est, probe, worst = [], [], {"dq_cmd": 0.0, "target": 0.0, "mu": 0.0}
+    try:
+        for k in range(n):
+            q, dq, tau, w = log.q_meas[k], log.dq_meas[k], log.tau_meas[k], log.wrench[k]
+            y, _, info = ref.step(pack_input(f.u, {"q": q, "dq": dq, "tau": tau, "wrench": w.T}), c.state_vector())
+            out = c.step(q, dq, tau, w, log.t[k])
+            ys = f.y.unpack(y)
+            assert out["status"] == info["status"], k
+            worst["dq_cmd"] = max(worst["dq_cmd"], float(np.abs(ys["dq_cmd"].ravel() - out["dq_cmd"]).max()))
+            worst["target"] = max(
+                worst["target"], abs(float(ys["internal_force_target"][0]) - out["internal_force_target"])
+            )
+            worst["mu"] = max(worst["mu"], abs(float(ys["mu_estimate"][0]) - out["mu_estimate"]))
+            assert float(ys["friction_probe"][0]) == out["y"][f.y.offset("friction_probe")], k
+            est.append(out["mu_estimate"])
+            probe.append(out["y"][f.y.offset("friction_probe")])
+    finally:
+        c.close()
+    assert worst["dq_cmd"] < 1e-4 and worst["target"] < 1e-3 and worst["mu"] < 1e-9, worst
+    # the replay went through what it should: two probes, each ending in an estimate
+    starts = np.flatnonzero(np.diff(np.array(probe)) > 0.5)
+    assert len(starts) == 2 and len(set(np.round(est, 9))) >= 3
+    assert np.array(est)[-1] == pytest.approx(log.mu_estimate[n - 1])  # the closed loop's own
