@@ -23,7 +23,7 @@ ROBOT_SERVER_C := build/sim/librobot_server.so
 include runtime_c/warnings.mk  # WARN: the compiler warning policy of every C build
 MUJOCO_DIR  = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/mujoco))
 
-.PHONY: help setup demo test test-fast bench soak envelope-quick envelope models check-models generate check-generated lib check-gen plant-loop robot-server-c fmu runtime bundle exporter fuzz lint format clean distclean
+.PHONY: help setup demo test test-fast bench soak envelope-quick friction envelope models check-models generate check-generated lib check-gen plant-loop robot-server-c fmu runtime bundle exporter fuzz lint format clean distclean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -85,6 +85,11 @@ soak: setup lib runtime plant-loop robot-server-c
 envelope-quick: setup lib
 	rm -rf results/envelope-quick
 	$(PY) -m sim sweep envelope-quick --workers 2 --out results/envelope-quick
+
+## friction         the friction-estimate campaign campaigns/friction.toml on 2 workers (a few minutes) -> results/friction/
+friction: setup lib
+	rm -rf results/friction
+	$(PY) -m sim sweep friction --workers 2 --out results/friction
 
 ## envelope         the 500-run envelope campaign (campaigns/envelope.toml) on 2 workers -> results/envelope/; RESUME=1 keeps its rows
 envelope: setup lib

@@ -63,6 +63,7 @@ KEYS = (
     "mu_estimate",
     "mu_estimate_error",
     "mu_estimate_settle_s",
+    "squeeze_need_ratio_settled",
 )
 
 
@@ -252,13 +253,14 @@ def _compute(log: Log, scenario: Scenario) -> dict:
     dt_ms = (t[1] - t[0] if t.size > 1 else 1e-3) * 1e3
     reported = _reported(log)
     squeeze = log.grip_force.mean(axis=1)
-    squeeze_means, need_ratios = [], []
+    squeeze_means, need_ratios, starts = [], [], []
     for a, b in _load_phases(scenario, float(t[-1]) if t.size else 0.0):
         sel = (t >= min(a + LOAD_SETTLE, b)) & (t < b)
         if sel.any():
             squeeze_means.append(_mean(squeeze[sel]))
             need = _squeeze_needed(log, scenario, a)
             need_ratios.append(squeeze_means[-1] / need if need and squeeze_means[-1] is not None else None)
+            starts.append(a)
     lo, hi = log.q_limits[:, 0], log.q_limits[:, 1]
     violation = np.maximum(log.q - hi, lo - log.q).max() if t.size else 0.0
     step_us = log.step_time * 1e6
@@ -302,7 +304,7 @@ def _compute(log: Log, scenario: Scenario) -> dict:
         "object_lost_reported_t": float(t[reported[0]]) if reported.size else None,
         "squeeze_mean_n": squeeze_means,
         "squeeze_need_ratio": need_ratios,
-        **_friction_estimate(log, scenario),
+        **_friction_estimate(log, scenario, list(zip(starts, need_ratios))),
     }
 
 
@@ -315,12 +317,14 @@ def _squeeze_needed(log: Log, scenario: Scenario, start: float) -> float | None:
     return mass * log.gravity / (2 * log.true_mu)
 
 
-def _friction_estimate(log: Log, scenario: Scenario) -> dict:
-    """The controller's friction estimate against the scene's: at the end, its relative error, and
-    the time from the grasp (the hand-over's release, or the first tick in CLAMP from open hands)
-    after which it stays within MU_SETTLE_BAND of the true value (None: not by the end)."""
+def _friction_estimate(log: Log, scenario: Scenario, phase_ratios: list) -> dict:
+    """The controller's friction estimate against the scene's: at the end, its relative error, the
+    time from the grasp (the hand-over's release, or the first tick in CLAMP from open hands)
+    after which it stays within MU_SETTLE_BAND of the true value (None: not by the end), and the
+    largest squeeze_need_ratio of the load phases that start after that."""
     mu_true, est = log.true_mu, log.arrays.get("mu_estimate")
-    out = {"mu_true": mu_true, "mu_estimate": None, "mu_estimate_error": None, "mu_estimate_settle_s": None}
+    out = {"mu_true": mu_true, "mu_estimate": None, "mu_estimate_error": None, "mu_estimate_settle_s": None,
+           "squeeze_need_ratio_settled": None}  # fmt: skip
     if est is None or not np.isfinite(est).any():
         return out
     k_end = int(np.flatnonzero(np.isfinite(est))[-1])
@@ -340,6 +344,8 @@ def _friction_estimate(log: Log, scenario: Scenario) -> dict:
         return out
     t_in = float(log.t[outside[-1] + 1]) if outside.size else float(log.t[0])
     out["mu_estimate_settle_s"] = max(0.0, t_in - t_grasp)
+    after = [r for a, r in phase_ratios if a >= t_in - 1e-9 and r is not None]
+    out["squeeze_need_ratio_settled"] = max(after) if after else None
     return out
 
 

@@ -416,8 +416,13 @@ static void check_tick(const double* u, const CtlParams* p, int tick, int ret, c
           out->priority_violation);
   FAIL_IF(!same_bits(out->internal_force_target, out->y[CTL_Y_INTERNAL_FORCE_TARGET]) ||
               !same_bits(out->internal_force, out->y[CTL_Y_INTERNAL_FORCE]) ||
-              !same_bits(out->priority_violation, out->y[CTL_Y_PRIORITY_VIOLATION]),
+              !same_bits(out->priority_violation, out->y[CTL_Y_PRIORITY_VIOLATION]) ||
+              !same_bits(out->mu_estimate, out->y[CTL_Y_MU_ESTIMATE]) ||
+              !same_bits(out->mu_confidence, out->y[CTL_Y_MU_CONFIDENCE]),
           "the named scalar outputs differ from their slots of y");
+  /* the friction estimate is a friction coefficient even on a held tick (the state's) */
+  FAIL_IF(!(out->mu_estimate >= 0.0 && out->mu_estimate <= 1e300),
+          "mu_estimate = %g is not a friction coefficient", out->mu_estimate);
 
   if (holding_status(st)) {
     for (k = 0; k < CTL_N; ++k)
