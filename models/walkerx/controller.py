@@ -51,6 +51,25 @@ the simulation tests):
   measured pose on the loss: true mu 0.10, 0.12 and a 3 kg box then leave the plates 274-277 mm
   apart (box 280 mm; 1.7-14 mm before), where the paper's controller closed them on each other.
   A sliding box chatters on the plates (single ticks without contact): 10 ms rides that out.
+- Friction estimate (codegen/control/friction_estimate.py; off by default, friction_estimation
+  = 1), the spec's defaults. Measured (generated C, MuJoCo, typical noise, campaigns/friction.toml):
+  a probe rate of 1.6/s reaches a true 0.5 from the 0.4 kg box's held ratio 0.14 in 0.8 s, before
+  the first load (0.8/s: the load came first, no estimate); a slip is a 2.5 % drop of the
+  support over 20 ms (the 0.4 kg box's 3.9 N carry 0.022 N of filtered noise: 3.5 sigma; at 2 %
+  with the probe's own start as reference a false slip ended one probe at once); the ratio over
+  10 ms (20 ms lagged the estimate 1 % low, 5 ms let the light box's noise through, +6-24 %);
+  no compliance with a support short of the weight during a probe (the plates followed the
+  "upward push" off the sliding box: 2.2 mm in one probe, now 0.4-1.0 mm each); the shaping's
+  peaks within squeeze_hold_band (0.5 N) of the target not held (the held noise peaks cost 1 %
+  of squeeze in the load phases, with or without the estimate). Results, 5 seeds each: true
+  0.2 / 0.3 / 0.5 estimated within -1 / +6 % at the end (0.199-0.205, 0.299-0.317, 0.505-0.525),
+  settled 1.2-1.6 s after the grasp (one 0.2 seed 3.05 s: its 0.4 kg probe read +17 %, the
+  sensors' biases on 2 N of shear); slip 1.3-2.1 mm (both probes); the mean squeeze of the load
+  phases after the estimate 1.30-1.35x m g / (2 mu) (two 0.2 seeds 1.351 and 1.354; the fixed
+  0.15 squeezes 2.0x at 0.3 and 3.3x at 0.5); a preset above the true 0.12 is caught in 4 of 5
+  seeds (slip 1.2-1.7 mm, estimate 0.118-0.122), in one the box creeps 25 mm before the first
+  probe and is lost at 1.2 kg. Each probe's slip makes the box chatter on the pads (1-18 ms of
+  ticks with one plate's pads all off the box, never a grasp loss).
 """
 
 from __future__ import annotations
