@@ -100,7 +100,9 @@ class ControllerSpec:
     squeeze_filter_s: float = _f(0.02, "s", 0, 1, "time constant of the squeeze target's low-pass", lo_open=True)
     squeeze_lead_s: float = _f(0.05, "s", 0, 1, "lead on a rising squeeze target (its rate times this)")
     squeeze_hold_s: float = _f(0.5, "s", 0, 10, "how long a falling squeeze target keeps its peak")
-    squeeze_hold_band: float = _f(0.5, "N", 0, 10000, "a falling squeeze target within this of its peak is not held")
+    squeeze_hold_band: float = _f(
+        0.5, "N", 0, 10000, "with the friction estimate: a falling squeeze target within this of its peak is not held"
+    )
     squeeze_fall_rate: float = _f(
         20.0, "N/s", 0, 10000, "how fast the squeeze target may fall after the hold", lo_open=True
     )

@@ -6,10 +6,11 @@
                  rising load by about its 30 ms time constant, so the squeeze is led
     target_peak  rises with `want` at once; once `want` falls more than squeeze_hold_band below
                  it, it is held for squeeze_hold_s (the end of a load's rise, a push ramping off:
-                 the box is still settling), then let down at squeeze_fall_rate. Within the band
-                 it is let down at once: the noise of the sensors moves `want` by a few tenths of
-                 a newton, and holding those peaks kept the squeeze above its target (1 % in the
-                 1.4 kg phase of optimized, typical noise).
+                 the box is still settling), then let down at squeeze_fall_rate. With the friction
+                 estimate on (friction_estimate.py), within the band it is let down at once: the
+                 sensors' noise moves `want` by a few tenths of a newton, and holding those peaks
+                 kept the squeeze 1 % above its target in the load phases of optimized (typical
+                 noise); the fixed mu keeps them (band 0), part of its margin at the edge.
                  It is the shaped target.
 At rest `want` equals the QP's target, so the steady squeeze stays m g / (2 mu).
 """
@@ -30,6 +31,9 @@ def squeeze_shaping(raw, x: dict, p: dict, dt: float) -> dict:
     rising = want >= x["target_peak"]
     age = ca.if_else(rising, 0.0, x["peak_age"] + dt)
     let_down = ca.fmax(want, x["target_peak"] - p["squeeze_fall_rate"] * dt)
-    hold = ca.logic_and(age <= p["squeeze_hold_s"], x["target_peak"] - want > p["squeeze_hold_band"])
+    # the band only with the friction estimate on: with the fixed mu the held noise peaks are part
+    # of the thin margin at the edge (true mu 0.155 slid 8.3 mm without them, 0.44 mm with)
+    band = p["squeeze_hold_band"] * (p["friction_estimation"] > 0.5)
+    hold = ca.logic_and(age <= p["squeeze_hold_s"], x["target_peak"] - want > band)
     peak = ca.if_else(rising, want, ca.if_else(hold, x["target_peak"], let_down))
     return {"target_f": target_f, "rate_f": rate_f, "target_peak": peak, "peak_age": age}

@@ -142,7 +142,7 @@ const CtlParamInfo walkerx_ctl_param_info[CTL_N_PARAM_BLOCKS] = {
   {"squeeze_filter_s", 123, 1, "s", "time constant of the squeeze target's low-pass"},
   {"squeeze_lead_s", 124, 1, "s", "lead on a rising squeeze target (its rate times this)"},
   {"squeeze_hold_s", 125, 1, "s", "how long a falling squeeze target keeps its peak"},
-  {"squeeze_hold_band", 126, 1, "N", "a falling squeeze target within this of its peak is not held"},
+  {"squeeze_hold_band", 126, 1, "N", "with the friction estimate: a falling squeeze target within this of its peak is not held"},
   {"squeeze_fall_rate", 127, 1, "N/s", "how fast the squeeze target may fall after the hold"},
   {"grasp_arm_fraction", 128, 1, "1", "squeeze / target at which loss detection arms"},
   {"loss_force_fraction", 129, 1, "1", "squeeze / target below which the grasp counts as collapsing"},

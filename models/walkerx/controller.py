@@ -61,13 +61,14 @@ the simulation tests):
   no compliance with a support short of the weight during a probe (the plates followed the
   "upward push" off the sliding box: 2.2 mm in one probe, now 0.4-1.0 mm each); the shaping's
   peaks within squeeze_hold_band (0.5 N) of the target not held (the held noise peaks cost 1 %
-  of squeeze in the load phases, with or without the estimate). Results, 5 seeds each: true
+  of squeeze in the load phases; the fixed mu keeps them: true mu 0.155 slid 8.3 mm without
+  them, 0.44 mm with). Results, 5 seeds each: true
   0.2 / 0.3 / 0.5 estimated within -1 / +6 % at the end (0.199-0.205, 0.299-0.317, 0.505-0.525),
   settled 1.2-1.6 s after the grasp (one 0.2 seed 3.05 s: its 0.4 kg probe read +17 %, the
   sensors' biases on 2 N of shear); slip 1.3-2.1 mm (both probes); the mean squeeze of the load
   phases after the estimate 1.30-1.35x m g / (2 mu) (two 0.2 seeds 1.351 and 1.354; the fixed
-  0.15 squeezes 2.0x at 0.3 and 3.3x at 0.5); a preset above the true 0.12 is caught in 4 of 5
-  seeds (slip 1.2-1.7 mm, estimate 0.118-0.122), in one the box creeps 25 mm before the first
+  0.15 squeezes 1.37-1.40x at 0.2, 2.05-2.10x at 0.3 and 3.42-3.48x at 0.5); a preset above
+  the true 0.12 is caught in 4 of 5 seeds (slip 1.2-1.7 mm, estimate 0.118-0.122), in one the box creeps 25 mm before the first
   probe and is lost at 1.2 kg. Each probe's slip makes the box chatter on the pads (1-18 ms of
   ticks with one plate's pads all off the box, never a grasp loss).
 """
