@@ -68,9 +68,10 @@ the simulation tests):
   sensors' biases on 2 N of shear); slip 1.3-2.1 mm (both probes); the mean squeeze of the load
   phases after the estimate 1.30-1.35x m g / (2 mu) (two 0.2 seeds 1.351 and 1.354; the fixed
   0.15 squeezes 1.37-1.40x at 0.2, 2.05-2.10x at 0.3 and 3.42-3.48x at 0.5); a preset above
-  the true 0.12 is caught in 4 of 5 seeds (slip 1.2-1.7 mm, estimate 0.118-0.122), in one the box creeps 25 mm before the first
-  probe and is lost at 1.2 kg. Each probe's slip makes the box chatter on the pads (1-18 ms of
-  ticks with one plate's pads all off the box, never a grasp loss).
+  the true 0.12 is caught in 4 of 5 seeds (slip 1.2-1.7 mm, estimate 0.118-0.122), in one the
+  box creeps 25 mm before the first probe and is lost at 1.2 kg. Each probe's slip makes the box
+  chatter on the pads (1-18 ms of ticks with one plate's pads all off the box, never a grasp
+  loss).
 """
 
 from __future__ import annotations
