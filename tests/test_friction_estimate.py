@@ -26,6 +26,7 @@ def _grasp(weight: float, p=P) -> dict:
     x = {k: float(v) for k, v in fe.fresh({k: ca.DM(v) for k, v in p.items()}).items()}
     x.update(ratio_f=p["mu"], support_f=weight)  # held at the QP's ratio: the squeeze W / (2 mu)
     x.update(armed=1.0, lost=0.0, weight=weight, weight_f=weight, weight_at_grasp=0.0, weight_settled=10.0, mode_t=10.0)
+    x.update(mode=3.0, shear_f=weight, probe_shear=weight)  # CLAMP; the shear carrying the weight
     return x
 
 

@@ -25,7 +25,9 @@ slip_fraction for slip_dwell_s ends the probe: mu_hat is the largest ratio the p
 confidence 1, and the squeeze returns to the safe one at once (its lead kept, no peak held for
 squeeze_hold_s). Reaching probe_mu_max or the least squeeze without a slip gives a lower bound
 (confidence 0.5); a rising support (a load, a push from above) or another mode ends the probe
-without an estimate. An upward push during a probe reads as a slip (MuJoCo's sliding ratio
+without an estimate, and so does a rise of the plates' shear (a push from the side: a 5 N push
+along x in pick-place's hold slid the box 5 mm under a probe). No probe once PLACE has set the
+object down, until the next LIFT (nor a slip: the table carries it). An upward push during a probe reads as a slip (MuJoCo's sliding ratio
 dips 1-2 % at the onset, so the ratio cannot tell them apart): the estimate then errs low, which
 squeezes more, and the next probe corrects it.
 
@@ -49,11 +51,17 @@ from __future__ import annotations
 
 import casadi as ca
 
+from codegen.control.grasp_modes import is_mode
 from codegen.control.low_pass import low_pass
+
+# A probe needs the load to hang: the plates' shear at most sqrt(1 + 0.5^2) of the support (a
+# horizontal load of at most half the vertical one). Under a side push the slip is partly
+# sideways, the support drops late: a probe under pick-place's 5 N push slid the box 6 mm.
+SIDE_LOAD_MAX = 0.5
 
 # The estimator's state blocks, in the order estimate() returns them.
 STATE = ("mu_hat", "mu_conf", "probe", "mu_probe", "probe_ref", "probe_peak", "probe_weight", "ratio_f", "support_f",
-         "ratio_ref", "slip_t", "probe_age")  # fmt: skip
+         "ratio_ref", "slip_t", "probe_age", "shear_f", "probe_shear", "set_down")  # fmt: skip
 
 
 def fresh(p) -> dict:
@@ -101,6 +109,9 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     f_t = ca.sqrt(W_c[1] ** 2 + W_c[2] ** 2) + ca.sqrt(W_c[7] ** 2 + W_c[8] ** 2)
     ratio_f = low_pass(x["ratio_f"], f_t / f_n, p["ratio_filter_s"], dt)
     support_f = low_pass(x["support_f"], support, p["support_filter_s"], dt)
+    shear_f = low_pass(x["shear_f"], f_t, p["support_filter_s"], dt)
+    # set down by PLACE (a support under it) until the next LIFT: no probe, the table carries it
+    set_down = ca.if_else(is_mode(x["mode"], "PLACE"), 1.0, ca.if_else(is_mode(x["mode"], "LIFT"), 0.0, x["set_down"]))
     weight = x["weight"]
     held = ca.logic_and(x["armed"] > 0.5, x["lost"] < 0.5)
     known = ca.logic_and(held, ca.logic_and(x["weight_at_grasp"] < 0.5, weight >= p["weight_min"]))
@@ -108,14 +119,18 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
 
     # ---- probe ------------------------------------------------------------------------
     probing = x["probe"] > 0.5
+    # steady: the support, the mode and the last probe's end (an aborted probe that restarted at
+    # once, under a push, took the ratio its raised squeeze held: a runaway to 57 N)
     steady = ca.logic_and(x["weight_settled"] >= p["probe_settle_s"], x["mode_t"] >= p["probe_settle_s"])
+    steady = ca.logic_and(steady, x["probe_age"] >= p["probe_settle_s"])
     # a new load: the support (not the weight estimate, which adopts a load only after
     # weight_dwell_s) away from where the last probe ended
     changed = ca.fabs(x["weight_f"] - x["probe_weight"]) > p["probe_reprobe"] * x["weight_f"]
     # not while the support is short of the weight (an upward push, a slip): the probe compares
     # the support with what it was at its start
     carried = x["weight_f"] >= ca.fmax(weight * (1 - p["slip_fraction"]), p["weight_min"])
-    start = on * can_probe * known * steady * changed * carried * ca.logic_not(probing)
+    carried = ca.logic_and(carried, x["shear_f"] <= (1 + SIDE_LOAD_MAX**2) ** 0.5 * x["support_f"])
+    start = on * can_probe * known * steady * changed * carried * (set_down < 0.5) * ca.logic_not(probing)
     grown = ca.if_else(probing, x["mu_probe"] * (1 + p["probe_rate"] * dt), x["mu_probe"])
     # from the ratio held now: the squeeze starts where it is (a step down shakes the support)
     mu_probe = ca.if_else(start, ratio_f, grown)
@@ -126,7 +141,10 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     # An upward push in a probe reads as a slip (the estimate then errs low: more squeeze); the
     # ratio does not tell them apart in MuJoCo, where the sliding ratio dips by 1-2 % at the onset.
     slid = drop >= p["slip_fraction"]
-    disturbed = -drop >= p["slip_fraction"]
+    # a push from the side loads the plates' shear: the probe would lower the squeeze under it
+    probe_shear = ca.if_else(start, shear_f, x["probe_shear"])
+    pushed = shear_f - probe_shear >= p["slip_fraction"] * ca.fmax(probe_ref, 1e-3)
+    disturbed = ca.logic_or(-drop >= p["slip_fraction"], pushed)
     # lower bound: the QP's mu at its most, or the least squeeze reached (the weight shared by two plates)
     bound = ca.logic_or(mu_probe >= p["probe_mu_max"], probe_ref / (2 * mu_probe) <= p["probe_force_min"])
     in_probe = ca.logic_and(probing, ca.logic_not(start))
@@ -141,7 +159,7 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     # ---- slip outside a probe -----------------------------------------------------------
     short = (weight - support_f) / ca.fmax(weight, 1e-3)
     ratio_ref = ca.if_else(short < 0.5 * p["slip_fraction"], ratio_f, x["ratio_ref"])
-    watch = on * can_slip * known * ca.logic_not(probing) * ca.logic_not(start)
+    watch = on * can_slip * known * (set_down < 0.5) * ca.logic_not(probing) * ca.logic_not(start)
     sliding = ca.logic_and(short >= p["slip_fraction"], ratio_f >= ratio_ref * (1 - 0.5 * short))
     sliding = ca.logic_and(sliding, ratio_f < mu_now * (1 - p["slip_ratio_margin"]))
     # after a slip, slip_t restarts from -squeeze_hold_s: the next step down waits for the squeeze
@@ -171,5 +189,8 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
         ),
         "slip": slip,
         "probe_age": ca.if_else(ca.logic_or(start, probing), 0.0, x["probe_age"] + dt),
+        "shear_f": shear_f,
+        "probe_shear": probe_shear,
+        "set_down": set_down,
         "probe_end": ca.logic_or(found, bounded),
     }

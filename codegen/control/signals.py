@@ -99,6 +99,9 @@ def state_layout(n: int) -> Layout:
             Block("ratio_ref", (1, 1), "1", "the ratio while the support was not short of the weight"),
             Block("slip_t", (1, 1), "s", "how long the slip condition has held"),
             Block("probe_age", (1, 1), "s", "time since the last friction probe ended (squeeze_hold_s at the start)"),
+            Block("shear_f", (1, 1), "N", "both plates' tangential force, low-passed over support_filter_s"),
+            Block("probe_shear", (1, 1), "N", "shear_f when the probe began"),
+            Block("set_down", (1, 1), "1", "1 from a PLACE until the next LIFT (no probe)"),
         ],
     )
 
