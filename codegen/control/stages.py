@@ -110,19 +110,9 @@ def _blockdiag_rot(R1, R2):
     return ca.diagcat(R1, R1, R2, R2)
 
 
-def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
-    """The four stage Functions of `spec` on `robot` (validates the spec first)."""
-    spec.validate()
-    n = robot.n
-    rs = spec.robot
-    U, X, P, Y = input_layout(n), state_layout(n), param_layout(spec), output_layout(n)
-    dt = spec.dt
-    q_min = robot.limits.lower + spec.position_margin
-    q_max = robot.limits.upper - spec.position_margin
-    v_max = robot.limits.velocity
-    R1a = ca.DM(np.array(spec.object_rotation_in_left))
-    R2a = ca.DM(np.array(spec.object_rotation_in_right))
-    C1 = Layout(
+def _c1_layout(n: int, X: Layout) -> Layout:
+    """Context c1, sense -> task: the state after sense, and what sense measured and derived."""
+    return Layout(
         "c1",
         [
             Block("x", (X.size, 1)),
@@ -149,7 +139,11 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
             Block("xdot_a_d", (6, 1)),
         ],
     )
-    C2 = Layout(
+
+
+def _c2_layout(n: int, X: Layout) -> Layout:
+    """Context c2, task -> nullspace and command: the state after task, the HQP data and the outputs to report."""
+    return Layout(
         "c2",
         [
             Block("x", (X.size, 1)),
@@ -169,7 +163,37 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         ],
     )
 
-    # ---- sense -------------------------------------------------------------------------
+
+def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
+    """The four stage Functions of `spec` on `robot` (validates the spec first)."""
+    spec.validate()
+    n = robot.n
+    U, X, P, Y = input_layout(n), state_layout(n), param_layout(spec), output_layout(n)
+    q_min = robot.limits.lower + spec.position_margin
+    q_max = robot.limits.upper - spec.position_margin
+    v_max = robot.limits.velocity
+    C1, C2 = _c1_layout(n, X), _c2_layout(n, X)
+    # The stages are built in the tick's order (level1_active after task: it takes task's P).
+    sense, J_sp = _sense(spec, robot, U, X, P, C1, q_min, q_max, v_max)
+    task = _task(spec, U, X, P, C1, C2, J_sp)
+    nullspace = _nullspace(spec, n, C2)
+    level1_active = _level1_active(task, n)
+    command = _command(spec, n, U, X, P, Y, C2, J_sp, q_min, q_max)
+    check = input_check(U, *input_bounds(U, q_min, q_max, v_max, robot.limits.effort))
+    return ControllerFunctions(
+        spec, robot, U, X, P, Y, C1, C2, check, sense, level1_active, task, nullspace, command, q_min, q_max, v_max
+    )
+
+
+def _sense(spec, robot, U, X, P, C1, q_min, q_max, v_max) -> tuple[ca.Function, ca.Sparsity]:
+    """sense(u, x, p) -> c1, friction QP (9) data: kinematics, F/T -> W_c, G, E-bar, Q, the first tick's
+    state, the mode machine, observer (13), pose errors, velocity bounds and the friction estimate.
+    Also returns the pattern of J_c, which task and command keep."""
+    n = robot.n
+    rs = spec.robot
+    dt = spec.dt
+    R1a = ca.DM(np.array(spec.object_rotation_in_left))
+    R2a = ca.DM(np.array(spec.object_rotation_in_right))
     u, x, p = U.sym(), X.sym(), P.sym()
     iu, ix, ip = U.unpack(u), X.unpack(x), P.unpack(p)
     q, dq, tau, wr = iu["q"], iu["dq"], iu["tau"], iu["wrench"]
@@ -270,8 +294,15 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         "sense", [u, x, p], _dense_vectors([c1, *fqp, mode["friction"]]), ["u", "x", "p"], ["c1", *QP_OUT, "friction"],
         {"cse": True},
     )  # fmt: skip
+    return sense, J.sparsity()
 
-    # ---- task --------------------------------------------------------------------------
+
+def _task(spec, U, X, P, C1, C2, J_sp) -> ca.Function:
+    """task(u, p, c1, w, ok) -> c2, level-1 QP (15) data: from QP (9)'s w* (ok: 1 solved, 2 infeasible,
+    0 failed) the squeeze target and its shaping, grasp loss, PID (10) -> W*_r,d, the internal (11) and
+    object (8) admittances (with the weight feedforward) -> the contacts' twist, the joint admittance (14)."""
+    rs = spec.robot
+    dt = spec.dt
     u, p, c1s = U.sym(), P.sym(), C1.sym()
     w, ok = ca.SX.sym("w", 12), ca.SX.sym("ok")
     iu, ip, k1 = U.unpack(u), P.unpack(p), C1.unpack(c1s)
@@ -350,7 +381,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     xdot_clamp = _blockdiag_rot(k1["R1"], k1["R2"]) @ (k1["Q"].T @ ca.vertcat(xdot_a_c, xdot_r_c))
     xdot_cmd = ca.if_else(clamp, xdot_clamp, k1["xdot_free"])
     # Keep J_c's structural zeros (left contact rows do not depend on right joints, and so on).
-    Js = _with_sparsity(k1["J_c"], J.sparsity())
+    Js = _with_sparsity(k1["J_c"], J_sp)
     l1 = hqp.level1_data(Js, xdot_cmd, k1["b_m"], k1["b_M"], ip["rho"])
     l1_free = hqp.level1_free(Js, xdot_cmd, ip["rho"], len(rs.left_joints))
     v_j = joint_admittance(
@@ -391,8 +422,12 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         ["c2", *QP_OUT, "free"],
         {"cse": True},
     )
+    return task
 
-    # ---- null --------------------------------------------------------------------------
+
+def _nullspace(spec, n: int, C2) -> ca.Function:
+    """nullspace(c2, dq1) -> level-2 QP (16) data: the joint admittance's velocity on the null space of J_c."""
+    rs = spec.robot
     c2s, dq1 = C2.sym(), ca.SX.sym("dq1", n)
     k2 = C2.unpack(c2s)
     N = _with_sparsity(k2["N"], _null_sparsity(n, len(rs.left_joints)))
@@ -403,8 +438,12 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     nullspace = ca.Function(
         "nullspace", [c2s, dq1], _dense_vectors([*l2, l2_free]), ["c2", "dq1"], [*QP_OUT, "free"], {"cse": True}
     )
+    return nullspace
 
-    # ---- level 1 with some bounds held (the active-set check of the runtime) ----------
+
+def _level1_active(task: ca.Function, n: int) -> ca.Function:
+    """level1_active(P, q, fixed, x_fixed) -> x, grad: level 1 with some bounds held (the active-set check
+    of the runtime), on the pattern of task's P."""
     P1 = ca.SX.sym("P", task.sparsity_out(1))
     q1, fixed, x_fixed = ca.SX.sym("q", n), ca.SX.sym("fixed", n), ca.SX.sym("x_fixed", n)
     x_act, grad = hqp.box_qp_with_fixed(P1, q1, fixed, x_fixed)
@@ -412,8 +451,14 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         "level1_active", [P1, q1, fixed, x_fixed], _dense_vectors([x_act, grad]),
         ["P", "q", "fixed", "x_fixed"], ["x", "grad"], {"cse": True},
     )  # fmt: skip
+    return level1_active
 
-    # ---- command -----------------------------------------------------------------------
+
+def _command(spec, n: int, U, X, P, Y, C2, J_sp, q_min, q_max) -> ca.Function:
+    """command(u, p, c2, dq1, z) -> y, x_next: dq = dq1 + N z, q_cmd within the limits, the priority
+    violation and the outputs."""
+    rs = spec.robot
+    dt = spec.dt
     u, p, c2s = U.sym(), P.sym(), C2.sym()
     dq1, z = ca.SX.sym("dq1", n), ca.SX.sym("z", 2)
     k2 = C2.unpack(c2s)
@@ -426,7 +471,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
     q_cmd = ca.fmin(ca.fmax(q_base + dt * dqs, q_min), q_max)
     x3 = dict(xs)
     x3["q_ref"] = q_cmd
-    J3 = _with_sparsity(k2["J_c"], J.sparsity())
+    J3 = _with_sparsity(k2["J_c"], J_sp)
     viol = ca.mmax(ca.fabs(J3 @ (dqs - dq1)))
     W_r = k2["W_r"]
     y = Y.pack(
@@ -462,10 +507,7 @@ def build(spec: ControllerSpec, robot: RobotFunctions) -> ControllerFunctions:
         ["y", "x_next"],
         {"cse": True},
     )
-    check = input_check(U, *input_bounds(U, q_min, q_max, v_max, robot.limits.effort))
-    return ControllerFunctions(
-        spec, robot, U, X, P, Y, C1, C2, check, sense, level1_active, task, nullspace, command, q_min, q_max, v_max
-    )
+    return command
 
 
 def _dense_vectors(outputs):
