@@ -319,6 +319,33 @@ def analyse_segment(seg: Segment, s: Session, runtime: Path, mode: str) -> dict:
         "server_ticks": int(srv.get("ticks", 0)),
         "wall_s": st.get("wall_s"),
     }
+    events, t_hold = _holds(seg, s.folder, cmds, safety, frozen_cycles)
+    out["holds"] = events
+    out["fault_answered"] = None
+    if seg.fault is not None and seg.fault.declared:
+        out["fault_answered"] = any(e["explained_by"] and e["explained_by"].startswith("injected") for e in events)
+    # how far the run got: lock-step steps the controller on every state (1 ms each) until the
+    # hold; free running, the time of the newest state when the hold began
+    if mode == "lockstep" or t_hold is None:
+        t_end = out["control_ticks"] * DT
+    else:
+        t_end = t_hold
+    out["hold_at_s"] = t_hold
+    out["ran_s"] = round(t_end, 3)
+    expected = int(round(t_end / DT))
+    out["expected_ticks"] = expected
+    out["step_fraction"] = out["control_ticks"] / expected if expected else 0.0
+    box, grip_force = _box_motion(seg, log, m, t_end)
+    if grip_force is not None:
+        out["grip_force_n"] = grip_force
+    out["box"] = box
+    out["limits"] = _command_limits(seg, lim, cmds, log, m, safety)
+    out |= _counters(st, srv, cmds, safety, mode, expected)
+    return out
+
+
+def _holds(seg: Segment, folder: Path, cmds: dict, safety: dict, frozen_cycles: int) -> tuple[list[dict], float | None]:
+    """The run's hold events, each with what explains it (None: nothing), and the hold's time [s of the run]."""
     # the hold (a latched runtime holds once at most) and when: the state the first HOLD answers
     events = []
     first_hold = np.flatnonzero(cmds.get("mode", np.zeros(0, int)) == 1)
@@ -343,7 +370,7 @@ def analyse_segment(seg: Segment, s: Session, runtime: Path, mode: str) -> dict:
                 ev["explained_by"] = f"injected {f.kind} at {seg.offset + f.at:.3f} s"
             events.append(ev)
     # a hold for want of states: how long the wall-clock server was stalled when its states stopped
-    timing_npz = s.folder / "server" / "timing.npz"
+    timing_npz = folder / "server" / "timing.npz"
     if t_hold is not None and timing_npz.exists():
         z = np.load(timing_npz)
         k = int(round(t_hold / DT))
@@ -351,24 +378,14 @@ def analyse_segment(seg: Segment, s: Session, runtime: Path, mode: str) -> dict:
             if ev["reason"] == "no_fresh_state":
                 late, answer = z["send_late_ns"][k : k + 3], z["answer_ns"][max(0, k - 1) : k + 2]
                 ev["server_stall_ms"] = float(max([0.0, *(late * 1e-6), *(answer[answer >= 0] * 1e-6)]))
-    out["holds"] = events
-    out["fault_answered"] = None
-    if seg.fault is not None and seg.fault.declared:
-        out["fault_answered"] = any(e["explained_by"] and e["explained_by"].startswith("injected") for e in events)
-    # how far the run got: lock-step steps the controller on every state (1 ms each) until the
-    # hold; free running, the time of the newest state when the hold began
-    if mode == "lockstep" or t_hold is None:
-        t_end = out["control_ticks"] * DT
-    else:
-        t_end = t_hold
-    out["hold_at_s"] = t_hold
-    out["ran_s"] = round(t_end, 3)
-    expected = int(round(t_end / DT))
-    out["expected_ticks"] = expected
-    out["step_fraction"] = out["control_ticks"] / expected if expected else 0.0
+    return events, t_hold
 
-    # the box, over the controlled part of the run [HOLD_FROM, t_end)
+
+def _box_motion(seg: Segment, log: dict, m: dict, t_end: float) -> tuple[dict, dict | None]:
+    """The box over the controlled part of the run [HOLD_FROM, t_end): dropped, slip on the plates, drift
+    at rest, displacement under each kind of push; and the grip force's range (None: no log)."""
     box = {"dropped": bool(m.get("box_dropped")), "dropped_at_s": m.get("box_dropped_at_s")}
+    grip_force = None
     if "t" in log and t_end > FIRST_EVENT:
         t = log["t"]
         run = (t >= HOLD_FROM) & (t < t_end)
@@ -402,13 +419,15 @@ def analyse_segment(seg: Segment, s: Session, runtime: Path, mode: str) -> dict:
                     d = np.linalg.norm(log["box_pos"][a:b][sel] - log["box_pos"][a], axis=1)
                     worst = max(worst, float(d.max()))
             box[f"disp_{kind}_push_max_mm"] = worst * 1e3
-        out["grip_force_n"] = {
+        grip_force = {
             "min": float(log["grip_force"][run & (t >= FIRST_EVENT)].mean(axis=1).min()),
             "max": float(log["grip_force"][run & (t >= FIRST_EVENT)].mean(axis=1).max()),
         }
-    out["box"] = box
+    return box, grip_force
 
-    # limits: every command the robot received, and the plant's joints
+
+def _command_limits(seg: Segment, lim: dict, cmds: dict, log: dict, m: dict, safety: dict) -> dict:
+    """The limits: every command the robot received, and the plant's joints."""
     q_min, q_max, v_max = lim.get("q_min"), lim.get("q_max"), lim.get("v_max")
     lims = {}
     if q_min is None or q_max is None or v_max is None:
@@ -434,13 +453,19 @@ def analyse_segment(seg: Segment, s: Session, runtime: Path, mode: str) -> dict:
     lims["q_limit_violation_rad"] = m.get("q_limit_violation_rad")
     for k in ("clamped_q", "rate_limited", "clamped_dq"):
         lims[k] = safety.get(k)
-    out["limits"] = lims
+    return lims
 
+
+def _counters(st: dict, srv: dict, cmds: dict, safety: dict, mode: str, expected: int) -> dict:
+    """The run's QP statuses, the runtime's timing and reception counters, the stale periods and the
+    robot server's counters and timing."""
     counts = st.get("controller", {}).get("status_counts", {})
-    out["qp"] = {
-        "fail_ticks": safety.get("qp_fail_ticks"),
-        "status_nonzero_ticks": int(sum(v for k, v in counts.items() if k != "0")),
-        "status_counts": {k: v for k, v in counts.items() if v},
+    out = {
+        "qp": {
+            "fail_ticks": safety.get("qp_fail_ticks"),
+            "status_nonzero_ticks": int(sum(v for k, v in counts.items() if k != "0")),
+            "status_counts": {k: v for k, v in counts.items() if v},
+        }
     }
     out["timing_raw"] = st.get("timing", {})
     out["rx"] = st.get("rx", {})
@@ -480,64 +505,91 @@ def _summarise(
             reasons.append(f"run {seg.index}: {r['error']}")
         f = seg.fault
         if f is not None:
-            ans = [e for e in r["holds"] if e["explained_by"] and e["explained_by"].startswith("injected")]
-            faults.append(
-                {
-                    "kind": f.kind,
-                    "at_s": round(seg.offset + f.at, 3),
-                    "declared": f.declared,
-                    "expected_reason": f.reason,
-                    "answered": bool(ans),
-                    "hold_at_s": ans[0]["t_s"] if ans else None,
-                }
-            )
-            if f.declared and not ans:
+            faults.append(_fault_record(seg, r))
+            if f.declared and not faults[-1]["answered"]:
                 reasons.append(f"injected {f.kind} at {seg.offset + f.at:.3f} s was not answered by a hold")
-        if r["ran_s"] < seg.duration - 0.5 * DT - (0.05 if mode == "free" else 0.0):
-            reasons.append(f"run {seg.index} ended at {r['ran_s']:.3f} s of its {seg.duration:.3f} s")
-        if r["server_rc"] != 0:
-            reasons.append(f"run {seg.index}: robot server exit {r['server_rc']}")
-        exp_rc = 0 if (seg.fault is None or not seg.fault.declared) else 3
-        if r["runtime_rc"] != exp_rc and all(e["explained_by"] for e in r["holds"]):
-            reasons.append(f"run {seg.index}: runtime exit {r['runtime_rc']} (expected {exp_rc})")
-        if mode == "lockstep":
-            if r["server"]["command_timeouts"]:
-                reasons.append(f"run {seg.index}: {r['server']['command_timeouts']} command timeouts")
-        elif r["stale_fraction"] is not None and r["stale_fraction"] > max_stale_fraction:
-            reasons.append(
-                f"run {seg.index}: {r['stale_cycles']} of {r['expected_ticks']} periods without a fresh state "
-                f"({100 * r['stale_fraction']:.2f} % > {100 * max_stale_fraction:g} %)"
-            )
-        elif r["step_fraction"] < (min_step := min(MIN_STEP_FRACTION, 1.0 - max_stale_fraction)):
-            reasons.append(
-                f"run {seg.index}: the controller stepped on {100 * r['step_fraction']:.1f} % of the "
-                f"{r['expected_ticks']} periods (< {100 * min_step:.0f} %): {r['stale_cycles']} cycles "
-                f"without a fresh state (the robot late), {r['timing_raw'].get('overruns')} overruns (the runtime late)"
-            )
-        for k in ("malformed", "lost", "stale"):
-            if r["rx"].get(k):
-                reasons.append(f"run {seg.index}: {r['rx'][k]} {k} states")
-        b = r["box"]
-        if b["dropped"]:
-            reasons.append(f"run {seg.index}: box dropped at {b['dropped_at_s']} s")
-        slip = b.get("slip_max_mm") or 0.0
-        if max_slip_mm is not None and slip > max_slip_mm:
-            reasons.append(f"run {seg.index}: box slip {slip:.2f} mm > {max_slip_mm} mm")
-        elif slip > SLIP_WARN_MM:
-            trend = b.get("drift_trend_mm_per_min")
-            warnings.append(
-                f"run {seg.index}: box slip on the plates {slip:.2f} mm (final {b['slip_final_mm']:.2f} mm) > "
-                f"{SLIP_WARN_MM} mm, the bound of the short scenarios"
-                + (f"; the box at rest drifts {trend:.2f} mm/min" if trend is not None else "")
-            )
-        L = r["limits"]
-        if L.get("q_cmd_outside") or L.get("dq_cmd_beyond_v_max") or L.get("q_cmd_rate_beyond_v_max"):
-            reasons.append(
-                f"run {seg.index}: commands beyond the limits: {L.get('q_cmd_outside')} q, "
-                f"{L.get('dq_cmd_beyond_v_max')} dq, {L.get('q_cmd_rate_beyond_v_max')} rate"
-            )
-        if (L.get("q_limit_violation_rad") or 0.0) > MAX_Q_VIOLATION:
-            reasons.append(f"run {seg.index}: a joint {L['q_limit_violation_rad']:.4f} rad beyond its range")
+        reasons += _run_reasons(seg, r, mode, max_stale_fraction)
+        motion_reasons, motion_warnings = _motion_checks(seg, r, max_slip_mm)
+        reasons += motion_reasons
+        warnings += motion_warnings
+    return _totals(results, holds, faults) | {"pass": not reasons, "reasons": reasons, "warnings": warnings}
+
+
+def _fault_record(seg: Segment, r: dict) -> dict:
+    """The run's fault and whether a hold answered it."""
+    f = seg.fault
+    ans = [e for e in r["holds"] if e["explained_by"] and e["explained_by"].startswith("injected")]
+    return {
+        "kind": f.kind,
+        "at_s": round(seg.offset + f.at, 3),
+        "declared": f.declared,
+        "expected_reason": f.reason,
+        "answered": bool(ans),
+        "hold_at_s": ans[0]["t_s"] if ans else None,
+    }
+
+
+def _run_reasons(seg: Segment, r: dict, mode: str, max_stale_fraction: float) -> list[str]:
+    """What failed in how the run went: its end, the processes' exits, the states and the steps."""
+    reasons = []
+    if r["ran_s"] < seg.duration - 0.5 * DT - (0.05 if mode == "free" else 0.0):
+        reasons.append(f"run {seg.index} ended at {r['ran_s']:.3f} s of its {seg.duration:.3f} s")
+    if r["server_rc"] != 0:
+        reasons.append(f"run {seg.index}: robot server exit {r['server_rc']}")
+    exp_rc = 0 if (seg.fault is None or not seg.fault.declared) else 3
+    if r["runtime_rc"] != exp_rc and all(e["explained_by"] for e in r["holds"]):
+        reasons.append(f"run {seg.index}: runtime exit {r['runtime_rc']} (expected {exp_rc})")
+    if mode == "lockstep":
+        if r["server"]["command_timeouts"]:
+            reasons.append(f"run {seg.index}: {r['server']['command_timeouts']} command timeouts")
+    elif r["stale_fraction"] is not None and r["stale_fraction"] > max_stale_fraction:
+        reasons.append(
+            f"run {seg.index}: {r['stale_cycles']} of {r['expected_ticks']} periods without a fresh state "
+            f"({100 * r['stale_fraction']:.2f} % > {100 * max_stale_fraction:g} %)"
+        )
+    elif r["step_fraction"] < (min_step := min(MIN_STEP_FRACTION, 1.0 - max_stale_fraction)):
+        reasons.append(
+            f"run {seg.index}: the controller stepped on {100 * r['step_fraction']:.1f} % of the "
+            f"{r['expected_ticks']} periods (< {100 * min_step:.0f} %): {r['stale_cycles']} cycles "
+            f"without a fresh state (the robot late), {r['timing_raw'].get('overruns')} overruns (the runtime late)"
+        )
+    for k in ("malformed", "lost", "stale"):
+        if r["rx"].get(k):
+            reasons.append(f"run {seg.index}: {r['rx'][k]} {k} states")
+    return reasons
+
+
+def _motion_checks(seg: Segment, r: dict, max_slip_mm: float | None) -> tuple[list[str], list[str]]:
+    """What failed (reasons) or is beyond the short scenarios' bound (warnings) in the box's and the
+    joints' motion."""
+    reasons, warnings = [], []
+    b = r["box"]
+    if b["dropped"]:
+        reasons.append(f"run {seg.index}: box dropped at {b['dropped_at_s']} s")
+    slip = b.get("slip_max_mm") or 0.0
+    if max_slip_mm is not None and slip > max_slip_mm:
+        reasons.append(f"run {seg.index}: box slip {slip:.2f} mm > {max_slip_mm} mm")
+    elif slip > SLIP_WARN_MM:
+        trend = b.get("drift_trend_mm_per_min")
+        warnings.append(
+            f"run {seg.index}: box slip on the plates {slip:.2f} mm (final {b['slip_final_mm']:.2f} mm) > "
+            f"{SLIP_WARN_MM} mm, the bound of the short scenarios"
+            + (f"; the box at rest drifts {trend:.2f} mm/min" if trend is not None else "")
+        )
+    L = r["limits"]
+    if L.get("q_cmd_outside") or L.get("dq_cmd_beyond_v_max") or L.get("q_cmd_rate_beyond_v_max"):
+        reasons.append(
+            f"run {seg.index}: commands beyond the limits: {L.get('q_cmd_outside')} q, "
+            f"{L.get('dq_cmd_beyond_v_max')} dq, {L.get('q_cmd_rate_beyond_v_max')} rate"
+        )
+    if (L.get("q_limit_violation_rad") or 0.0) > MAX_Q_VIOLATION:
+        reasons.append(f"run {seg.index}: a joint {L['q_limit_violation_rad']:.4f} rad beyond its range")
+    return reasons, warnings
+
+
+def _totals(results: list[dict], holds: list[dict], faults: list[dict]) -> dict:
+    """The report's totals over the runs: ticks, holds, faults, timing (the histograms merged), the
+    states, the server, the box, the limits and the QP."""
 
     def total(key, sub=None):
         return sum((r[key] if sub is None else r[key].get(sub)) or 0 for r in results)
@@ -602,9 +654,6 @@ def _summarise(
             "fail_ticks": total("qp", "fail_ticks"),
             "status_nonzero_ticks": total("qp", "status_nonzero_ticks"),
         },
-        "pass": not reasons,
-        "reasons": reasons,
-        "warnings": warnings,
     }
 
 
