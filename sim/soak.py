@@ -785,29 +785,7 @@ def run_soak(
     started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     t0 = time.monotonic()
     machine0 = machine_counters()
-    results = []
-    for seg in segs:
-        folder = work / f"run_{seg.index:02d}"
-        if folder.exists():
-            shutil.rmtree(folder)
-        n_push = len(seg.schedule.pushes)
-        echo(
-            f"soak: run {seg.index + 1}/{len(segs)}: {seg.duration:.1f} s ({mode}), {n_push} pushes, "
-            f"{len(seg.schedule.loads)} loads, fault {seg.fault.kind if seg.fault else 'none'}"
-            + (f" at {seg.fault.at:.3f} s" if seg.fault else "")
-            + f"; outputs in {folder}"
-        )
-        try:
-            with heartbeat(echo, f"run {seg.index + 1}", folder / "runtime_log.csv", seg.duration):
-                s = run_segment(seg, folder, mode, seed, dict(settings or {}), Path(runtime), server)
-                error = None
-        except SessionError as exc:  # a process hung or did not start: analyse what it left
-            s, error = Session(folder, None, None, "", ""), str(exc)
-        r = analyse_segment(seg, s, Path(runtime), mode)
-        r["error"] = error
-        results.append(r)
-        h = "; ".join(f"{e['reason']} at {e['t_s']} s" for e in r["holds"]) or "none"
-        echo(f"soak: run {seg.index + 1}: {r['control_ticks']} ticks, runtime exit {r['runtime_rc']}, holds: {h}")
+    results = [_run_and_analyse(seg, len(segs), work, mode, seed, settings, runtime, server, echo) for seg in segs]
     report = {
         "soak": {
             "scenario": SCENARIO,
@@ -837,23 +815,7 @@ def run_soak(
             },
         },
         **_summarise(segs, results, mode, max_slip_mm, max_stale_fraction),
-        "schedule": {
-            "seed": seed,
-            "generator": {
-                "box_magnitude_n": BOX_MAGNITUDE,
-                "arm_magnitude_n": ARM_MAGNITUDE,
-                "box_ramp_s": BOX_RAMPS,
-                "arm_ramp_s": ARM_RAMPS,
-                "box_hold_s": BOX_HOLDS if max_hold is None else (BOX_HOLDS[0], max_hold),
-                "arm_hold_s": ARM_HOLDS if max_hold is None else (ARM_HOLDS[0], max_hold),
-                "gap_s": GAPS,
-                "arm_links": ARM_LINKS,
-            },
-            "runs": [
-                {"index": s.index, "offset_s": s.offset, "duration_s": s.duration, **schedule_to_dict(s.schedule)}
-                for s in segs
-            ],
-        },
+        "schedule": _schedule_report(seed, max_hold, segs),
         "runs": [{k: v for k, v in r.items() if k != "timing_raw"} for r in results],
     }
     if out is not None:
@@ -861,6 +823,54 @@ def run_soak(
         out.mkdir(parents=True, exist_ok=True)
         (out / "soak.json").write_text(json.dumps(report, indent=1))
     return report
+
+
+def _run_and_analyse(
+    seg: Segment, n_runs: int, work: Path, mode: str, seed: int, settings: dict | None, runtime: Path, server: str, echo
+) -> dict:
+    """One run in a fresh work/run_NN folder, saying what it does and did, and its analysis."""
+    folder = work / f"run_{seg.index:02d}"
+    if folder.exists():
+        shutil.rmtree(folder)
+    n_push = len(seg.schedule.pushes)
+    echo(
+        f"soak: run {seg.index + 1}/{n_runs}: {seg.duration:.1f} s ({mode}), {n_push} pushes, "
+        f"{len(seg.schedule.loads)} loads, fault {seg.fault.kind if seg.fault else 'none'}"
+        + (f" at {seg.fault.at:.3f} s" if seg.fault else "")
+        + f"; outputs in {folder}"
+    )
+    try:
+        with heartbeat(echo, f"run {seg.index + 1}", folder / "runtime_log.csv", seg.duration):
+            s = run_segment(seg, folder, mode, seed, dict(settings or {}), Path(runtime), server)
+            error = None
+    except SessionError as exc:  # a process hung or did not start: analyse what it left
+        s, error = Session(folder, None, None, "", ""), str(exc)
+    r = analyse_segment(seg, s, Path(runtime), mode)
+    r["error"] = error
+    h = "; ".join(f"{e['reason']} at {e['t_s']} s" for e in r["holds"]) or "none"
+    echo(f"soak: run {seg.index + 1}: {r['control_ticks']} ticks, runtime exit {r['runtime_rc']}, holds: {h}")
+    return r
+
+
+def _schedule_report(seed: int, max_hold: float | None, segs: list[Segment]) -> dict:
+    """The report's schedule: the seed, the generator's ranges and each run's pushes and loads."""
+    return {
+        "seed": seed,
+        "generator": {
+            "box_magnitude_n": BOX_MAGNITUDE,
+            "arm_magnitude_n": ARM_MAGNITUDE,
+            "box_ramp_s": BOX_RAMPS,
+            "arm_ramp_s": ARM_RAMPS,
+            "box_hold_s": BOX_HOLDS if max_hold is None else (BOX_HOLDS[0], max_hold),
+            "arm_hold_s": ARM_HOLDS if max_hold is None else (ARM_HOLDS[0], max_hold),
+            "gap_s": GAPS,
+            "arm_links": ARM_LINKS,
+        },
+        "runs": [
+            {"index": s.index, "offset_s": s.offset, "duration_s": s.duration, **schedule_to_dict(s.schedule)}
+            for s in segs
+        ],
+    }
 
 
 def summary(report: dict) -> str:
