@@ -26,10 +26,11 @@ confidence 1, and the squeeze returns to the safe one at once (its lead kept, no
 squeeze_hold_s). Reaching probe_mu_max or the least squeeze without a slip gives a lower bound
 (confidence 0.5); a rising support (a load, a push from above) or another mode ends the probe
 without an estimate, and so does a rise of the plates' shear (a push from the side: a 5 N push
-along x in pick-place's hold slid the box 5 mm under a probe). No probe once PLACE has set the
-object down, until the next LIFT (nor a slip: the table carries it). An upward push during a probe reads as a slip (MuJoCo's sliding ratio
-dips 1-2 % at the onset, so the ratio cannot tell them apart): the estimate then errs low, which
-squeezes more, and the next probe corrects it.
+along x in pick-place's hold slid the box 5 mm under a probe). No probe starts under a side load
+(SIDE_LOAD_MAX) nor within probe_settle_s of the last one's end, and none once PLACE has set the
+object down, until the next LIFT (nor a slip: the table carries it). An upward push during a
+probe reads as a slip (MuJoCo's sliding ratio dips 1-2 % at the onset, so the ratio cannot tell
+them apart): the estimate then errs low, which squeezes more, and the next probe corrects it.
 
 Slip outside a probe (CLAMP, LIFT): the support short of the weight by slip_fraction for
 slip_dwell_s, the ratio not lower than it was before (an upward push at a held squeeze lowers
