@@ -371,7 +371,10 @@ def _task(spec, U, X, P, C1, C2, J_sp) -> ca.Function:
     weight["weight"] = ca.if_else(ca.logic_and(moving, grasp["armed"] > 0.5), weight["weight_f"], weight["weight"])
     weight["weight_at_grasp"] = ca.if_else(placing, 1.0, weight["weight_at_grasp"])
     weight["weight_f0"] = ca.if_else(placing, weight["weight_f"], weight["weight_f0"])
-    feed = (ip["weight_feedforward"] > 0.5) * weight["weight"]
+    # Set down by PLACE (until the next LIFT) the table carries the object: no weight fed forward,
+    # so what the plates still carry is complied with and settled onto the table (a box that had
+    # slid 1.3 mm in the grip met the table early, the plates kept 1.3-1.7 N, RELEASE was refused).
+    feed = (ip["weight_feedforward"] > 0.5) * weight["weight"] * (xs["set_down"] < 0.5)
     W_a_less_weight = k1["W_a"] - ca.vertcat(0.0, 0.0, feed, 0.0, 0.0, 0.0)
     # In a friction probe a support short of the weight is the object starting to slide, not a
     # push from below: complying with it would lift the plates off the falling object.
