@@ -24,7 +24,8 @@ from codegen.control.low_pass import low_pass
 
 def squeeze_shaping(raw, x: dict, p: dict, dt: float) -> dict:
     """The next target_f, rate_f, target_peak (the shaped target) [N] and peak_age [s] from the
-    QP's target `raw` [N], the state x and the parameters p (casadi dicts)."""
+    QP's target `raw` [N], the state x and the parameters p (casadi dicts); also `want` [N], the
+    led target without the held peak."""
     target_f = low_pass(x["target_f"], raw, p["squeeze_filter_s"], dt)
     rate_f = low_pass(x["rate_f"], (target_f - x["target_f"]) / dt, p["squeeze_filter_s"], dt)
     want = target_f + p["squeeze_lead_s"] * ca.fmax(0.0, rate_f)
@@ -36,4 +37,4 @@ def squeeze_shaping(raw, x: dict, p: dict, dt: float) -> dict:
     band = p["squeeze_hold_band"] * (p["friction_estimation"] > 0.5)
     hold = ca.logic_and(age <= p["squeeze_hold_s"], x["target_peak"] - want > band)
     peak = ca.if_else(rising, want, ca.if_else(hold, x["target_peak"], let_down))
-    return {"target_f": target_f, "rate_f": rate_f, "target_peak": peak, "peak_age": age}
+    return {"target_f": target_f, "rate_f": rate_f, "target_peak": peak, "peak_age": age, "want": want}

@@ -328,8 +328,7 @@ def _task(spec, U, X, P, C1, C2, J_sp) -> ca.Function:
     # A friction probe lowers the squeeze on purpose and then raises it to the safe one: neither
     # is a load to hold the peak of (the return keeps its lead, the object may be sliding).
     probing = ca.logic_or(xs["probe"] > 0.5, xs["probe_age"] < ip["squeeze_hold_s"])
-    want = shaped["target_f"] + ip["squeeze_lead_s"] * ca.fmax(0.0, shaped["rate_f"])
-    shaped["target_peak"] = ca.if_else(probing, want, shaped["target_peak"])
+    shaped["target_peak"] = ca.if_else(probing, shaped["want"], shaped["target_peak"])
     shaped["peak_age"] = ca.if_else(ca.logic_or(in_close, probing), 0.0, shaped["peak_age"])
     target = ca.if_else(ip["constant_mode"] > 0.5, ip["constant_internal_force"], shaped["target_peak"])
     target = ca.fmin(target, ip["normal_force_max"])
