@@ -5,9 +5,17 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
-SPEC   := models.walkerx.robot:robot_spec
-CTL    := models.walkerx.controller:controller_spec
-GEN    := generated/walkerx
+# ROBOT: a robot under models/ with a controller spec (models/$(ROBOT)/controller.py) and, for
+# the simulation, a descriptor (models/$(ROBOT)/sim_robot.py); its generated code is generated/$(ROBOT).
+ROBOT  := walkerx
+SPEC   := models.$(ROBOT).robot:robot_spec
+CTL    := models.$(ROBOT).controller:controller_spec
+GEN    := generated/$(ROBOT)
+FMU_NAME = $(shell $(PY) -m sim.robot $(ROBOT) fmu_name)
+# another robot's campaign results go under results/<robot>/
+RESULTS := results$(if $(filter walkerx,$(ROBOT)),,/$(ROBOT))
+# every committed generated controller (make check-generated regenerates each)
+GENERATED_ROBOTS := $(notdir $(patsubst %/manifest.json,%,$(wildcard generated/*/manifest.json)))
 OSQP   := build/osqp
 # Each generated controller builds into build/<its spec name>/ (GEN may be relative or absolute);
 # build/runtime is a link to the default one's, the path the sim, the tests and deploy/ load.
@@ -47,12 +55,12 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/pip install -q -e ".[dev,ray]"
 	touch $(STAMP)
 
-## demo             model summary; generate (if stale) and build the C; run optimized, push-both and pick-place with it
+## demo             model summary; generate (if stale) and build the C; run optimized, push-both and pick-place with it (ROBOT=NAME: another robot's, into results/NAME/)
 demo: setup models plant-loop
 	$(PY) -m codegen.robot.summary $(SPEC)
-	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN) --check >/dev/null 2>&1 || $(MAKE) generate
-	$(MAKE) lib
-	$(PY) -m sim.demo
+	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN) --check >/dev/null 2>&1 || $(MAKE) generate ROBOT=$(ROBOT)
+	$(MAKE) lib ROBOT=$(ROBOT)
+	$(PY) -m sim.demo --robot $(ROBOT)
 
 ## test             run the whole test suite (builds the C library first)
 test: setup lib plant-loop robot-server-c runtime
@@ -83,18 +91,18 @@ soak: setup lib runtime plant-loop robot-server-c
 
 ## envelope-quick   the 28-run campaign campaigns/envelope-quick.toml on 2 workers (a few minutes) -> results/envelope-quick/
 envelope-quick: setup lib
-	rm -rf results/envelope-quick
-	$(PY) -m sim sweep envelope-quick --workers 2 --out results/envelope-quick
+	rm -rf $(RESULTS)/envelope-quick
+	$(PY) -m sim sweep envelope-quick --robot $(ROBOT) --workers 2 --out $(RESULTS)/envelope-quick
 
 ## friction         the friction-estimate campaign campaigns/friction.toml on 2 workers (a few minutes) -> results/friction/
 friction: setup lib
-	rm -rf results/friction
-	$(PY) -m sim sweep friction --workers 2 --out results/friction
+	rm -rf $(RESULTS)/friction
+	$(PY) -m sim sweep friction --robot $(ROBOT) --workers 2 --out $(RESULTS)/friction
 
 ## envelope         the 500-run envelope campaign (campaigns/envelope.toml) on 2 workers -> results/envelope/; RESUME=1 keeps its rows
 envelope: setup lib
-	$(if $(RESUME),,rm -rf results/envelope)
-	$(PY) -m sim sweep envelope --workers 2 --out results/envelope $(if $(RESUME),--resume)
+	$(if $(RESUME),,rm -rf $(RESULTS)/envelope)
+	$(PY) -m sim sweep envelope --robot $(ROBOT) --workers 2 --out $(RESULTS)/envelope $(if $(RESUME),--resume)
 
 ## models           rewrite models/walkerx/walkerx.urdf and walkerx_scene.xml from their source
 models: setup
@@ -104,15 +112,17 @@ models: setup
 check-models: setup
 	$(PY) -m models.walkerx.generate --check
 
-## generate         spec -> generated/walkerx/ (CasADi C, three OSQP workspaces, config, manifest)
+## generate         spec -> generated/$(ROBOT)/ (CasADi C, the OSQP workspaces, config, manifest; ROBOT=walkerx)
 generate: setup
 	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN)
 
-## check-generated  fail if any committed generated file differs from a fresh generation
+## check-generated  fail if any committed generated file (every generated/<robot>/) differs from a fresh generation
 check-generated: check-models
-	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN) --check
+	@set -e; for r in $(GENERATED_ROBOTS); do \
+	  echo "check-generated: generated/$$r"; \
+	  $(PY) -m codegen.emit.generate models.$$r.controller:controller_spec --out generated/$$r --check; done
 
-## lib              build the C controller of GEN (generated/walkerx) -> build/<spec name>/libctl.{a,so}
+## lib              build the C controller of GEN (generated/$(ROBOT)) -> build/<spec name>/libctl.{a,so}
 # Always handed to runtime_c/Makefile, whose rules (and its stamp of GEN's path and spec) decide
 # what is stale; the library is then checked to carry GEN's spec hash, or removed.
 lib: check-gen $(OSQP)/VERSION
@@ -146,17 +156,17 @@ $(ROBOT_SERVER_C): sim/robot_server_c/robot_server.c
 	@mkdir -p $(dir $@)
 	$(CC) -std=c99 -O2 $(WARN) -fPIC -shared -o $@ $< -lm
 
-## fmu              FMI 2.0 and 3.0 Co-Simulation FMUs of the controller -> build/fmu/WalkerXController{,_fmi3}.fmu
+## fmu              FMI 2.0 and 3.0 Co-Simulation FMUs of the controller -> build/fmu/WalkerXController{,_fmi3}.fmu (ROBOT=NAME: its descriptor's fmu_name)
 fmu: $(OSQP)/VERSION
-	$(PY) -m codegen.emit.fmu_build $(CTL) --name WalkerXController --out build/fmu --osqp $(OSQP)
+	$(PY) -m codegen.emit.fmu_build $(CTL) --name $(FMU_NAME) --out build/fmu --osqp $(OSQP)
 
 ## runtime          build the 1 kHz controller process of GEN -> build/<spec name>/ctl_runtime (runtime_c/rt/: loop, UDP, safety)
 runtime: lib
 	$(SUBMAKE) runtime
 
-## bundle           deploy tarball for the robot PC (C sources, OSQP, README, build script) -> build/walkerx-runtime.tar.gz
+## bundle           deploy tarball for the robot PC (C sources, OSQP, README, build script) -> build/$(ROBOT)-runtime.tar.gz
 bundle: runtime
-	$(PY) -m deploy.bundle --out build/walkerx-runtime.tar.gz
+	$(PY) -m deploy.bundle --robot $(ROBOT) --out build/$(ROBOT)-runtime.tar.gz
 
 ## exporter         build the C++ robot-layer exporter (cached under build/exporter)
 exporter: setup

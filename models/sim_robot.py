@@ -76,7 +76,8 @@ class SimRobot:
     def __post_init__(self):
         missing = [r for r in LINK_ROLES if r not in self.links]
         if missing:
-            raise ValueError(f"SimRobot {self.name}: links has no {', '.join(missing)} (roles: {', '.join(LINK_ROLES)})")
+            roles = ", ".join(LINK_ROLES)
+            raise ValueError(f"SimRobot {self.name}: links has no {', '.join(missing)} (roles: {roles})")
         if len(self.joints) % 2:
             raise ValueError(f"SimRobot {self.name}: {len(self.joints)} joints, expected two arms of equal length")
 

@@ -1,11 +1,14 @@
 """`python -m sim`: list the scenarios, run one closed loop, write its metrics and plot.
 
-python -m sim list
-python -m sim run SCENARIO [--controller NAME] [--json PATH] [--plot PATH]
+python -m sim list [--robot NAME]
+python -m sim run SCENARIO [--robot NAME] [--controller NAME] [--json PATH] [--plot PATH]
                            [--duration S] [--seed N] [--noise [none|typical|NAME]] [--quiet]
                            [--mu MU] [--box-mass KG] [--push-scale S] [--push-direction X,Y,Z]
                            [--arm-push-scale S] [--latency-ms N] [--set NAME=VALUE ...]
-python -m sim sweep CAMPAIGN [--workers N] [--ray [ADDRESS]] [--out DIR] [--resume] [--quiet]
+python -m sim sweep CAMPAIGN [--robot NAME] [--workers N] [--ray [ADDRESS]] [--out DIR] [--resume] [--quiet]
+
+--robot: the robot (models/<NAME>/sim_robot.py; default walkerx): its scene, its generated
+controller (generated/<NAME>, build/<NAME>/libctl.so: `make lib ROBOT=<NAME>`), its scenarios.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import argparse
 import json
 from pathlib import Path
 
-from sim import controllers, scenarios
+from sim import controllers, robot, scenarios
 from sim.sensors import NOISE_SETS
 
 PROGRESS_FROM = 2.0  # [s] simulated: runs at least this long show a progress bar
@@ -25,14 +28,16 @@ def _parser() -> argparse.ArgumentParser:
         prog="python -m sim", description="MuJoCo closed-loop scenarios of the clamping controller"
     )
     sub = p.add_subparsers(dest="command", required=True, metavar="{list,run,sweep}")
-    sub.add_parser("list", help="list the scenarios and controllers")
+    lst = sub.add_parser("list", help="list the scenarios and controllers")
     r = sub.add_parser("run", help="run one scenario closed loop")
     r.add_argument(
         "scenario",
         metavar="SCENARIO",
-        choices=list(scenarios.SCENARIOS),
-        help=f"one of: {', '.join(scenarios.SCENARIOS)}",
+        choices=scenarios.NAMES,
+        help=f"one of: {', '.join(scenarios.NAMES)}",
     )
+    for q in (lst, r):
+        _robot_option(q)
     r.add_argument(
         "--controller",
         choices=controllers.names(),
@@ -76,12 +81,22 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--out", type=Path, metavar="DIR", help="results folder (default: results/CAMPAIGN)")
     w.add_argument("--resume", action="store_true", help="keep the rows in DIR and run only the missing runs")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
+    _robot_option(w)
     return p
+
+
+def _robot_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--robot",
+        default=robot.DEFAULT,
+        metavar="NAME",
+        help=f"the robot, one of: {', '.join(robot.known())} (default: %(default)s)",
+    )
 
 
 def _list() -> int:
     width = max(len(n) for n in scenarios.SCENARIOS)
-    print("scenarios:")
+    print(f"scenarios of {robot.active().name}:")
     for name, s in scenarios.SCENARIOS.items():
         print(f"  {name:<{width}}  {s.duration:5.1f} s  {s.description}")
     print(f"controllers: {', '.join(controllers.names())} (default {controllers.default()})")
@@ -149,6 +164,13 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
+    try:
+        robot.select(args.robot)
+    except robot.UnknownRobotError as exc:
+        parser.error(f"argument --robot: {exc}")
+    if args.command == "run" and args.scenario not in scenarios.SCENARIOS:
+        parser.error(f"argument SCENARIO: robot {args.robot} has no {args.scenario!r}; choose from: "
+                     f"{', '.join(scenarios.SCENARIOS)}")  # fmt: skip
     if args.command == "list":
         return _list()
     if args.command == "sweep":

@@ -1,7 +1,8 @@
 """The controller interface every backend in sim/ is driven through (a contract).
 
 The robot hands the controller one `SensorReading` every 1 ms tick and gets one
-`ControllerCommand` back. Joint order everywhere: left_j1..left_j7, right_j1..right_j7.
+`ControllerCommand` back. Joint order everywhere: the robot's controller joints, left arm then
+right arm (sim/robot.py; WalkerX: left_j1..left_j7, right_j1..right_j7).
 """
 
 from __future__ import annotations
@@ -11,8 +12,7 @@ from typing import Protocol
 
 import numpy as np
 
-JOINTS = tuple(f"{side}_j{k}" for side in ("left", "right") for k in range(1, 8))
-NJ = len(JOINTS)  # 14
+NJ = 14  # two arms of 7 joints (sim/robot.py SIM_JOINTS)
 FT_SENSORS = ("left_ft", "right_ft")
 
 

@@ -49,9 +49,20 @@ def _check_spec_hash(lib: ctypes.CDLL, prefix: str, library: Path, generated: Pa
 
 
 class CtlLibrary:
-    def __init__(self, library: Path = DEFAULT_LIBRARY, generated: Path = DEFAULT_GENERATED):
+    """library, generated: the shared library and the generated folder it was built from (None:
+    the active robot's, sim/robot.py: build/<robot>/libctl.so, generated/<robot>/)."""
+
+    def __init__(self, library: Path | None = None, generated: Path | None = None):
+        if library is None or generated is None:
+            from sim import robot
+
+            r = robot.active()
+            library = r.library if library is None else library
+            generated = r.generated if generated is None else generated
         if not Path(library).exists():
-            raise CtlError(f"{library} not found: run `make lib` first")
+            make = "make lib" if Path(generated) == DEFAULT_GENERATED else f"make lib GEN={generated}"
+            raise CtlError(f"{library} not found: run `{make}` first")
+        self.library, self.generated = Path(library), Path(generated)
         self.manifest = json.loads((Path(generated) / "manifest.json").read_text())
         lib = ctypes.CDLL(str(library))
         self.prefix = self.manifest["symbol_prefix"]

@@ -3,8 +3,9 @@
 Runs `optimized` (Fig. 3b: the friction-QP squeeze holds the box through 1.4 kg),
 `push-both` (Fig. 5, last column: box pushes and arm pulls at once) and `pick-place` (from open
 hands: grasp, lift, hold, place, release) closed loop with the `c` backend
-(build/runtime/libctl.so), prints one metrics table (and the pick-place line) and writes, per
-scenario, results/SCENARIO.json (the metrics) and results/SCENARIO.png (its figure).
+(build/<robot>/libctl.so), prints one metrics table (and the pick-place line) and writes, per
+scenario, results/SCENARIO.json (the metrics) and results/SCENARIO.png (its figure); with
+--robot NAME other than walkerx, into results/NAME/.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import argparse
 import json
 from pathlib import Path
 
-from sim import controllers, metrics, plots, runner, scenarios
+from sim import controllers, metrics, plots, robot, runner, scenarios
 
 DEMO_SCENARIOS = ("optimized", "push-both", "pick-place")
 OUT = Path(__file__).resolve().parent.parent / "results"
@@ -75,8 +76,15 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim.demo", description=__doc__.splitlines()[0])
     p.add_argument("scenarios", nargs="*", metavar="SCENARIO", help=f"default: {' '.join(DEMO_SCENARIOS)}")
     p.add_argument("--controller", default="c", choices=controllers.names())
-    p.add_argument("--out", type=Path, default=OUT, help="directory of the JSON and PNG files (default: results/)")
+    p.add_argument("--out", type=Path, help="directory of the JSON and PNG files (default: results/)")
+    p.add_argument("--robot", default=robot.DEFAULT, help=f"one of: {', '.join(robot.known())} (default: %(default)s)")
     args = p.parse_args(argv)
+    try:
+        robot.select(args.robot)
+    except robot.UnknownRobotError as exc:
+        p.error(f"argument --robot: {exc}")
+    if args.out is None:
+        args.out = OUT if args.robot == robot.DEFAULT else OUT / args.robot
     unknown = [n for n in args.scenarios if n not in scenarios.SCENARIOS]
     if unknown:
         p.error(f"unknown scenario {unknown[0]!r}; choose from: {', '.join(scenarios.SCENARIOS)}")

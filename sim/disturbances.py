@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from sim.controller import JOINTS
+from sim import robot as robots
 
 LOADS = ("load_800g", "load_200g")
 
@@ -157,7 +157,7 @@ class Disturbances:
         self.push_wrenches = [np.array(p.wrench, dtype=float) for p in schedule.pushes]
         self.windows = [(p.pulse.start, p.pulse.end) for p in schedule.pushes]  # Pulse.active's bounds
         self.arm_pushes = [k for k, p in enumerate(schedule.pushes) if p.kind == "arm"]
-        self.arm_dofs = np.array([model.jnt_dofadr[model.joint(n).id] for n in JOINTS])
+        self.arm_dofs = np.array([model.jnt_dofadr[model.joint(n).id] for n in robots.active().joints])
         self.load_body = {name: model.body(name).id for name in LOADS}
         self.load_geoms = {name: np.flatnonzero(model.geom_bodyid == b) for name, b in self.load_body.items()}
         self.unparked = (model.geom_contype.copy(), model.geom_conaffinity.copy(), model.body_gravcomp.copy())
@@ -253,7 +253,7 @@ class Disturbances:
         tau_l = sum_k J_k^T W_k (the quantity the controller's tau_l_hat estimates)."""
         acting = [k for k in self.arm_pushes if self.windows[k][0] < t < self.windows[k][1]]
         if not acting:
-            return np.zeros(len(JOINTS))
+            return np.zeros(len(self.arm_dofs))
         qfrc = np.zeros(self.model.nv)
         for k in acting:
             w, b = self.push_wrench(data, k, t), self.push_body[k]

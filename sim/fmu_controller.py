@@ -24,10 +24,17 @@ from codegen.control.status import message
 from sim.controller import ControllerCommand, SensorReading
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_FMU = {
-    2: ROOT / "build" / "fmu" / "WalkerXController.fmu",
-    3: ROOT / "build" / "fmu" / "WalkerXController_fmi3.fmu",
-}
+FMU_DIR = ROOT / "build" / "fmu"
+
+
+def default_fmu(fmi: int) -> Path:
+    """The active robot's FMU of FMI version `fmi` (`make fmu ROBOT=<robot>`)."""
+    from sim import robot
+
+    name = robot.active().fmu_name
+    return FMU_DIR / (f"{name}.fmu" if fmi == 2 else f"{name}_fmi3.fmu")
+
+
 DT = 0.001  # [s] the FMU's fixed communication step
 # fmi2CallbackLogger with the one variadic argument fmu_fmi2.c passes (the message text).
 _FMI2_LOGGER = ctypes.CFUNCTYPE(
@@ -62,9 +69,13 @@ class FmuController:
         from fmpy import extract, read_model_description
 
         self.fmi = fmi
-        path = Path(fmu or DEFAULT_FMU[fmi])
+        path = Path(fmu or default_fmu(fmi))
         if not path.exists():
-            raise FmuControllerError(f"{path} not found: build the FMUs with `make fmu`")
+            from sim import robot
+
+            name = robot.active().name
+            make = "make fmu" if name == robot.DEFAULT else f"make fmu ROBOT={name}"
+            raise FmuControllerError(f"{path} not found: build the FMUs with `{make}`")
         self.md = read_model_description(str(path))
         if self.md.fmiVersion[0] != str(fmi):
             raise FmuControllerError(f"{path} is an FMI {self.md.fmiVersion} FMU, not FMI {fmi}")

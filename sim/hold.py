@@ -2,7 +2,7 @@
 
 It keeps the grasp posture and squeezes by commanding each contact frame a fixed distance
 into the box, mapped to joints through the pseudo-inverse of the stacked contact Jacobian at
-the initial posture (numeric Pinocchio on models/walkerx/walkerx.urdf); the offset ramps in
+the initial posture (numeric Pinocchio on the robot's controller model: its RobotSpec); the offset ramps in
 over the scenario's squeeze time. The squeeze it gets is whatever the servos' stiffness makes
 of that offset (no force loop), it does not comply with any disturbance and estimates no
 external torques (tau_l_hat = 0). It reports the internal normal force it measures with the
@@ -17,8 +17,8 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from sim import robot as robots
 from sim.controller import NJ, ControllerCommand, SensorReading
-from sim.plant import URDF
 
 CONTACTS = ("left_contact", "right_contact")
 FTS = ("left_ft", "right_ft")
@@ -46,10 +46,11 @@ class HoldController:
         if offset_m < 0 or ramp_s <= 0:
             raise ValueError("hold: offset_m must be >= 0 and ramp_s > 0")
         self.offset_m, self.ramp_s = offset_m, ramp_s
-        self.model = pin.buildModelFromUrdf(str(URDF))
+        spec = robots.active().controller_spec().robot
+        self.model, idx = spec.numeric_model()
         self.data = self.model.createData()
-        if self.model.nq != NJ:
-            raise ValueError(f"hold: {URDF.name} has {self.model.nq} joints, expected {NJ}")
+        if self.model.nq != NJ or list(idx) != list(range(NJ)):
+            raise ValueError(f"hold: {spec.urdf} gives {self.model.nq} joints, expected {NJ} in the spec's order")
         self.q0 = np.zeros(NJ)
         self.dq_squeeze = np.zeros(NJ)
 

@@ -15,7 +15,17 @@ from codegen.control.grasp_modes import MODE
 from sim.runner import Log
 from sim.scenarios import Scenario
 
-J6 = 5  # left_j6 in controller order
+
+def limit_joint() -> tuple[int, str]:
+    """(index in controller order, name) of the joint the active robot's joint-limit scenario
+    drives onto its upper limit (the q6_* metrics; WalkerX: left_j6, index 5)."""
+    from sim import robot
+
+    r = robot.active()
+    name = r.joint_limit.joint if r.joint_limit is not None else r.joints[5]
+    return r.joints.index(name), name
+
+
 DROP_DISTANCE = 0.10  # [m] box centre this far from the plates' midpoint: no longer between them
 CONTACT_LOST = 0.02  # [s] no contact on either pad this long: released
 LOST_SLIP = 0.020  # [m] a total contact loss with this much slip is a drop, even if the plates catch it
@@ -211,10 +221,9 @@ def compute(log: Log, scenario: Scenario) -> dict:
     requests) adds sim/pick_place_metrics.py's, and its slip and drop are the carry's."""
     m = _compute(log, scenario)
     if scenario.operator:
-        from models.walkerx.grasp import BOX_SIZE
-        from sim import pick_place_metrics
+        from sim import pick_place_metrics, robot
 
-        m.update(pick_place_metrics.compute(log, scenario, BOX_SIZE[1] / 2))
+        m.update(pick_place_metrics.compute(log, scenario, robot.active().box_size[1] / 2))
         slips = [v for v in (m["lift_slip_mm"], m["hold_slip_mm"]) if v is not None]
         m["box_slip_mm"], m["box_slip_final_mm"] = (max(slips) if slips else None), None
         m["box_dropped_at_s"] = None
@@ -262,6 +271,7 @@ def _compute(log: Log, scenario: Scenario) -> dict:
             need_ratios.append(squeeze_means[-1] / need if need and squeeze_means[-1] is not None else None)
             starts.append(a)
     lo, hi = log.q_limits[:, 0], log.q_limits[:, 1]
+    j6 = limit_joint()[0]
     violation = np.maximum(log.q - hi, lo - log.q).max() if t.size else 0.0
     step_us = log.step_time * 1e6
     dt = t[1] - t[0] if t.size > 1 else 1e-3
@@ -283,8 +293,8 @@ def _compute(log: Log, scenario: Scenario) -> dict:
         "tau_l_hat_peak_box_push_nm": _peak(log.tau_l_hat[box_only]) if box_only.any() else None,
         "tau_l_hat_error_peak_nm": _peak((log.tau_l_hat - log.tau_l_true)[~startup]),
         "tau_l_hat_error_startup_nm": _peak((log.tau_l_hat - log.tau_l_true)[startup]),
-        "q6_max_rad": float(log.q[:, J6].max()),
-        "q6_limit_rad": float(hi[J6]),
+        "q6_max_rad": float(log.q[:, j6].max()),
+        "q6_limit_rad": float(hi[j6]),
         "q_limit_violation_rad": float(max(violation, 0.0)),
         "servo_saturated_s": float(log.saturated.sum() * dt),
         "qp_failures": int(log.qp_failures.sum()),

@@ -1,6 +1,6 @@
 """The operator's side of the grasp lifecycle: requests on a time line (GRASP with its pre-grasp
 poses, LIFT and PLACE with their offsets, RELEASE, STOP; codegen/control/grasp_modes.py), and the
-WalkerX poses a scenario asks for (the open start, the pre-grasp poses, from the box's pose on the
+robot's poses a scenario asks for (sim/robot.py) (the open start, the pre-grasp poses, from the box's pose on the
 table as the operator sees it).
 
 A request goes into the controller's input for one tick and is taken back the next (the
@@ -9,7 +9,6 @@ controller acts on a request code when it changes to nonzero).
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,20 +68,17 @@ def request_ticks(requests, dt: float) -> list[RequestTick]:
 def contact_poses(opening: float) -> tuple[tuple, tuple]:
     """The left and right contact poses [x, y, z, rotation vector] `opening` [m] out from the box
     faces along the plate normals (the box at its nominal pose on the table)."""
-    from models.walkerx import grasp
+    from sim import robot
 
     poses = []
     for side in ("left", "right"):
-        p, R = grasp.contact_targets(opening)[side]
+        p, R = robot.active().contact_targets(opening)[side]
         poses.append(tuple(float(v) for v in np.r_[p, Rotation.from_matrix(R).as_rotvec()]))
     return tuple(poses)
 
 
-@functools.lru_cache(maxsize=8)
 def open_posture(opening: float) -> np.ndarray:
     """(14,) joint angles [rad] with both plates `opening` [m] out from the box faces."""
-    from models.walkerx import grasp
-    from sim.controller import JOINTS
-    from sim.plant import URDF
+    from sim import robot
 
-    return grasp.grasp_posture(URDF.read_text(), list(JOINTS), opening)
+    return robot.active().open_posture(opening)

@@ -14,8 +14,13 @@ from codegen.control.signals import param_values
 from codegen.control.stages import build
 from codegen.control.status import message
 from codegen.robot.functions import load
-from models.walkerx.controller import controller_spec
+from sim import robot
 from sim.controller import ControllerCommand, SensorReading
+
+
+def controller_spec(**changes):
+    """The active robot's ControllerSpec (sim/robot.py) with `changes`."""
+    return robot.active().controller_spec(**changes)
 
 
 def spec_for(scenario):
@@ -99,7 +104,7 @@ class CBackend(_Backend):
         super().__init__(spec, build(spec, load(spec.robot)))
         self.spec_hash = self.lib.manifest["spec_hash"]
         if self.lib.manifest["dimensions"]["np"] != self.f.p.size:
-            raise RuntimeError("generated/ does not match the spec's parameter layout: run make generate lib")
+            raise RuntimeError(f"{self.lib.generated} does not fit the spec's parameter layout: run make generate lib")
         self.ctl = self.lib.controller(self.f.p.pack_numeric(param_values(spec)))
 
     @property

@@ -1,4 +1,4 @@
-"""The MuJoCo plant: the WalkerX scene stepped at its 0.5 ms physics step under a 1 ms controller.
+"""The MuJoCo plant: the robot's scene (sim/robot.py) stepped at its 0.5 ms physics step under a 1 ms controller.
 
 One `Plant.tick(q_cmd)` is one controller period: ctrl = q_cmd (MuJoCo clamps it to the
 joint ranges, as the servo does), then as many physics steps as fit in the period; before
@@ -18,11 +18,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from sim.controller import JOINTS
+from sim import robot as robots
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENE = ROOT / "models" / "walkerx" / "walkerx_scene.xml"
-URDF = ROOT / "models" / "walkerx" / "walkerx.urdf"
 KEYFRAME = "grasp"
 SUPPORT = "object_support"  # the hand-over weld that holds the box until it is released
 TABLE_GEOM = "table_top"  # the table under the box, in collision only for a start from the table
@@ -37,10 +35,15 @@ class Plant:
     """MuJoCo model + data of the scene, stepped one controller period at a time.
 
     model, data: MuJoCo's. control_dt [s]; n_sub: physics steps per controller period.
-    qadr, dofadr: (14,) qpos/qvel addresses of the arm joints (controller order).
+    qadr, dofadr: (14,) qpos/qvel addresses of the arm joints (controller order). scene: the
+    MuJoCo file (None: the active robot's); joints: the controller's joints in it (None: the
+    active robot's).
     """
 
-    def __init__(self, scene: Path = SCENE, control_dt: float = CONTROL_DT):
+    def __init__(self, scene: Path | None = None, control_dt: float = CONTROL_DT, joints=None):
+        robot = robots.active()
+        scene = Path(robot.scene() if scene is None else scene)
+        self.joints = tuple(robot.joints if joints is None else joints)
         self.model = mujoco.MjModel.from_xml_path(str(scene))
         self.data = mujoco.MjData(self.model)
         h = self.model.opt.timestep
@@ -49,8 +52,8 @@ class Plant:
             raise PlantError(f"physics step {h} s must divide the controller period {control_dt} s")
         self.control_dt, self.n_sub = control_dt, n_sub
         try:
-            joints = [self.model.joint(n) for n in JOINTS]
-            self.actuators = np.array([self.model.actuator(n).id for n in JOINTS])
+            joints = [self.model.joint(n) for n in self.joints]
+            self.actuators = np.array([self.model.actuator(n).id for n in self.joints])
             self.key = self.model.key(KEYFRAME).id
             self.support = self.model.eq(SUPPORT).id
             self.box = self.model.body("object").id
@@ -90,8 +93,8 @@ class Plant:
         """One controller period with servo command q_cmd (14,) [rad]; before_step(data, t) runs
         before each physics step at its time t [s]."""
         q_cmd = np.asarray(q_cmd, dtype=float)
-        if q_cmd.shape != (len(JOINTS),) or not np.isfinite(q_cmd).all():
-            raise ValueError(f"q_cmd must be 14 finite joint positions, got {q_cmd!r}")
+        if q_cmd.shape != (len(self.joints),) or not np.isfinite(q_cmd).all():
+            raise ValueError(f"q_cmd must be {len(self.joints)} finite joint positions, got {q_cmd!r}")
         m, d = self.model, self.data
         d.ctrl[self.actuators] = q_cmd
         t0, h = self.t, m.opt.timestep

@@ -22,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sim.metrics import J6  # noqa: E402
+from sim.metrics import limit_joint  # noqa: E402
 from sim.runner import Log  # noqa: E402
 from sim.scenarios import Scenario  # noqa: E402
 
@@ -103,10 +103,14 @@ def fig5(log: Log, scenario: Scenario, path: Path) -> None:
 
 
 def fig7(log: Log, scenario: Scenario, path: Path) -> None:
+    from sim import robot
+
     fig, ax = plt.subplots(figsize=(7, 4))
+    joints = robot.active().joints
     for j in range(7):
-        ax.plot(log.t, log.q[:, j], color=JOINT_COLORS[j], lw=1.2, label=f"left_j{j + 1}")
-    ax.axhline(log.q_limits[J6, 1], color="red", ls="--", lw=1.2, label="left_j6 upper limit")
+        ax.plot(log.t, log.q[:, j], color=JOINT_COLORS[j], lw=1.2, label=joints[j])
+    j6, name = limit_joint()
+    ax.axhline(log.q_limits[j6, 1], color="red", ls="--", lw=1.2, label=f"{name} upper limit")
     _shade(ax, log, log.arm_push, "tab:purple", "arm push")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("joint position [rad]")

@@ -16,12 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from codegen.control.signals import param_values
-from sim.ctl_library import DEFAULT_GENERATED
+from sim import robot
 from sim.paper_controller import spec_for
 
 
-def generated_spec_hash(generated: Path = DEFAULT_GENERATED) -> str:
-    """The spec hash of the generated code ctl_runtime is built from (its manifest's)."""
+def generated_spec_hash(generated: Path | None = None) -> str:
+    """The spec hash of the generated code ctl_runtime is built from (its manifest's; None: the
+    active robot's generated/<robot>)."""
+    generated = robot.active().generated if generated is None else generated
     return json.loads((Path(generated) / "manifest.json").read_text())["spec_hash"]
 
 
@@ -36,7 +38,7 @@ def _text(value) -> str:
 def config_text(scenario=None, **settings) -> str:
     """The config of `scenario`'s controller parameters (None: the generated defaults) and the
     runtime `settings` (field -> value: str, number or sequence). It names the spec of
-    generated/walkerx (`spec_hash`, which ctl_runtime checks) unless settings give another, or
+    generated/<robot> (`spec_hash`, which ctl_runtime checks) unless settings give another, or
     spec_hash=None to leave the check out."""
     settings = {"spec_hash": generated_spec_hash(), **settings}
     if settings["spec_hash"] is None:

@@ -132,7 +132,7 @@ def run_session(
     seed: int = 0,
     settings: dict | None = None,
     signal_at: float | None = None,
-    runtime: Path = RUNTIME,
+    runtime: Path | None = None,
     timeout: float = 300.0,
     schedule: Path | None = None,
     mu: float | None = None,
@@ -144,12 +144,17 @@ def run_session(
     the runtime when the server's clock passes this time. schedule: a JSON schedule file the server
     runs instead of the scenario's (robot_server --schedule). mu, box_mass: the true pad friction and
     the box's mass [kg] in the server's scene (robot_server --mu, --box-mass). A scenario with
-    operator requests gets an operator_port (settings' or a free one) on both sides. server: "python"
+    operator requests gets an operator_port (settings' or a free one) on both sides. runtime: the
+    ctl_runtime binary (None: the active robot's build/<robot>/ctl_runtime). server: "python"
     (sim.robot_server) or "c" (sim.robot_server_c: free running on the wall clock, sync deadline)."""
     if server not in SERVERS:
         raise ValueError(f"server must be one of {', '.join(SERVERS)}, got {server!r}")
     if server == "c" and sync != "deadline":
         raise ValueError("the C robot server runs on the wall clock only: sync must be 'deadline'")
+    if runtime is None:  # the active robot's (sim/robot.py); WalkerX's is RUNTIME
+        from sim import robot
+
+        runtime = robot.active().library.parent / "ctl_runtime"
     if not Path(runtime).exists():
         raise SessionError(f"{runtime} not found: run `make runtime` first")
     folder = Path(folder)

@@ -27,8 +27,11 @@ rests on the table, and an operator's requests (sim/operator.py) drive the modes
 from __future__ import annotations
 
 import dataclasses
+import functools
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from sim import robot as robots
 from sim.disturbances import Handover, LoadPlacement, Pulse, Push, Schedule
 from sim.operator import OperatorRequest, contact_poses
 
@@ -150,21 +153,22 @@ def _box_pushes(pulses: list[Pulse], axes: str) -> list[Push]:
     return out
 
 
-# Arm pulls (Fig. 4b: "pull the robot arms up and down"): forearm (link 5) and upper arm (link 3).
+# Arm pulls (Fig. 4b: "pull the robot arms up and down"): forearms and upper arms (the robot's
+# links of those roles, models/sim_robot.py; WalkerX: links 5 and 3).
 _ARM_CASES = (
-    ("left_link5", 1.0, "left forearm up"),
-    ("left_link5", -1.0, "left forearm down"),
-    ("right_link5", 1.0, "right forearm up"),
-    ("right_link5", -1.0, "right forearm down"),
-    ("left_link3", 1.0, "left upper arm up"),
-    ("right_link3", -1.0, "right upper arm down"),
+    ("left_forearm", 1.0, "left forearm up"),
+    ("left_forearm", -1.0, "left forearm down"),
+    ("right_forearm", 1.0, "right forearm up"),
+    ("right_forearm", -1.0, "right forearm down"),
+    ("left_upper_arm", 1.0, "left upper arm up"),
+    ("right_upper_arm", -1.0, "right upper arm down"),
 )
 
 
-def _arm_pushes(pulses: list[Pulse], cases=_ARM_CASES) -> list[Push]:
+def _arm_pushes(robot, pulses: list[Pulse], cases=_ARM_CASES) -> list[Push]:
     return [
-        Push(body, (0.0, 0.0, sign * ARM_PUSH_N, 0.0, 0.0, 0.0), pulse, "arm", label=label)
-        for pulse, (body, sign, label) in zip(pulses, cases)
+        Push(robot.links[role], (0.0, 0.0, sign * ARM_PUSH_N, 0.0, 0.0, 0.0), pulse, "arm", label=label)
+        for pulse, (role, sign, label) in zip(pulses, cases)
     ]
 
 
@@ -185,9 +189,9 @@ def _push_box() -> Scenario:
     )
 
 
-def _push_arm() -> Scenario:
+def _push_arm(robot) -> Scenario:
     pulses = _pulses(FIRST_EVENT, 6, ARM_RAMP, 0.6, 0.3)
-    pushes = _arm_pushes(pulses)
+    pushes = _arm_pushes(robot, pulses)
     end = pulses[-1].end + 1.0
     phases = _start_phases() + (Phase("arm_pushes", pulses[0].start, pulses[-1].end),)
     return Scenario(
@@ -200,9 +204,9 @@ def _push_arm() -> Scenario:
     )
 
 
-def _push_both() -> Scenario:
+def _push_both(robot) -> Scenario:
     pulses = _pulses(FIRST_EVENT, 3, ARM_RAMP, 0.9, 0.5)
-    arm = _arm_pushes(pulses, (_ARM_CASES[0], _ARM_CASES[3], _ARM_CASES[4]))
+    arm = _arm_pushes(robot, pulses, (_ARM_CASES[0], _ARM_CASES[3], _ARM_CASES[4]))
     # The box pushes start 0.25 s after the arm pulls and end 0.25 s before them.
     box = _box_pushes([Pulse(p.start + 0.25, p.ramp, p.hold - 0.5) for p in pulses], "z x y")
     end = pulses[-1].end + 1.0
@@ -217,15 +221,16 @@ def _push_both() -> Scenario:
     )
 
 
-def _pull_both_arms(name: str, opposite: bool) -> Scenario:
-    # Both forearms (link 5) pulled at once: up together then down together, or in opposite
+def _pull_both_arms(robot, name: str, opposite: bool) -> Scenario:
+    # Both forearms pulled at once: up together then down together, or in opposite
     # directions (left up with right down, then the reverse): the arms then try to shear the box.
     pulses = _pulses(FIRST_EVENT, 2, ARM_RAMP, 0.6, 0.5)
     pushes = []
     for pulse, sign in zip(pulses, (1.0, -1.0)):
-        for body, s in (("left_link5", sign), ("right_link5", -sign if opposite else sign)):
-            label = f"{body.split('_')[0]} forearm {'up' if s > 0 else 'down'}"
-            pushes.append(Push(body, (0.0, 0.0, s * ARM_PUSH_N, 0.0, 0.0, 0.0), pulse, "arm", label=label))
+        for side, s in (("left", sign), ("right", -sign if opposite else sign)):
+            label = f"{side} forearm {'up' if s > 0 else 'down'}"
+            w = (0.0, 0.0, s * ARM_PUSH_N, 0.0, 0.0, 0.0)
+            pushes.append(Push(robot.links[f"{side}_forearm"], w, pulse, "arm", label=label))
     phases = _start_phases() + (Phase("arm_pushes", pulses[0].start, pulses[-1].end),)
     how = "in opposite directions" if opposite else "in the same direction"
     return Scenario(
@@ -250,32 +255,25 @@ def _loads_push() -> Scenario:
     )
 
 
-JOINT_LIMIT_PUSH_N = 80.0  # [N]
-JOINT_LIMIT_DIRECTION = (0.194, 0.782, 0.593)  # world axes: mostly out (+y) and up (see _joint_limit)
-JOINT_LIMIT_K_J = 2.0  # [N m/rad] joint-admittance stiffness of this scenario (default spec: 10)
-
-
-def _joint_limit() -> Scenario:
-    # An outward pull on the left forearm at the elbow (link 4's origin = the elbow joint). The
-    # left arm is redundant: its self-motion at the grasp (the elbow swinging out about the
-    # shoulder-wrist line) raises left_j6 to 0.8 rad after 1.52 rad of joint travel, no other
-    # joint within 0.30 rad of a limit on the way (models/walkerx/README.md). The pull acts along
-    # the mean direction of the elbow's path over that travel, so it projects 5.3 to 8.9 N m onto
-    # the self-motion all the way (tests/test_sim_scenarios.py checks the direction on the
-    # model). With the scenario's K_j = 2 N m/rad the joint admittance's equilibrium would lie
-    # past the limit (44 N would just reach 0.8 rad): the HQP's bounds stop j6 on it (Fig. 7).
+def _joint_limit(robot) -> Scenario:
+    # An outward pull on the redundant left arm (WalkerX: at the elbow, link 4's origin): its
+    # self-motion at the grasp drives one joint to its limit (the robot's JointLimitPull says
+    # which and why, models/<robot>/sim_robot.py). With the scenario's low K_j the joint
+    # admittance's equilibrium lies past the limit: the HQP's bounds stop the joint on it (Fig. 7).
+    pull = robot.joint_limit
     pulse = Pulse(FIRST_EVENT, 2.0, 5.0)
-    f = tuple(JOINT_LIMIT_PUSH_N * c for c in JOINT_LIMIT_DIRECTION)
-    push = Push("left_link4", (*f, 0.0, 0.0, 0.0), pulse, "arm", point=(0.0, 0.0, 0.0), label="left elbow outwards")
+    f = tuple(pull.force_n * c for c in pull.direction)
+    push = Push(pull.link, (*f, 0.0, 0.0, 0.0), pulse, "arm", point=(0.0, 0.0, 0.0), label="left elbow outwards")
     phases = _start_phases() + (Phase("arm_push", pulse.start, pulse.end),)
     return Scenario(
         "joint-limit",
-        "80 N outward pull on the left elbow, K_j = 2 N m/rad: left_j6 reaches but never exceeds its 0.8 rad limit",
+        f"{pull.force_n:g} N outward pull on the left arm, K_j = {pull.stiffness:g} N m/rad: {pull.joint} reaches"
+        " but never exceeds its upper limit",
         pulse.end + 1.0,
         Schedule(HANDOVER, pushes=(push,)),
         phases,
         "fig7",
-        ControllerSettings(K_j=JOINT_LIMIT_K_J),
+        ControllerSettings(K_j=pull.stiffness),
     )
 
 
@@ -287,7 +285,7 @@ PICK_GRASP_AT, PICK_LIFT_AT, PICK_PLACE_AT, PICK_RELEASE_AT, PICK_END = 0.2, 2.5
 NO_HANDOVER = Handover(release=0.0, ramp=0.0)  # the box is free from the start
 
 
-def _pick_place() -> Scenario:
+def _pick_place(robot) -> Scenario:
     operator = (
         OperatorRequest(PICK_GRASP_AT, "GRASP", pregrasp=contact_poses(PREGRASP_OPENING)),
         OperatorRequest(PICK_LIFT_AT, "LIFT", move_offset=(0.0, 0.0, LIFT_M)),
@@ -296,7 +294,7 @@ def _pick_place() -> Scenario:
     )
     hold_from = 5.0  # the lift's profile (2.3 s at the spec's move_speed) is over
     box = _box_pushes([Pulse(hold_from + 0.2, BOX_RAMP, 0.5)], "x")
-    arm = _arm_pushes([Pulse(hold_from + 1.5, ARM_RAMP, 0.5)], (_ARM_CASES[0],))
+    arm = _arm_pushes(robot, [Pulse(hold_from + 1.5, ARM_RAMP, 0.5)], (_ARM_CASES[0],))
     phases = (
         Phase("grasp", PICK_GRASP_AT, PICK_LIFT_AT),
         Phase("lift", PICK_LIFT_AT, hold_from),
@@ -317,9 +315,8 @@ def _pick_place() -> Scenario:
     )
 
 
-SCENARIOS: dict[str, Scenario] = {
-    s.name: s
-    for s in (
+def _build(robot) -> dict[str, Scenario]:
+    out = (
         _loads(
             "constant-12n",
             "400 g box, W*_r,dx fixed at 12 N; +800 g at 3 s, +200 g at 6 s (slips after 800 g)",
@@ -331,23 +328,63 @@ SCENARIOS: dict[str, Scenario] = {
             ControllerSettings(internal_force="optimized"),
         ),
         _push_box(),
-        _push_arm(),
-        _push_both(),
-        _joint_limit(),
-        _pull_both_arms("push-arms-same", opposite=False),
-        _pull_both_arms("push-arms-opposite", opposite=True),
+        _push_arm(robot),
+        _push_both(robot),
+        _joint_limit(robot) if robot.joint_limit is not None else None,
+        _pull_both_arms(robot, "push-arms-same", opposite=False),
+        _pull_both_arms(robot, "push-arms-opposite", opposite=True),
         _loads_push(),
-        _pick_place(),
+        _pick_place(robot),
     )
-}
+    return {s.name: s for s in out if s is not None}
+
+
+NAMES = (
+    "constant-12n",
+    "optimized",
+    "push-box",
+    "push-arm",
+    "push-both",
+    "joint-limit",
+    "push-arms-same",
+    "push-arms-opposite",
+    "loads-push",
+    "pick-place",
+)
+
+
+@functools.cache
+def _for_robot(name: str) -> dict[str, Scenario]:
+    return _build(robots.load(name))
+
+
+class _Scenarios(Mapping):
+    """name -> Scenario of the active robot (sim/robot.py), built on first use: the pushed links,
+    the joint-limit pull and the pick-place poses are the robot's. Iterates the names that
+    robot has (a robot without a joint-limit pull has no joint-limit)."""
+
+    def _current(self) -> dict[str, Scenario]:
+        return _for_robot(robots.active().name)
+
+    def __getitem__(self, name: str) -> Scenario:
+        return self._current()[name]
+
+    def __iter__(self):
+        robot = robots.active()
+        return iter(n for n in NAMES if n != "joint-limit" or robot.joint_limit is not None)
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+
+SCENARIOS: Mapping[str, Scenario] = _Scenarios()
 
 
 def get(name: str) -> Scenario:
     """The scenario called `name`; UnknownScenarioError names the known ones."""
-    try:
-        return SCENARIOS[name]
-    except KeyError:
-        raise UnknownScenarioError(f"unknown scenario {name!r}; choose from: {', '.join(SCENARIOS)}") from None
+    if name not in list(SCENARIOS):
+        raise UnknownScenarioError(f"unknown scenario {name!r}; choose from: {', '.join(SCENARIOS)}")
+    return SCENARIOS[name]
 
 
 def with_schedule(scenario: Scenario, schedule: Schedule, duration: float) -> Scenario:

@@ -1,4 +1,4 @@
-"""WalkerX's sensors, read from MuJoCo: joint positions, velocities, torques, wrist wrenches.
+"""The robot's sensors, read from MuJoCo: joint positions, velocities, torques, wrist wrenches.
 
 - q: the `jointpos` sensors (encoders), plus optional noise, bias and quantisation.
 - dq: as the robot has it: the backward difference of the measured positions over the
@@ -28,7 +28,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from sim.controller import FT_SENSORS, JOINTS, NJ, SensorReading
+from sim import robot as robots
+from sim.controller import FT_SENSORS, NJ, SensorReading
 
 
 @dataclass(frozen=True)
@@ -143,15 +144,18 @@ class Sensors:
     """Turns the MuJoCo state into the robot's `SensorReading`, with optional seeded noise.
 
     noise: SensorNoise; seed: the noise generator's seed; dt: the controller period [s] (for
-    the velocity difference).
+    the velocity difference); joints: the controller's joints (None: the active robot's).
     """
 
-    def __init__(self, model: mujoco.MjModel, noise: SensorNoise = NO_NOISE, seed: int = 0, dt: float = 0.001):
+    def __init__(
+        self, model: mujoco.MjModel, noise: SensorNoise = NO_NOISE, seed: int = 0, dt: float = 0.001, joints=None
+    ):
         self.model, self.noise, self.seed, self.dt = model, noise, seed, dt
         self.calibration = FTCalibration(model)
-        self.q_adr = np.array([model.sensor(f"{n}_q").adr[0] for n in JOINTS])
-        self.dq_adr = np.array([model.sensor(f"{n}_dq").adr[0] for n in JOINTS])
-        self.tau_adr = np.array([model.sensor(f"{n}_tau").adr[0] for n in JOINTS])
+        joints = robots.active().joints if joints is None else joints
+        self.q_adr = np.array([model.sensor(f"{n}_q").adr[0] for n in joints])
+        self.dq_adr = np.array([model.sensor(f"{n}_dq").adr[0] for n in joints])
+        self.tau_adr = np.array([model.sensor(f"{n}_tau").adr[0] for n in joints])
         self.reset_noise()
 
     def reset_noise(self) -> None:

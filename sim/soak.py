@@ -57,7 +57,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.controller import JOINTS
+from sim import robot
 from sim.disturbances import LoadPlacement, Pulse, Push, Schedule, schedule_to_dict
 from sim.runtime_session import RUNTIME, Session, SessionError, run_session
 from sim.scenarios import ARM_PUSH_N, ARM_RAMP, BOX_PUSH_N, BOX_RAMP, FIRST_EVENT, HANDOVER, HOLD_FROM
@@ -77,7 +77,7 @@ ARM_RAMPS = (ARM_RAMP, ARM_RAMP + 0.5)  # push-both's 0.5 s is the quickest
 BOX_HOLDS = (0.2, 0.5)  # push-box holds 0.5 s, push-both 0.4 s
 ARM_HOLDS = (0.3, 0.9)  # push-arm holds 0.6 s, push-both 0.9 s
 GAPS = (0.3, 3.0)
-ARM_LINKS = ("left_link5", "right_link5", "left_link3", "right_link3")  # forearms, upper arms
+ARM_ROLES = ("left_forearm", "right_forearm", "left_upper_arm", "right_upper_arm")  # the robot's links pushed
 QUIET_END = 0.5  # [s] no push in the last part of a run (the fault comes to a settled grip)
 QUIET_AFTER = 0.5  # [s] box drift is read this long after the last push ended
 TREND_MIN_S = 30.0  # [s] the drift trend (a line fitted to the quiet instants) needs this span
@@ -148,7 +148,7 @@ def _box_push(rng: np.random.Generator, pulse: Pulse) -> Push:
 
 
 def _arm_pull(rng: np.random.Generator, pulse: Pulse) -> Push:
-    body, sign = str(rng.choice(ARM_LINKS)), float(rng.choice((-1.0, 1.0)))
+    body, sign = robot.active().links[str(rng.choice(ARM_ROLES))], float(rng.choice((-1.0, 1.0)))
     fz = round(sign * rng.uniform(*ARM_MAGNITUDE), 3)
     part = "forearm" if body.endswith("5") else "upper arm"
     label = f"{body.split('_')[0]} {part} {'up' if sign > 0 else 'down'}"
@@ -439,7 +439,7 @@ def _command_limits(seg: Segment, lim: dict, cmds: dict, log: dict, m: dict, saf
         step = np.abs(np.diff(q, axis=0))
         lims["q_cmd_margin_rad"] = {
             "min": float(margin[i, j]),
-            "joint": JOINTS[j],
+            "joint": robot.active().joints[j],
             "t_s": round(seg.offset + float(cmds["state_seq"][i] - 1) * DT, 3),
             "per_joint": [float(v) for v in margin.min(axis=0)],
         }
@@ -449,7 +449,7 @@ def _command_limits(seg: Segment, lim: dict, cmds: dict, log: dict, m: dict, saf
     if "q" in log and q_min is not None:
         qt = log["q"]
         mt = np.minimum(qt - q_min, q_max - qt)
-        lims["q_margin_rad"] = {"min": float(mt.min()), "joint": JOINTS[int(np.argmin(mt.min(axis=0)))]}
+        lims["q_margin_rad"] = {"min": float(mt.min()), "joint": robot.active().joints[int(np.argmin(mt.min(axis=0)))]}
     lims["q_limit_violation_rad"] = m.get("q_limit_violation_rad")
     for k in ("clamped_q", "rate_limited", "clamped_dq"):
         lims[k] = safety.get(k)
@@ -864,7 +864,7 @@ def _schedule_report(seed: int, max_hold: float | None, segs: list[Segment]) -> 
             "box_hold_s": BOX_HOLDS if max_hold is None else (BOX_HOLDS[0], max_hold),
             "arm_hold_s": ARM_HOLDS if max_hold is None else (ARM_HOLDS[0], max_hold),
             "gap_s": GAPS,
-            "arm_links": ARM_LINKS,
+            "arm_links": [robot.active().links[r] for r in ARM_ROLES],
         },
         "runs": [
             {"index": s.index, "offset_s": s.offset, "duration_s": s.duration, **schedule_to_dict(s.schedule)}

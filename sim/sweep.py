@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sim import robot
 from sim.campaign import Campaign, CampaignError, Run
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -99,6 +100,7 @@ def execute(run: Run, campaign: str) -> dict:
 
     t0 = time.perf_counter()
     row = base_row(run, campaign)
+    row["robot"] = robot.active().name
     try:
         res = experiment.run(run.scenario, run.controller, run.variant, run.duration)
         m = dict(res.metrics)
@@ -297,7 +299,8 @@ def main(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error(f"campaign: {exc}")
     if args.workers is not None and args.workers < 1:
         parser.error(f"argument --workers: must be at least 1, got {args.workers}")
-    out = args.out or ROOT / "results" / c.name
+    name = robot.active().name  # another robot's results go under results/<robot>/
+    out = args.out or (ROOT / "results" / c.name if name == robot.DEFAULT else ROOT / "results" / name / c.name)
     try:
         rows, completed = sweep(c, out, args.workers, args.ray, args.resume, progress=not args.quiet)
     except SweepError as exc:

@@ -113,7 +113,10 @@ def run_ray(runs: list[Run], campaign: Campaign, n: int, address: str, on_row: C
         raise SweepError("--ray needs Ray, an optional extra: pip install -e '.[ray]'") from None
     import os
 
-    env = {"env_vars": {"PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}}
+    from sim import robot
+
+    path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    env = {"env_vars": {"PYTHONPATH": path, robot.ENV: robot.active().name}}  # the workers' robot
     if address:
         ray.init(address=address, runtime_env=env, log_to_driver=False)
     else:

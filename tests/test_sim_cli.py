@@ -83,7 +83,8 @@ def test_the_c_backend_without_a_library_says_make_lib_before_any_export(monkeyp
     export (1 min 44 s on a fresh machine) and then a traceback."""
     from sim import ctl_library, paper_controller
 
-    monkeypatch.setattr(ctl_library.CtlLibrary.__init__, "__defaults__", (tmp_path / "libctl.so", ROOT / "generated"))
+    defaults = (tmp_path / "libctl.so", ctl_library.DEFAULT_GENERATED)
+    monkeypatch.setattr(ctl_library.CtlLibrary.__init__, "__defaults__", defaults)
     monkeypatch.setattr(paper_controller, "load", lambda *a: pytest.fail("the robot layer was exported first"))
     with pytest.raises(SystemExit) as e:
         cli.main(["run", "optimized", "--controller", "c", "--duration", "0.01"])

@@ -123,9 +123,9 @@ def test_joint_limit_push_drives_j6_onto_its_limit():
     push = scenario.schedule.pushes[0].pulse
     hold = (log.t >= push.start + push.ramp) & (log.t < push.end - push.ramp)
     # The command sits on the limit (the HQP's bound) ...
-    commanded = log.q_cmd[hold, metrics.J6] > limit - 1e-4
+    commanded = log.q_cmd[hold, metrics.limit_joint()[0]] > limit - 1e-4
     assert commanded.mean() > 0.9, f"left_j6 commanded at its limit {commanded.mean():.0%} of the hold"
-    assert log.q_cmd[:, metrics.J6].max() <= limit + 1e-9
+    assert log.q_cmd[:, metrics.limit_joint()[0]].max() <= limit + 1e-9
     # ... and the measured joint follows it to within the servo's deflection under the pull.
-    near = log.q[hold, metrics.J6] > limit - 0.01
+    near = log.q[hold, metrics.limit_joint()[0]] > limit - 0.01
     assert near.mean() > 0.9, f"left_j6 within 0.01 rad of its limit {near.mean():.0%} of the hold"

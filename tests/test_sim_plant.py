@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.controller import JOINTS
 from sim.plant import Plant
+from sim.robot import active
 
 
 def test_timing_and_keyframe():
@@ -18,7 +18,8 @@ def test_timing_and_keyframe():
     np.testing.assert_allclose(plant.data.qpos[plant.qadr], key.qpos[plant.qadr])
     np.testing.assert_allclose(plant.data.ctrl[plant.actuators], key.qpos[plant.qadr])
     assert plant.box_supported()
-    assert [plant.model.joint(int(plant.model.actuator_trnid[a][0])).name for a in plant.actuators] == list(JOINTS)
+    names = [plant.model.joint(int(plant.model.actuator_trnid[a][0])).name for a in plant.actuators]
+    assert names == list(active().joints)
 
 
 def test_tick_applies_the_command_and_calls_the_hook_per_physics_step():

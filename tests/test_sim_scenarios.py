@@ -78,10 +78,10 @@ def test_the_controller_assumes_less_friction_than_the_scene_has(name):
     """The safe side: a controller assuming more friction than the pads have squeezes too little."""
     import mujoco
 
-    from sim.plant import SCENE
+    from sim.robot import active
     from sim.variant import pad_pairs
 
-    m = mujoco.MjModel.from_xml_path(str(SCENE))
+    m = mujoco.MjModel.from_xml_path(str(active().scene()))
     true_mu = m.pair_friction[pad_pairs(m), 0].min()
     assert 0.0 < spec_for(scenarios.get(name)).mu < true_mu
 

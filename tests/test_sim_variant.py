@@ -14,7 +14,7 @@ import pytest
 
 from sim import cli, scenarios
 from sim.paper_controller import spec_for
-from sim.plant import SCENE
+from sim.robot import active
 from sim.sensors import NOISE_SETS, TYPICAL_NOISE
 from sim.variant import Variant, VariantError, pad_pairs, parse_params
 
@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_true_friction_and_box_mass_are_set_in_the_scene():
-    m = mujoco.MjModel.from_xml_path(str(SCENE))
+    m = mujoco.MjModel.from_xml_path(str(active().scene()))
     pairs = pad_pairs(m)
     assert len(pairs) == 8 and np.allclose(m.pair_friction[pairs, :2], 0.2)
     box = m.body("object").id

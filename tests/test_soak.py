@@ -13,6 +13,7 @@ import pytest
 from runtime_fixtures import build
 
 from sim import soak
+from sim.robot import active
 from sim.scenarios import ARM_PUSH_N, ARM_RAMP, BOX_PUSH_N, BOX_RAMP, FIRST_EVENT
 
 SEED = 3
@@ -54,7 +55,7 @@ def test_the_schedule_is_seeded_continuous_and_within_push_both_magnitudes():
             assert q.pulse.start >= p.pulse.end + soak.GAPS[0] - 1e-9
         assert ps[-1].pulse.end > 120.0 - soak.QUIET_END - soak.GAPS[1] - 2 * max(soak.ARM_RAMPS) - soak.ARM_HOLDS[1]
     assert {p.label.split()[1][1] for p in pushes if p.kind == "box"} == {"x", "y", "z"}
-    assert {p.body for p in pushes if p.kind == "arm"} == set(soak.ARM_LINKS)
+    assert {p.body for p in pushes if p.kind == "arm"} == {active().links[r] for r in soak.ARM_ROLES}
     assert a.fault == soak.Fault("nan", 120.0)  # the one fault, at the end
     (short,) = soak.plan(30.0, SEED)  # a shorter soak runs the start of the same schedule
     for kind in ("box", "arm"):

@@ -17,16 +17,17 @@ from pathlib import Path
 
 import numpy as np
 
+from models.walkerx.sim_robot import ROBOT
 from sim import controllers, runner
 from sim.disturbances import Handover, LoadPlacement, Pulse, Push, Schedule
-from sim.scenarios import JOINT_LIMIT_DIRECTION, JOINT_LIMIT_K_J, ControllerSettings, Phase, Scenario
+from sim.scenarios import ControllerSettings, Phase, Scenario
 
 OUT = Path(__file__).resolve().parent / "closed_loop_inputs.npz"
 DURATION = 9.0
 
 
 def scenario() -> Scenario:
-    elbow = tuple(80.0 * c for c in JOINT_LIMIT_DIRECTION)
+    elbow = tuple(80.0 * c for c in ROBOT.joint_limit.direction)
     pushes = (
         Push("object", (5.0, 0.0, 0.0, 0.0, 0.0, 0.0), Pulse(2.0, 0.3, 0.3), "box", label="box x"),
         Push("object", (0.0, 0.0, 5.0, 0.0, 0.0, 0.0), Pulse(2.7, 0.3, 0.3), "box", label="box z"),
@@ -36,7 +37,7 @@ def scenario() -> Scenario:
     )
     loads = (LoadPlacement("load_800g", "object", 4.4),)
     schedule = Schedule(Handover(release=1.0, ramp=0.5), pushes=pushes, loads=loads)
-    settings = ControllerSettings(K_j=JOINT_LIMIT_K_J)
+    settings = ControllerSettings(K_j=ROBOT.joint_limit.stiffness)
     return Scenario(
         "golden", "golden input sequence", DURATION, schedule, (Phase("all", 0.0, DURATION),), "fig5", settings
     )
