@@ -112,12 +112,14 @@ models: setup
 check-models: setup
 	$(PY) -m models.walkerx.generate --check
 
-## generate         spec -> generated/$(ROBOT)/ (CasADi C, the OSQP workspaces, config, manifest; ROBOT=walkerx)
+## generate         spec -> generated/$(ROBOT)/ (CasADi C, the OSQP workspaces, config, manifest; ROBOT=walkerx); the protocol table -> runtime_c/rt/protocol_layout.h and README.md's packet tables
 generate: setup
 	$(PY) -m codegen.emit.generate $(CTL) --out $(GEN)
+	$(PY) -m codegen.emit.protocol_code
 
-## check-generated  fail if any committed generated file (every generated/<robot>/) differs from a fresh generation
+## check-generated  fail if any committed generated file (every generated/<robot>/, the protocol's layout and README tables) differs from a fresh generation
 check-generated: check-models
+	$(PY) -m codegen.emit.protocol_code --check
 	@set -e; for r in $(GENERATED_ROBOTS); do \
 	  echo "check-generated: generated/$$r"; \
 	  $(PY) -m codegen.emit.generate models.$$r.controller:controller_spec --out generated/$$r --check; done

@@ -1,39 +1,109 @@
-"""The robot side of the runtime's UDP protocol (runtime_c/rt/protocol.h has the byte layout).
+"""The robot side of the runtime's UDP protocol, built at import from the protocol's one
+definition, codegen/emit/protocol_table.py (runtime_c/rt/protocol_layout.h and the README's
+tables are generated from the same table).
 
 Little-endian, float64 reals, a 16-byte header (magic "WXRT", version, type, length, seq) and a
 CRC-32 (zlib.crc32) of everything before it as the last 4 bytes. STATE goes robot -> runtime,
-COMMAND and HELLO runtime -> robot. Sizes are for 14 joints. The operator's side: OPERATOR_REQUEST
-goes operator -> the runtime's operator_port, OPERATOR_REPLY back (runtime_c/rt/operator.h).
+COMMAND and HELLO runtime -> robot. Sizes are for NJ (14) joints, the C's CTL_N. The operator's
+side: OPERATOR_REQUEST goes operator -> the runtime's operator_port, OPERATOR_REPLY back
+(runtime_c/rt/operator.h).
 """
 
 from __future__ import annotations
 
+import ctypes
 import struct
 import zlib
-from dataclasses import dataclass
+from dataclasses import make_dataclass
 
 import numpy as np
 
+from codegen.emit import protocol_table as table
 from sim.controller import NJ
 
-MAGIC = 0x54525857
-VERSION = 1
-STATE, COMMAND, HELLO, OP_REQUEST, OP_REPLY = 1, 2, 3, 4, 5
-MODE_RUN, MODE_HOLD, MODE_STOP, MODE_BRAKE = 0, 1, 2, 3  # BRAKE: q_cmd, dq_cmd NaN, stop where you are
-MODES = {MODE_RUN: "run", MODE_HOLD: "hold", MODE_STOP: "stop", MODE_BRAKE: "brake"}
+MAGIC = table.MAGIC
+VERSION = table.VERSION
+STATE, COMMAND, HELLO, OP_REQUEST, OP_REPLY = (table.packet(k).code for k in (
+    "STATE", "COMMAND", "HELLO", "OPERATOR_REQUEST", "OPERATOR_REPLY"))  # fmt: skip
+MODE_RUN, MODE_HOLD, MODE_STOP, MODE_BRAKE = (k for k, _, _ in table.MODES)  # BRAKE: q_cmd, dq_cmd NaN
+MODES = {k: name for k, name, _ in table.MODES}
+RX_RESULTS = tuple(name for _, name, _, _ in table.RX_RESULTS)  # RtRxResult's names, by code
 
-_HEADER = struct.Struct("<IHHII")  # magic, version, type, length, seq
-_STATE_BODY = struct.Struct(f"<QQ{3 * NJ + 12}dI")  # t_sample_ns, t_send_ns, q dq tau wrench, robot_flags
-_COMMAND_BODY = struct.Struct(f"<QQIIIi{3 * NJ + 2}dII")  # t_send, t_state, state_seq, mode, reason, status,
-# q_cmd dq_cmd tau_l_hat, internal_force_target, internal_force, grasp_mode, grasp_status
-_HELLO_BODY = struct.Struct("<Q")
-STATE_SIZE = _HEADER.size + _STATE_BODY.size + 4  # 472
-COMMAND_SIZE = _HEADER.size + _COMMAND_BODY.size + 4  # 404
-HELLO_SIZE = _HEADER.size + _HELLO_BODY.size + 4  # 28
-_OP_REQUEST_BODY = struct.Struct("<II12d3d")  # request, flags, pregrasp (2, 6), move_offset (3,)
-_OP_REPLY_BODY = struct.Struct("<IIIIIIIIiIQQ")  # see OpReply
-OP_REQUEST_SIZE = _HEADER.size + _OP_REQUEST_BODY.size + 4  # 148
-OP_REPLY_SIZE = _HEADER.size + _OP_REPLY_BODY.size + 4  # 76
+
+class Layout:
+    """One packet of the table for NJ joints: its struct, field offsets and value slices."""
+
+    def __init__(self, name: str, n: int = NJ):
+        self.packet = table.packet(name)
+        self.name, self.type = name, self.packet.code
+        self.fields = table.all_fields(self.packet)
+        self.struct = struct.Struct(table.struct_format(self.packet, n))
+        self.size = self.struct.size
+        self.offsets = table.offsets(self.packet, n)
+        self.shapes = {f.name: tuple(n if d == "n" else d for d in f.shape) for f in self.fields}
+        self._slices, at = {}, 0
+        for f in self.fields:
+            c = f.count(n)
+            self._slices[f.name] = slice(at, at + c)
+            at += c
+        self._counts = [(f.name, f.count(n) if f.shape else None) for f in self.fields]
+
+    def encode(self, seq: int, **values) -> bytes:
+        """The packet of `values` (field name -> value or array; header and CRC filled in, the
+        other fields missing are 0)."""
+        unknown = values.keys() - self._slices.keys()
+        if unknown:
+            raise ValueError(f"{self.name} has no field {', '.join(sorted(unknown))}")
+        values.update(magic=MAGIC, version=VERSION, type=self.type, length=self.size, seq=seq & 0xFFFFFFFF, crc32=0)
+        flat: list = []
+        for name, count in self._counts:
+            v = values.get(name, 0)
+            if count is None:
+                flat.append(v)
+                continue
+            a = np.asarray(v, float).ravel()
+            if a.size != count:
+                if a.size != 1 or np.ndim(v) != 0:
+                    raise ValueError(f"{self.name}.{name} has {count} values, got {a.size}")
+                a = np.full(count, a[0])
+            flat += a.tolist()
+        buf = self.struct.pack(*flat)
+        return buf[:-4] + struct.pack("<I", zlib.crc32(buf[:-4]))
+
+    def decode(self, buf: bytes) -> dict:
+        """Field name -> value (arrays as numpy arrays of the field's shape), header and CRC included;
+        ProtocolError if it is not a well-formed packet of this type."""
+        _check(buf, self.type, self.size)
+        v = self.struct.unpack_from(buf)
+        out = {}
+        for f in self.fields:
+            s = self._slices[f.name]
+            out[f.name] = np.array(v[s]).reshape(self.shapes[f.name]) if f.shape else v[s.start]
+        return out
+
+    def ctypes_struct(self, n_joints: int = NJ) -> type[ctypes.Structure]:
+        """The C struct of the decoded packet (protocol_layout.h's RtCommand, ...) as ctypes."""
+        if self.packet.struct is None:
+            raise ValueError(f"{self.name} has no C struct")
+        ctype = {"u16": ctypes.c_uint16, "u32": ctypes.c_uint32, "i32": ctypes.c_int32, "u64": ctypes.c_uint64,
+                 "f64": ctypes.c_double}  # fmt: skip
+        fields = [("seq", ctypes.c_uint32)]
+        for f in self.packet.fields:
+            t = ctype[f.type]
+            for d in reversed(f.shape):
+                t = t * (n_joints if d == "n" else d)
+            fields.append((f.name, t))
+        return type(self.packet.struct, (ctypes.Structure,), {"_fields_": fields})
+
+
+LAYOUTS = {p.name: Layout(p.name) for p in table.PACKETS}
+# magic, version, type, length, seq
+_HEADER = struct.Struct("<" + "".join(table.TYPES[f.type][0] for f in table.HEADER))
+STATE_SIZE = LAYOUTS["STATE"].size  # 472
+COMMAND_SIZE = LAYOUTS["COMMAND"].size  # 412
+HELLO_SIZE = LAYOUTS["HELLO"].size  # 28
+OP_REQUEST_SIZE = LAYOUTS["OPERATOR_REQUEST"].size  # 148
+OP_REPLY_SIZE = LAYOUTS["OPERATOR_REPLY"].size  # 76
 # OPERATOR_REPLY results (operator.h RT_OP_*)
 QUEUED, ANSWERED, EVENT, NOT_RUNNING, BUSY, INVALID = 1, 2, 3, 4, 5, 6
 RESULTS = {QUEUED: "queued", ANSWERED: "answered", EVENT: "event", NOT_RUNNING: "not_running", BUSY: "busy",
@@ -45,41 +115,27 @@ class ProtocolError(ValueError):
     """A datagram that is not a well-formed packet of the expected type."""
 
 
-def _seal(body: bytes) -> bytes:
-    return body + struct.pack("<I", zlib.crc32(body))
+def _decoded(cls: str, packet: str, doc: str, **namespace) -> type:
+    """The dataclass `cls` of a decoded packet: seq, then the packet's fields in the table's order."""
+    kinds = [
+        (f.name, np.ndarray if f.shape else float if f.type == "f64" else int) for f in table.packet(packet).fields
+    ]
+    return make_dataclass(cls, [("seq", int)] + kinds, namespace={"__doc__": doc, **namespace})
 
 
 def encode_state(
     seq: int, t_sample_ns: int, q, dq, tau, wrench, t_send_ns: int | None = None, robot_flags: int = 1
 ) -> bytes:
     """A STATE packet. q, dq, tau: (14,) [rad], [rad/s], [N m]; wrench: (2, 6) [N, N m]."""
-    values = np.concatenate([np.ravel(q), np.ravel(dq), np.ravel(tau), np.ravel(wrench)]).astype(float)
-    if values.size != 3 * NJ + 12:
-        raise ValueError(f"a state has {3 * NJ + 12} values, got {values.size}")
-    body = _HEADER.pack(MAGIC, VERSION, STATE, STATE_SIZE, seq & 0xFFFFFFFF) + _STATE_BODY.pack(
-        t_sample_ns, t_sample_ns if t_send_ns is None else t_send_ns, *values, robot_flags
+    t_send = t_sample_ns if t_send_ns is None else t_send_ns
+    return LAYOUTS["STATE"].encode(
+        seq, t_sample_ns=t_sample_ns, t_send_ns=t_send, q=q, dq=dq, tau=tau, wrench=wrench, robot_flags=robot_flags
     )
-    return _seal(body)
 
 
-@dataclass
-class Command:
-    """A decoded COMMAND packet (the fields of protocol.h)."""
-
-    seq: int
-    t_send_ns: int
-    t_state_ns: int
-    state_seq: int
-    mode: int
-    safety_reason: int
-    ctl_status: int
-    q_cmd: np.ndarray  # (14,) [rad]
-    dq_cmd: np.ndarray  # (14,) [rad/s]
-    tau_l_hat: np.ndarray  # (14,) [N m]
-    internal_force_target: float  # [N]
-    internal_force: float  # [N]
-    grasp_mode: int = 0  # the controller's grasp mode (grasp_modes.MODES)
-    grasp_status: int = 0  # its mode_status (grasp_modes.MODE_STATUS)
+# A decoded COMMAND packet: seq and the fields of the table (q_cmd, dq_cmd, tau_l_hat (NJ,); grasp_mode, grasp_status:
+# the controller's grasp mode and its mode_status, grasp_modes.MODES and MODE_STATUS).
+Command = _decoded("Command", "COMMAND", "A decoded COMMAND packet (the fields of codegen/emit/protocol_table.py).")
 
 
 def _check(buf: bytes, kind: int, size: int) -> int:
@@ -108,26 +164,17 @@ def packet_type(buf: bytes) -> int | None:
     return typ if magic == MAGIC and version == VERSION else None
 
 
+def _body(name: str, buf: bytes) -> dict:
+    """The decoded packet's seq and body fields (the header's constants and the CRC left out)."""
+    d = LAYOUTS[name].decode(buf)
+    return {k: v for k, v in d.items() if k not in _CONSTANTS}
+
+
+_CONSTANTS = ("magic", "version", "type", "length", "crc32")
+
+
 def decode_command(buf: bytes) -> Command:
-    seq = _check(buf, COMMAND, COMMAND_SIZE)
-    v = _COMMAND_BODY.unpack_from(buf, _HEADER.size)
-    reals = np.array(v[6:-2])
-    return Command(
-        seq,
-        v[0],
-        v[1],
-        v[2],
-        v[3],
-        v[4],
-        v[5],
-        reals[:NJ],
-        reals[NJ : 2 * NJ],
-        reals[2 * NJ : 3 * NJ],
-        reals[-2],
-        reals[-1],
-        v[-2],
-        v[-1],
-    )
+    return Command(**_body("COMMAND", buf))
 
 
 def decode_hello(buf: bytes) -> int:
@@ -137,66 +184,35 @@ def decode_hello(buf: bytes) -> int:
 
 def decode_state(buf: bytes) -> dict:
     """A STATE packet as a dict (for tests and tools): seq, t_sample_ns, t_send_ns, q, dq, tau, wrench, robot_flags."""
-    seq = _check(buf, STATE, STATE_SIZE)
-    v = _STATE_BODY.unpack_from(buf, _HEADER.size)
-    reals = np.array(v[2:-1])
-    return {
-        "seq": seq,
-        "t_sample_ns": v[0],
-        "t_send_ns": v[1],
-        "q": reals[:NJ],
-        "dq": reals[NJ : 2 * NJ],
-        "tau": reals[2 * NJ : 3 * NJ],
-        "wrench": reals[3 * NJ :].reshape(2, 6),
-        "robot_flags": v[-1],
-    }
+    return _body("STATE", buf)
 
 
 def encode_op_request(seq: int, request: int, pregrasp=None, move_offset=None, flags: int = 0) -> bytes:
     """An OPERATOR_REQUEST: request a code of grasp_modes.REQUESTS (1..5); pregrasp (2, 6) GRASP's
     left and right contact poses [p; rotation vector] [m], [rad]; move_offset (3,) LIFT's / PLACE's
     displacement [m] (zeros when None: the runtime reads only what the request uses)."""
-    pre = np.zeros(12) if pregrasp is None else np.ravel(np.asarray(pregrasp, float))
-    off = np.zeros(3) if move_offset is None else np.ravel(np.asarray(move_offset, float))
-    if pre.size != 12 or off.size != 3:
-        raise ValueError(f"pregrasp has 12 values and move_offset 3, got {pre.size} and {off.size}")
-    body = _HEADER.pack(MAGIC, VERSION, OP_REQUEST, OP_REQUEST_SIZE, seq & 0xFFFFFFFF) + _OP_REQUEST_BODY.pack(
-        request, flags, *pre, *off
-    )
-    return _seal(body)
+    values = dict(request=request, flags=flags)
+    if pregrasp is not None:
+        values["pregrasp"] = pregrasp
+    if move_offset is not None:
+        values["move_offset"] = move_offset
+    return LAYOUTS["OPERATOR_REQUEST"].encode(seq, **values)
 
 
 def decode_op_request(buf: bytes) -> dict:
     """An OPERATOR_REQUEST as a dict (tests): seq, request, flags, pregrasp (2, 6), move_offset (3,)."""
-    seq = _check(buf, OP_REQUEST, OP_REQUEST_SIZE)
-    v = _OP_REQUEST_BODY.unpack_from(buf, _HEADER.size)
-    return {"seq": seq, "request": v[0], "flags": v[1], "pregrasp": np.array(v[2:14]).reshape(2, 6),
-            "move_offset": np.array(v[14:17])}  # fmt: skip
+    return _body("OPERATOR_REQUEST", buf)
 
 
-@dataclass
-class OpReply:
-    """A decoded OPERATOR_REPLY (runtime_c/rt/README.md, The operator)."""
-
-    seq: int  # the runtime's count of replies
-    request_seq: int  # the seq of the request answered (0: an event)
-    request: int  # its code (0: an event)
-    result: int  # QUEUED, ANSWERED, EVENT, NOT_RUNNING, BUSY or INVALID
-    grasp_mode: int  # the controller's mode after `tick`
-    grasp_status: int  # its mode_status
-    mode_answer: int  # the request code grasp_status answers
-    safety_state: int  # index of SAFETY_STATES
-    safety_reason: int  # the COMMAND's safety_reason codes
-    ctl_status: int
-    state_seq: int  # the robot state `tick` ran on (0: none yet)
-    tick: int  # control tick: ctl_step calls before it
-    t_state_ns: int
-
-    @property
-    def result_name(self) -> str:
-        return RESULTS.get(self.result, "?")
+# A decoded OPERATOR_REPLY (runtime_c/rt/README.md, The operator): seq (the runtime's count of
+# replies) and the table's fields; result is QUEUED ... INVALID, safety_state an index of SAFETY_STATES.
+OpReply = _decoded(
+    "OpReply",
+    "OPERATOR_REPLY",
+    "A decoded OPERATOR_REPLY (the fields of codegen/emit/protocol_table.py).",
+    result_name=property(lambda self: RESULTS.get(self.result, "?")),
+)
 
 
 def decode_op_reply(buf: bytes) -> OpReply:
-    seq = _check(buf, OP_REPLY, OP_REPLY_SIZE)
-    return OpReply(seq, *_OP_REPLY_BODY.unpack_from(buf, _HEADER.size))
+    return OpReply(**_body("OPERATOR_REPLY", buf))

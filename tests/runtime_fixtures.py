@@ -1,5 +1,7 @@
 """Shared by tests/test_runtime_*.py: build the runtime (make runtime) once, load libctl_rt.so,
-mirror its structs in ctypes, and check that commands stay within the limits."""
+mirror its structs in ctypes (the packets' from the protocol table, codegen/emit/protocol_table.py,
+through sim/rt_protocol.py; CtlInput from the manifest, sim/ctl_library.py), each checked against
+the library's sizeof at load, and check that commands stay within the limits."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sim import rt_protocol
 from sim.ctl_library import CtlLibrary
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,7 +50,7 @@ class RtState(ctypes.Structure):
 
 class RtRx(ctypes.Structure):
     _fields_ = [
-        ("count", ctypes.c_ulonglong * 9),
+        ("count", ctypes.c_ulonglong * len(rt_protocol.RX_RESULTS)),
         ("lost", ctypes.c_ulonglong),
         ("have_last", ctypes.c_int),
         ("last_seq", ctypes.c_uint32),
@@ -57,15 +60,21 @@ class RtRx(ctypes.Structure):
     ]
 
 
-class RtCommand(ctypes.Structure):
-    _fields_ = [
-        ("seq", ctypes.c_uint32), ("state_seq", ctypes.c_uint32), ("mode", ctypes.c_uint32),
-        ("safety_reason", ctypes.c_uint32), ("ctl_status", ctypes.c_int32),
-        ("t_send_ns", ctypes.c_uint64), ("t_state_ns", ctypes.c_uint64),
-        ("q_cmd", D * N), ("dq_cmd", D * N), ("tau_l_hat", D * N),
-        ("internal_force_target", D), ("internal_force", D),
-        ("grasp_mode", ctypes.c_uint32), ("grasp_status", ctypes.c_uint32),
-    ]  # fmt: skip
+# the decoded packets' structs of protocol_layout.h, from the same table
+RtCommand = rt_protocol.LAYOUTS["COMMAND"].ctypes_struct()
+RtOpRequest = rt_protocol.LAYOUTS["OPERATOR_REQUEST"].ctypes_struct()
+RtOpReply = rt_protocol.LAYOUTS["OPERATOR_REPLY"].ctypes_struct()
+MIRRORS = {"RtState": RtState, "RtRx": RtRx, "RtCommand": RtCommand, "RtOpRequest": RtOpRequest, "RtOpReply": RtOpReply}
+
+
+def check_mirrors(lib: ctypes.CDLL) -> None:
+    """Every ctypes mirror has the size of the C struct it mirrors (rt_struct_size)."""
+    lib.rt_struct_size.restype = ctypes.c_ulong
+    lib.rt_struct_size.argtypes = [ctypes.c_char_p]
+    for name, mirror in MIRRORS.items():
+        c_size = lib.rt_struct_size(name.encode())
+        if ctypes.sizeof(mirror) != c_size:
+            raise RuntimeError(f"{name}: the ctypes mirror has {ctypes.sizeof(mirror)} bytes, the C struct {c_size}")
 
 
 class RtSafeCommand(ctypes.Structure):
@@ -76,6 +85,7 @@ class RtSafeCommand(ctypes.Structure):
 def rt_lib() -> ctypes.CDLL:
     build()
     lib = ctypes.CDLL(str(RT_LIB))
+    check_mirrors(lib)
     lib.rt_crc32.restype = ctypes.c_uint32
     lib.rt_crc32.argtypes = [ctypes.c_char_p, ctypes.c_size_t]
     lib.rt_rx_feed.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t]

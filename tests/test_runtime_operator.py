@@ -17,7 +17,7 @@ import zlib
 
 import numpy as np
 import pytest
-from runtime_fixtures import build, rt_lib
+from runtime_fixtures import RtOpReply, RtOpRequest, build, rt_lib
 from test_runtime_client import TABLES, Layout
 
 from codegen.control.grasp_modes import MODE, MODE_STATUS, MODE_STATUS_CODE, MODES, REQUEST, REQUESTS
@@ -31,31 +31,6 @@ from sim.runtime_session import PICK_PLACE_KEYS, free_udp_port, run_session
 
 OP_REQUEST = Layout(4, TABLES["header"], TABLES["OPERATOR_REQUEST"])
 OP_REPLY = Layout(5, TABLES["header"], TABLES["OPERATOR_REPLY"])
-D = ctypes.c_double
-
-
-class RtOpRequest(ctypes.Structure):
-    _fields_ = [("seq", ctypes.c_uint32), ("request", ctypes.c_uint32), ("flags", ctypes.c_uint32),
-                ("pregrasp", D * 12), ("move_offset", D * 3)]  # fmt: skip
-
-
-class RtOpReply(ctypes.Structure):
-    _fields_ = [
-        (name, ctypes.c_uint32)
-        for name in (
-            "seq",
-            "request_seq",
-            "request",
-            "result",
-            "grasp_mode",
-            "grasp_status",
-            "mode_answer",
-            "safety_state",
-            "safety_reason",
-        )
-    ]
-    _fields_ += [("ctl_status", ctypes.c_int32), ("state_seq", ctypes.c_uint32), ("tick", ctypes.c_uint64),
-                 ("t_state_ns", ctypes.c_uint64)]  # fmt: skip
 
 
 def _lib():
@@ -83,7 +58,7 @@ def test_the_readme_operator_tables_are_the_c_protocol():
     r = RtOpRequest()
     assert lib.rt_decode_op_request(packet, len(packet), ctypes.byref(r)) == 0
     assert (r.seq, r.request, r.flags) == (41, 1, 0)
-    np.testing.assert_array_equal(np.array(r.pregrasp), pre)
+    np.testing.assert_array_equal(np.ravel(r.pregrasp), pre)
     np.testing.assert_array_equal(np.array(r.move_offset), off)
     bad = bytearray(packet)
     bad[30] ^= 1
@@ -133,7 +108,8 @@ def test_a_request_is_checked_against_the_controllers_input_ranges():
 
     def check(code, pregrasp=(), move_offset=(), flags=0):
         r = RtOpRequest(seq=1, request=code, flags=flags)
-        r.pregrasp[: len(pregrasp)], r.move_offset[: len(move_offset)] = list(pregrasp), list(move_offset)
+        np.ctypeslib.as_array(r.pregrasp).ravel()[: len(pregrasp)] = list(pregrasp)
+        r.move_offset[: len(move_offset)] = list(move_offset)
         return lib.rt_op_check(ctypes.byref(r))
 
     poses = np.ravel(contact_poses(0.012))

@@ -87,14 +87,14 @@ def ctl_step_seeds(out: Path, d) -> None:
 
 
 def _command(seq: int, q, status: int = 0) -> bytes:
-    body = rp._HEADER.pack(rp.MAGIC, rp.VERSION, rp.COMMAND, rp.COMMAND_SIZE, seq) + rp._COMMAND_BODY.pack(
-        seq * 1000, seq * 1000 - 5, seq, rp.MODE_RUN, 0, status, *q, *np.zeros(14), *np.zeros(14), 12.0, 11.5, 3, 1
-    )  # ..., grasp_mode CLAMP, grasp_status ACCEPTED
-    return rp._seal(body)
+    return rp.LAYOUTS["COMMAND"].encode(
+        seq, t_send_ns=seq * 1000, t_state_ns=seq * 1000 - 5, state_seq=seq, mode=rp.MODE_RUN, ctl_status=status,
+        q_cmd=q, internal_force_target=12.0, internal_force=11.5, grasp_mode=3, grasp_status=1,
+    )  # ..., grasp_mode CLAMP, grasp_status ACCEPTED  # fmt: skip
 
 
 def _hello(seq: int) -> bytes:
-    return rp._seal(rp._HEADER.pack(rp.MAGIC, rp.VERSION, rp.HELLO, rp.HELLO_SIZE, seq) + rp._HELLO_BODY.pack(seq))
+    return rp.LAYOUTS["HELLO"].encode(seq, t_send_ns=seq)
 
 
 def _state(d, k: int, seq: int | None = None, t_ns: int | None = None, **replace) -> bytes:

@@ -1,5 +1,5 @@
 /*
- * protocol.c: encoding, CRC and the receiver's classification (the format is in protocol.h).
+ * protocol.c: encoding, CRC and the receiver's classification (the offsets are protocol_layout.h).
  * Byte by byte, so the wire format does not depend on the host's byte order or alignment.
  */
 #include "protocol.h"
@@ -60,11 +60,11 @@ static void get_f64s(const uint8_t* b, double* v, int n) {
 }
 
 static void put_header(uint8_t* b, uint16_t type, uint32_t length, uint32_t seq) {
-  put_u32(b, RT_PROTO_MAGIC);
-  put_u16(b + 4, RT_PROTO_VERSION);
-  put_u16(b + 6, type);
-  put_u32(b + 8, length);
-  put_u32(b + 12, seq);
+  put_u32(b + RT_HDR_MAGIC, RT_PROTO_MAGIC);
+  put_u16(b + RT_HDR_VERSION, RT_PROTO_VERSION);
+  put_u16(b + RT_HDR_TYPE, type);
+  put_u32(b + RT_HDR_LENGTH, length);
+  put_u32(b + RT_HDR_SEQ, seq);
 }
 
 static size_t seal(uint8_t* b, size_t length) {
@@ -72,95 +72,80 @@ static size_t seal(uint8_t* b, size_t length) {
   return length;
 }
 
-/* STATE field offsets */
-enum { S_T_SAMPLE = 16, S_T_SEND = 24, S_Q = 32, S_DQ = S_Q + 8 * CTL_N, S_TAU = S_DQ + 8 * CTL_N,
-       S_WRENCH = S_TAU + 8 * CTL_N, S_FLAGS = S_WRENCH + 8 * 12 };
-/* COMMAND field offsets */
-enum { C_T_SEND = 16, C_T_STATE = 24, C_STATE_SEQ = 32, C_MODE = 36, C_REASON = 40, C_STATUS = 44, C_Q = 48,
-       C_DQ = C_Q + 8 * CTL_N, C_TAU_L = C_DQ + 8 * CTL_N, C_F_TARGET = C_TAU_L + 8 * CTL_N, C_F = C_F_TARGET + 8,
-       C_GRASP_MODE = C_F + 8, C_GRASP_STATUS = C_GRASP_MODE + 4 };
-/* OPERATOR_REQUEST and OPERATOR_REPLY field offsets */
-enum { O_REQUEST = 16, O_FLAGS = 20, O_PREGRASP = 24, O_OFFSET = O_PREGRASP + 8 * 12 };
-enum { R_REQ_SEQ = 16, R_REQUEST = 20, R_RESULT = 24, R_MODE = 28, R_STATUS = 32, R_ANSWER = 36, R_SAFETY = 40,
-       R_REASON = 44, R_CTL_STATUS = 48, R_STATE_SEQ = 52, R_TICK = 56, R_T_STATE = 64 };
-typedef char op_request_layout_ok[O_OFFSET + 8 * 3 + 4 == RT_OP_REQUEST_SIZE ? 1 : -1];
-typedef char op_reply_layout_ok[R_T_STATE + 8 + 4 == RT_OP_REPLY_SIZE ? 1 : -1];
-typedef char command_layout_ok[C_GRASP_STATUS + 4 + 4 == RT_COMMAND_SIZE ? 1 : -1];
-
 size_t rt_encode_state(const RtState* s, uint8_t* b) {
   put_header(b, RT_MSG_STATE, RT_STATE_SIZE, s->seq);
-  put_u64(b + S_T_SAMPLE, s->t_sample_ns);
-  put_u64(b + S_T_SEND, s->t_send_ns);
-  put_f64s(b + S_Q, s->in.q, CTL_N);
-  put_f64s(b + S_DQ, s->in.dq, CTL_N);
-  put_f64s(b + S_TAU, s->in.tau, CTL_N);
-  put_f64s(b + S_WRENCH, &s->in.wrench[0][0], 12);
-  put_u32(b + S_FLAGS, s->robot_flags);
+  put_u64(b + RT_STATE_T_SAMPLE_NS, s->t_sample_ns);
+  put_u64(b + RT_STATE_T_SEND_NS, s->t_send_ns);
+  put_f64s(b + RT_STATE_Q, s->in.q, RT_STATE_Q_COUNT);
+  put_f64s(b + RT_STATE_DQ, s->in.dq, RT_STATE_DQ_COUNT);
+  put_f64s(b + RT_STATE_TAU, s->in.tau, RT_STATE_TAU_COUNT);
+  put_f64s(b + RT_STATE_WRENCH, &s->in.wrench[0][0], RT_STATE_WRENCH_COUNT);
+  put_u32(b + RT_STATE_ROBOT_FLAGS, s->robot_flags);
   return seal(b, RT_STATE_SIZE);
 }
 
 size_t rt_encode_command(const RtCommand* c, uint8_t* b) {
   put_header(b, RT_MSG_COMMAND, RT_COMMAND_SIZE, c->seq);
-  put_u64(b + C_T_SEND, c->t_send_ns);
-  put_u64(b + C_T_STATE, c->t_state_ns);
-  put_u32(b + C_STATE_SEQ, c->state_seq);
-  put_u32(b + C_MODE, c->mode);
-  put_u32(b + C_REASON, c->safety_reason);
-  put_u32(b + C_STATUS, (uint32_t)c->ctl_status);
-  put_f64s(b + C_Q, c->q_cmd, CTL_N);
-  put_f64s(b + C_DQ, c->dq_cmd, CTL_N);
-  put_f64s(b + C_TAU_L, c->tau_l_hat, CTL_N);
-  put_f64(b + C_F_TARGET, c->internal_force_target);
-  put_f64(b + C_F, c->internal_force);
-  put_u32(b + C_GRASP_MODE, c->grasp_mode);
-  put_u32(b + C_GRASP_STATUS, c->grasp_status);
+  put_u64(b + RT_COMMAND_T_SEND_NS, c->t_send_ns);
+  put_u64(b + RT_COMMAND_T_STATE_NS, c->t_state_ns);
+  put_u32(b + RT_COMMAND_STATE_SEQ, c->state_seq);
+  put_u32(b + RT_COMMAND_MODE, c->mode);
+  put_u32(b + RT_COMMAND_SAFETY_REASON, c->safety_reason);
+  put_u32(b + RT_COMMAND_CTL_STATUS, (uint32_t)c->ctl_status);
+  put_f64s(b + RT_COMMAND_Q_CMD, c->q_cmd, RT_COMMAND_Q_CMD_COUNT);
+  put_f64s(b + RT_COMMAND_DQ_CMD, c->dq_cmd, RT_COMMAND_DQ_CMD_COUNT);
+  put_f64s(b + RT_COMMAND_TAU_L_HAT, c->tau_l_hat, RT_COMMAND_TAU_L_HAT_COUNT);
+  put_f64(b + RT_COMMAND_INTERNAL_FORCE_TARGET, c->internal_force_target);
+  put_f64(b + RT_COMMAND_INTERNAL_FORCE, c->internal_force);
+  put_u32(b + RT_COMMAND_GRASP_MODE, c->grasp_mode);
+  put_u32(b + RT_COMMAND_GRASP_STATUS, c->grasp_status);
   return seal(b, RT_COMMAND_SIZE);
 }
 
 size_t rt_encode_op_reply(const RtOpReply* r, uint8_t* b) {
   put_header(b, RT_MSG_OP_REPLY, RT_OP_REPLY_SIZE, r->seq);
-  put_u32(b + R_REQ_SEQ, r->request_seq);
-  put_u32(b + R_REQUEST, r->request);
-  put_u32(b + R_RESULT, r->result);
-  put_u32(b + R_MODE, r->grasp_mode);
-  put_u32(b + R_STATUS, r->grasp_status);
-  put_u32(b + R_ANSWER, r->mode_answer);
-  put_u32(b + R_SAFETY, r->safety_state);
-  put_u32(b + R_REASON, r->safety_reason);
-  put_u32(b + R_CTL_STATUS, (uint32_t)r->ctl_status);
-  put_u32(b + R_STATE_SEQ, r->state_seq);
-  put_u64(b + R_TICK, r->tick);
-  put_u64(b + R_T_STATE, r->t_state_ns);
+  put_u32(b + RT_OP_REPLY_REQUEST_SEQ, r->request_seq);
+  put_u32(b + RT_OP_REPLY_REQUEST, r->request);
+  put_u32(b + RT_OP_REPLY_RESULT, r->result);
+  put_u32(b + RT_OP_REPLY_GRASP_MODE, r->grasp_mode);
+  put_u32(b + RT_OP_REPLY_GRASP_STATUS, r->grasp_status);
+  put_u32(b + RT_OP_REPLY_MODE_ANSWER, r->mode_answer);
+  put_u32(b + RT_OP_REPLY_SAFETY_STATE, r->safety_state);
+  put_u32(b + RT_OP_REPLY_SAFETY_REASON, r->safety_reason);
+  put_u32(b + RT_OP_REPLY_CTL_STATUS, (uint32_t)r->ctl_status);
+  put_u32(b + RT_OP_REPLY_STATE_SEQ, r->state_seq);
+  put_u64(b + RT_OP_REPLY_TICK, r->tick);
+  put_u64(b + RT_OP_REPLY_T_STATE_NS, r->t_state_ns);
   return seal(b, RT_OP_REPLY_SIZE);
 }
 
 size_t rt_encode_op_request(const RtOpRequest* r, uint8_t* b) {
   put_header(b, RT_MSG_OP_REQUEST, RT_OP_REQUEST_SIZE, r->seq);
-  put_u32(b + O_REQUEST, r->request);
-  put_u32(b + O_FLAGS, r->flags);
-  put_f64s(b + O_PREGRASP, &r->pregrasp[0][0], 12);
-  put_f64s(b + O_OFFSET, r->move_offset, 3);
+  put_u32(b + RT_OP_REQUEST_REQUEST, r->request);
+  put_u32(b + RT_OP_REQUEST_FLAGS, r->flags);
+  put_f64s(b + RT_OP_REQUEST_PREGRASP, &r->pregrasp[0][0], RT_OP_REQUEST_PREGRASP_COUNT);
+  put_f64s(b + RT_OP_REQUEST_MOVE_OFFSET, r->move_offset, RT_OP_REQUEST_MOVE_OFFSET_COUNT);
   return seal(b, RT_OP_REQUEST_SIZE);
 }
 
 int rt_decode_op_request(const uint8_t* b, size_t len, RtOpRequest* r) {
   if (len < RT_HEADER_SIZE) return RT_RX_BAD_SIZE;
-  if (get_u32(b) != RT_PROTO_MAGIC) return RT_RX_BAD_MAGIC;
-  if (get_u16(b + 4) != RT_PROTO_VERSION) return RT_RX_BAD_VERSION;
-  if (get_u16(b + 6) != RT_MSG_OP_REQUEST) return RT_RX_BAD_TYPE;
-  if (len != RT_OP_REQUEST_SIZE || get_u32(b + 8) != RT_OP_REQUEST_SIZE) return RT_RX_BAD_SIZE;
+  if (get_u32(b + RT_HDR_MAGIC) != RT_PROTO_MAGIC) return RT_RX_BAD_MAGIC;
+  if (get_u16(b + RT_HDR_VERSION) != RT_PROTO_VERSION) return RT_RX_BAD_VERSION;
+  if (get_u16(b + RT_HDR_TYPE) != RT_MSG_OP_REQUEST) return RT_RX_BAD_TYPE;
+  if (len != RT_OP_REQUEST_SIZE || get_u32(b + RT_HDR_LENGTH) != RT_OP_REQUEST_SIZE) return RT_RX_BAD_SIZE;
   if (get_u32(b + len - 4) != rt_crc32(b, len - 4)) return RT_RX_BAD_CRC;
-  r->seq = get_u32(b + 12);
-  r->request = get_u32(b + O_REQUEST);
-  r->flags = get_u32(b + O_FLAGS);
-  get_f64s(b + O_PREGRASP, &r->pregrasp[0][0], 12);
-  get_f64s(b + O_OFFSET, r->move_offset, 3);
+  r->seq = get_u32(b + RT_HDR_SEQ);
+  r->request = get_u32(b + RT_OP_REQUEST_REQUEST);
+  r->flags = get_u32(b + RT_OP_REQUEST_FLAGS);
+  get_f64s(b + RT_OP_REQUEST_PREGRASP, &r->pregrasp[0][0], RT_OP_REQUEST_PREGRASP_COUNT);
+  get_f64s(b + RT_OP_REQUEST_MOVE_OFFSET, r->move_offset, RT_OP_REQUEST_MOVE_OFFSET_COUNT);
   return RT_RX_ACCEPTED;
 }
 
 size_t rt_encode_hello(uint32_t seq, uint64_t t_send_ns, uint8_t* b) {
   put_header(b, RT_MSG_HELLO, RT_HELLO_SIZE, seq);
-  put_u64(b + 16, t_send_ns);
+  put_u64(b + RT_HELLO_T_SEND_NS, t_send_ns);
   return seal(b, RT_HELLO_SIZE);
 }
 
@@ -194,12 +179,12 @@ static int classify(RtRx* rx, const uint8_t* b, size_t len) {
   uint32_t seq;
   int32_t d;
   if (len < RT_HEADER_SIZE) return RT_RX_BAD_SIZE;
-  if (get_u32(b) != RT_PROTO_MAGIC) return RT_RX_BAD_MAGIC;
-  if (get_u16(b + 4) != RT_PROTO_VERSION) return RT_RX_BAD_VERSION;
-  if (get_u16(b + 6) != RT_MSG_STATE) return RT_RX_BAD_TYPE;
-  if (len != RT_STATE_SIZE || get_u32(b + 8) != RT_STATE_SIZE) return RT_RX_BAD_SIZE;
+  if (get_u32(b + RT_HDR_MAGIC) != RT_PROTO_MAGIC) return RT_RX_BAD_MAGIC;
+  if (get_u16(b + RT_HDR_VERSION) != RT_PROTO_VERSION) return RT_RX_BAD_VERSION;
+  if (get_u16(b + RT_HDR_TYPE) != RT_MSG_STATE) return RT_RX_BAD_TYPE;
+  if (len != RT_STATE_SIZE || get_u32(b + RT_HDR_LENGTH) != RT_STATE_SIZE) return RT_RX_BAD_SIZE;
   if (get_u32(b + len - 4) != rt_crc32(b, len - 4)) return RT_RX_BAD_CRC;
-  seq = get_u32(b + 12);
+  seq = get_u32(b + RT_HDR_SEQ);
   if (rx->have_last) {
     d = (int32_t)(seq - rx->last_seq); /* modulo 2^32: wraps around */
     if (d == 0) return RT_RX_DUPLICATE;
@@ -208,7 +193,7 @@ static int classify(RtRx* rx, const uint8_t* b, size_t len) {
       return RT_RX_OUT_OF_ORDER;
     }
     slide(rx, seq, d); /* a stale packet came in order: the gap after it is not its loss */
-    if (get_u64(b + S_T_SAMPLE) <= rx->last_t_sample_ns) return RT_RX_STALE;
+    if (get_u64(b + RT_STATE_T_SAMPLE_NS) <= rx->last_t_sample_ns) return RT_RX_STALE;
   }
   return RT_RX_ACCEPTED;
 }
@@ -218,15 +203,15 @@ int rt_rx_feed(RtRx* rx, const uint8_t* b, size_t len) {
   RtState* s = &rx->last;
   rx->count[r]++;
   if (r != RT_RX_ACCEPTED) return r;
-  s->seq = get_u32(b + 12);
-  s->t_sample_ns = get_u64(b + S_T_SAMPLE);
-  s->t_send_ns = get_u64(b + S_T_SEND);
+  s->seq = get_u32(b + RT_HDR_SEQ);
+  s->t_sample_ns = get_u64(b + RT_STATE_T_SAMPLE_NS);
+  s->t_send_ns = get_u64(b + RT_STATE_T_SEND_NS);
   s->in.t = (double)s->t_sample_ns * 1e-9;
-  get_f64s(b + S_Q, s->in.q, CTL_N);
-  get_f64s(b + S_DQ, s->in.dq, CTL_N);
-  get_f64s(b + S_TAU, s->in.tau, CTL_N);
-  get_f64s(b + S_WRENCH, &s->in.wrench[0][0], 12);
-  s->robot_flags = get_u32(b + S_FLAGS);
+  get_f64s(b + RT_STATE_Q, s->in.q, RT_STATE_Q_COUNT);
+  get_f64s(b + RT_STATE_DQ, s->in.dq, RT_STATE_DQ_COUNT);
+  get_f64s(b + RT_STATE_TAU, s->in.tau, RT_STATE_TAU_COUNT);
+  get_f64s(b + RT_STATE_WRENCH, &s->in.wrench[0][0], RT_STATE_WRENCH_COUNT);
+  s->robot_flags = get_u32(b + RT_STATE_ROBOT_FLAGS);
   if (!rx->have_last) rx->seen = 0xFFFFFFFFu; /* nothing before the first state is missing */
   rx->have_last = 1;
   rx->last_seq = s->seq;
@@ -240,12 +225,26 @@ unsigned long long rt_rx_malformed(const RtRx* rx) {
 }
 
 const char* rt_rx_result_name(int r) {
-  static const char* const names[RT_RX_RESULT_COUNT] = {
-      "accepted", "bad_size", "bad_magic", "bad_version", "bad_type", "bad_crc", "duplicate", "out_of_order", "stale"};
+  static const char* const names[RT_RX_RESULT_COUNT] = RT_RX_RESULT_NAMES;
   return r >= 0 && r < RT_RX_RESULT_COUNT ? names[r] : "unknown";
 }
 
 unsigned long rt_rx_size(void) { return (unsigned long)sizeof(RtRx); }
+
+unsigned long rt_struct_size(const char* name) {
+  static const struct {
+    const char* name;
+    unsigned long size;
+  } sizes[] = {{"RtState", sizeof(RtState)},
+               {"RtRx", sizeof(RtRx)},
+               {"RtCommand", sizeof(RtCommand)},
+               {"RtOpRequest", sizeof(RtOpRequest)},
+               {"RtOpReply", sizeof(RtOpReply)}};
+  size_t k;
+  for (k = 0; name && k < sizeof(sizes) / sizeof(sizes[0]); ++k)
+    if (strcmp(name, sizes[k].name) == 0) return sizes[k].size;
+  return 0;
+}
 unsigned long long rt_rx_count(const RtRx* rx, int r) { return r >= 0 && r < RT_RX_RESULT_COUNT ? rx->count[r] : 0; }
 unsigned long long rt_rx_lost(const RtRx* rx) { return rx->lost; }
 
