@@ -52,6 +52,23 @@ static int is_finite(double v) { return v == v && v <= 1e300 && v >= -1e300; }
 
 unsigned long ctl_state_size(void) { return (unsigned long)sizeof(CtlState); }
 
+unsigned long ctl_struct_size(const char* name) {
+  if (!name) return 0;
+  if (strcmp(name, "CtlInput") == 0) return (unsigned long)sizeof(CtlInput);
+  if (strcmp(name, "CtlOutput") == 0) return (unsigned long)sizeof(CtlOutput);
+  if (strcmp(name, "CtlParams") == 0) return (unsigned long)sizeof(CtlParams);
+  if (strcmp(name, "CtlState") == 0) return (unsigned long)sizeof(CtlState);
+  return 0;
+}
+
+int ctl_profiled(void) {
+#ifdef CTL_PROFILE
+  return 1;
+#else
+  return 0;
+#endif
+}
+
 void ctl_default_params(CtlParams* params) {
   memcpy(params->values, ctl_default_param_values, sizeof(params->values));
 }
@@ -434,20 +451,7 @@ static int within_bounds_null(const double* Nnz, const double* z, const double* 
   return 1;
 }
 
-static void fill_output(CtlOutput* out) {
-  memcpy(out->q_cmd, out->y + CTL_Y_Q_CMD, sizeof(out->q_cmd));
-  memcpy(out->dq_cmd, out->y + CTL_Y_DQ_CMD, sizeof(out->dq_cmd));
-  memcpy(out->tau_l_hat, out->y + CTL_Y_TAU_L_HAT, sizeof(out->tau_l_hat));
-  memcpy(out->tau_ext_hat, out->y + CTL_Y_TAU_EXT_HAT, sizeof(out->tau_ext_hat));
-  out->internal_force_target = out->y[CTL_Y_INTERNAL_FORCE_TARGET];
-  out->internal_force = out->y[CTL_Y_INTERNAL_FORCE];
-  out->priority_violation = out->y[CTL_Y_PRIORITY_VIOLATION];
-  out->mu_estimate = out->y[CTL_Y_MU_ESTIMATE];
-  out->mu_confidence = out->y[CTL_Y_MU_CONFIDENCE];
-  out->mode = (int)out->y[CTL_Y_MODE];
-  out->mode_status = (int)out->y[CTL_Y_MODE_STATUS];
-  out->mode_answer = (int)out->y[CTL_Y_MODE_ANSWER];
-}
+static void fill_output(CtlOutput* out) { CTL_OUTPUT_FROM_Y(out); }
 
 /* The first parameter that is NaN or outside its allowed range (the spec's), or -1; also a
    joint admittance damping with dt B_j / Lambda_j >= 2, where the discrete (14) diverges (as
@@ -499,25 +503,16 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   const double* p = params->values;
   double ok = 0.0;
   int status = CTL_OK, k;
-  int j;
   PROFILE_START;
 
-  for (k = 0; k < 3; ++k) {
+  for (k = 0; k < CTL_NQP; ++k) {
     out->qp_status[k] = CTL_QP_STATUS_SKIPPED;
     out->qp_iter[k] = 0;
     out->qp_exact_steps[k] = -1;
   }
   out->bad_input_index = -1;
   out->bad_param_index = -1;
-  memcpy(s->u + CTL_U_Q, in->q, sizeof(in->q));
-  memcpy(s->u + CTL_U_DQ, in->dq, sizeof(in->dq));
-  memcpy(s->u + CTL_U_TAU, in->tau, sizeof(in->tau));
-  for (j = 0; j < 2; ++j)
-    for (k = 0; k < 6; ++k) s->u[CTL_U_WRENCH + 6 * j + k] = in->wrench[j][k];
-  s->u[CTL_U_MODE_REQUEST] = (double)in->mode_request;
-  for (j = 0; j < 2; ++j)
-    for (k = 0; k < 6; ++k) s->u[CTL_U_PREGRASP + 6 * j + k] = in->pregrasp[j][k];
-  memcpy(s->u + CTL_U_MOVE_OFFSET, in->move_offset, sizeof(in->move_offset));
+  CTL_INPUT_TO_U(in, s->u);
 
   if (!s->owner) {
     hold(s, out);

@@ -37,55 +37,21 @@
 #define ctl_param_in_range CTL_PREFIXED(ctl_param_in_range)
 #define ctl_state_size CTL_PREFIXED(ctl_state_size)
 #define ctl_qp_status_message CTL_PREFIXED(ctl_qp_status_message)
+#define ctl_struct_size CTL_PREFIXED(ctl_struct_size)
+#define ctl_profiled CTL_PREFIXED(ctl_profiled)
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-typedef struct {
-  double t;               /* [s] */
-  double q[CTL_N];        /* measured joint positions [rad] */
-  double dq[CTL_N];       /* measured joint velocities [rad/s] */
-  double tau[CTL_N];      /* measured joint torques [N m] */
-  double wrench[2][6];    /* left, right F/T wrenches [N], [N m] */
-  int mode_request;       /* operator request (CTL_REQUEST_*): acts on the tick it changes to nonzero */
-  double pregrasp[2][6];  /* GRASP: left, right contact-frame pre-grasp poses [p; rotation vector],
-                             base axes [m], [rad] */
-  double move_offset[3];  /* LIFT / PLACE: the object's displacement, base axes [m] */
-} CtlInput;
+/* CtlInput (t and every block of the input layout u) and CtlOutput (the y blocks read by name,
+   the tick's statuses, y) are generated from the signal layouts into <spec>_io.h (included by
+   ctl_generated.h; codegen/control/io_structs.py): the manifest lists their members for bindings,
+   which check their layout against ctl_struct_size. */
 
 typedef struct {
   double values[CTL_NP];  /* tunable parameters; offsets CTL_P_*, names in ctl_param_info */
 } CtlParams;
-
-typedef struct {
-  double q_cmd[CTL_N];              /* position command [rad], always within the limits */
-  double dq_cmd[CTL_N];             /* velocity command [rad/s] */
-  double internal_force_target;     /* W*_r,dx [N] */
-  double internal_force;            /* measured W_r,x [N] */
-  double tau_l_hat[CTL_N];          /* estimated arm disturbance torques [N m] */
-  double tau_ext_hat[CTL_N];        /* momentum observer estimate [N m] */
-  double priority_violation;        /* |J_c (dq_cmd - dq_1)|_inf */
-  double mu_estimate;               /* the estimated true sliding friction (friction_estimate.py) */
-  double mu_confidence;             /* 0 its start value, 0.5 a lower bound, 1 measured by a slip */
-  int status;                       /* CtlStatus: the worst of this tick */
-  int bad_input_index;              /* offset in the input vector of the first bad value, or -1 */
-  int bad_param_index;              /* offset (CTL_P_*) of the first bad parameter, or -1 */
-  int qp_status[3];                 /* CtlQpStatus of friction, level 1, level 2 */
-  int qp_iter[3];                   /* OSQP iterations (0 if not solved by OSQP) */
-  int qp_exact_steps[3];            /* steps of the exact solve that decided it, solved or proven
-                                       infeasible (0: a closed-form shortcut or active-set steps),
-                                       or -1 when OSQP solved it, it failed at once or was skipped */
-  int mode;                         /* the active mode (CTL_MODE_*) */
-  int mode_status;                  /* the last request's or mode event's outcome (CTL_MODE_STATUS_*) */
-  int mode_answer;                  /* the request code mode_status answers (0: none yet) */
-  double y[CTL_NY];                 /* every output (offsets CTL_Y_*) */
-#ifdef CTL_PROFILE
-  /* bench builds only: nanoseconds of check, sense, friction solve, task, level-1 solve,
-     nullspace, level-2 solve, command */
-  long long profile_ns[8];
-#endif
-} CtlOutput;
 
 typedef struct {
   double x[CTL_NX];                 /* controller state (offsets CTL_X_*) */
@@ -144,6 +110,11 @@ const char* ctl_status_message(int status);
 int ctl_param_in_range(int k, double v);
 /* sizeof(CtlState), for bindings that allocate it (CtlState is large: keep it off small stacks). */
 unsigned long ctl_state_size(void);
+/* sizeof of "CtlInput", "CtlOutput", "CtlParams" or "CtlState" (0 for another name), as compiled:
+   a binding built from the manifest checks its mirror against it at load. */
+unsigned long ctl_struct_size(const char* name);
+/* 1 when compiled with CTL_PROFILE (CtlOutput then has profile_ns: the manifest's `only_if`). */
+int ctl_profiled(void);
 const char* ctl_qp_status_message(int qp_status);
 
 #ifdef __cplusplus

@@ -48,6 +48,46 @@ def _check_spec_hash(lib: ctypes.CDLL, prefix: str, library: Path, generated: Pa
         )
 
 
+_CTYPES = {"double": ctypes.c_double, "int": ctypes.c_int, "long long": ctypes.c_longlong}
+
+
+def _ctypes_struct(name: str, members: list[dict], conditions: dict[str, bool]) -> type[ctypes.Structure]:
+    """The ctypes mirror of a generated struct from its manifest entry (members in order: name,
+    C type, dims, only_if); a member whose only_if the library was not compiled with is left out."""
+    fields = []
+    for m in members:
+        cond = m.get("only_if")
+        if cond is not None:
+            if cond not in conditions:
+                raise CtlError(f"{name}.{m['name']}: the manifest's condition {cond} is unknown to this loader")
+            if not conditions[cond]:
+                continue
+        t = _CTYPES[m["type"]]
+        for d in reversed(m["dims"]):
+            t = t * d
+        fields.append((m["name"], t))
+    return type(name, (ctypes.Structure,), {"_fields_": fields})
+
+
+def _check_struct_sizes(lib: ctypes.CDLL, prefix: str, library: Path, mirrors: dict) -> None:
+    """Refuses a library whose structs are not the size of their mirrors from the manifest (built
+    from another layout, or with other flags): its inputs and outputs would be read at wrong offsets."""
+    size = getattr(lib, f"{prefix}ctl_struct_size", None)
+    if size is None:
+        raise CtlError(
+            f"{library} has no {prefix}ctl_struct_size: built before the structs were generated, rerun `make lib`"
+        )
+    size.restype, size.argtypes = ctypes.c_ulong, [ctypes.c_char_p]
+    for name, mirror in mirrors.items():
+        c_size = size(name.encode())
+        if c_size != ctypes.sizeof(mirror):
+            raise CtlError(
+                f"{library}: sizeof({name}) is {c_size} bytes, the manifest's layout {ctypes.sizeof(mirror)}: the "
+                f"library was built from another layout or with other flags; rebuild it (`make lib`) from the "
+                f"manifest's folder"
+            )
+
+
 class CtlLibrary:
     """library, generated: the shared library and the generated folder it was built from (None:
     the active robot's, sim/robot.py: build/<robot>/libctl.so, generated/<robot>/)."""
@@ -69,30 +109,24 @@ class CtlLibrary:
         self.instances = self.manifest["instances"]
         _check_spec_hash(lib, self.prefix, library, Path(generated), self.manifest["spec_hash"])
         dims = self.manifest["dimensions"]
-        n, self.n, self.np_, self.ny = dims["n"], dims["n"], dims["np"], dims["ny"]
+        self.n, self.np_, self.ny = dims["n"], dims["np"], dims["ny"]
         self.layouts = self.manifest["layouts"]
         D = ctypes.c_double
-
-        class Input(ctypes.Structure):
-            _fields_ = [
-                ("t", D), ("q", D * n), ("dq", D * n), ("tau", D * n), ("wrench", (D * 6) * 2),
-                ("mode_request", ctypes.c_int), ("pregrasp", (D * 6) * 2), ("move_offset", D * 3),
-            ]  # fmt: skip
+        lib_profiled = getattr(lib, f"{self.prefix}ctl_profiled", None)
+        # the conditions a struct member may exist under (the manifest's only_if), as compiled
+        self.conditions = {"CTL_PROFILE": bool(lib_profiled()) if lib_profiled else False}
+        structs = self.manifest.get("structs")
+        if structs is None:
+            raise CtlError(
+                f"{generated}/manifest.json lists no structs (generated before CtlInput was): `make generate`"
+            )
+        Input = _ctypes_struct("Input", structs["CtlInput"], self.conditions)
+        Output = _ctypes_struct("Output", structs["CtlOutput"], self.conditions)
 
         class Params(ctypes.Structure):
             _fields_ = [("values", D * dims["np"])]
 
-        class Output(ctypes.Structure):
-            _fields_ = [
-                ("q_cmd", D * n), ("dq_cmd", D * n), ("internal_force_target", D), ("internal_force", D),
-                ("tau_l_hat", D * n), ("tau_ext_hat", D * n), ("priority_violation", D),
-                ("mu_estimate", D), ("mu_confidence", D), ("status", ctypes.c_int),
-                ("bad_input_index", ctypes.c_int), ("bad_param_index", ctypes.c_int), ("qp_status", ctypes.c_int * 3),
-                ("qp_iter", ctypes.c_int * 3),
-                ("qp_exact_steps", ctypes.c_int * 3), ("mode", ctypes.c_int), ("mode_status", ctypes.c_int),
-                ("mode_answer", ctypes.c_int), ("y", D * dims["ny"]),
-            ]  # fmt: skip
-
+        _check_struct_sizes(lib, self.prefix, library, {"CtlInput": Input, "CtlOutput": Output, "CtlParams": Params})
         self.Input, self.Params, self.Output = Input, Params, Output
         self.lib = lib
         f = self.function
@@ -197,26 +231,13 @@ class CController:
         return self.result()
 
     def result(self) -> dict:
-        """The last step's output, a dict of copies."""
-        out = self.out
-        return {
-            "y": np.array(out.y),
-            "q_cmd": np.array(out.q_cmd),
-            "dq_cmd": np.array(out.dq_cmd),
-            "internal_force_target": out.internal_force_target,
-            "internal_force": out.internal_force,
-            "tau_l_hat": np.array(out.tau_l_hat),
-            "tau_ext_hat": np.array(out.tau_ext_hat),
-            "priority_violation": out.priority_violation,
-            "mu_estimate": out.mu_estimate,
-            "mu_confidence": out.mu_confidence,
-            "status": out.status,
-            "bad_input_index": out.bad_input_index,
-            "bad_param_index": out.bad_param_index,
-            "qp_status": list(out.qp_status),
-            "qp_iter": list(out.qp_iter),
-            "qp_exact_steps": list(out.qp_exact_steps),
-            "mode": out.mode,
-            "mode_status": out.mode_status,
-            "mode_answer": out.mode_answer,
-        }
+        """The last step's output, a dict of copies: every member of CtlOutput (the manifest's), real
+        arrays as numpy arrays, integer arrays as lists."""
+        out, d = self.out, {}
+        for name, ctype in self.lib.Output._fields_:
+            v = getattr(out, name)
+            if isinstance(v, ctypes.Array):
+                d[name] = np.array(v) if ctype._type_ is ctypes.c_double else list(v)
+            else:
+                d[name] = v
+        return d

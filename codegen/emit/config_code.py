@@ -218,5 +218,5 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     cp.write_text("\n".join(c) + "\n")
     # The runtime includes this fixed name; the include path picks the robot.
     gp = folder / "ctl_generated.h"
-    gp.write_text(f'#include "{name}_config.h"\n')
+    gp.write_text(f'#include "{name}_config.h"\n#include "{name}_io.h"\n')
     return [hp, cp, gp]

@@ -19,9 +19,10 @@ from pathlib import Path
 import casadi
 import osqp
 
+from codegen.control import io_structs
 from codegen.control.spec import ControllerSpec, SpecError
 from codegen.control.stages import QP_NAMES, build
-from codegen.emit import casadi_code, config_code, osqp_code
+from codegen.emit import casadi_code, config_code, io_code, osqp_code
 from codegen.emit.stamp import GENERATOR, VERSION, stamp
 from codegen.robot.functions import load
 from codegen.spec_reference import spec_from_reference
@@ -42,6 +43,7 @@ def generate(spec: ControllerSpec, out: Path) -> list[Path]:
         files += osqp_code.generate_workspaces(qp_shape, out, qp_settings, spec.name, spec.instances)
     files += osqp_code.generate_pool(spec.name, QP_NAMES, spec.instances, out)
     files += config_code.generate(cf, out)
+    files += io_code.generate(spec.name, cf.u, cf.y, cf.robot.n, len(QP_NAMES), out)
     files = sorted(set(files))
     h = spec.hash()
     for path in files:
@@ -61,6 +63,8 @@ def generate(spec: ControllerSpec, out: Path) -> list[Path]:
             lay.name: {b.name: [lay.offset(b.name), b.shape[0], b.shape[1]] for b in lay.blocks}
             for lay in (cf.u, cf.x, cf.p, cf.y)
         },
+        # CtlInput, CtlOutput (<name>_io.h): the members in order, for bindings (sim/ctl_library.py)
+        "structs": io_structs.manifest(cf.u, cf.y, cf.robot.n, len(QP_NAMES)),
         "files": {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in files},
     }
     manifest_path = out / "manifest.json"

@@ -69,18 +69,7 @@ void rt_safety_trip(RtSafety* s, int reason, int channel, double value) {
   }
 }
 
-static void flatten(const CtlInput* in, double* u) {
-  int j, k;
-  memcpy(u + CTL_U_Q, in->q, sizeof(in->q));
-  memcpy(u + CTL_U_DQ, in->dq, sizeof(in->dq));
-  memcpy(u + CTL_U_TAU, in->tau, sizeof(in->tau));
-  for (j = 0; j < 2; ++j)
-    for (k = 0; k < 6; ++k) u[CTL_U_WRENCH + 6 * j + k] = in->wrench[j][k];
-  u[CTL_U_MODE_REQUEST] = (double)in->mode_request;
-  for (j = 0; j < 2; ++j)
-    for (k = 0; k < 6; ++k) u[CTL_U_PREGRASP + 6 * j + k] = in->pregrasp[j][k];
-  memcpy(u + CTL_U_MOVE_OFFSET, in->move_offset, sizeof(in->move_offset));
-}
+static void flatten(const CtlInput* in, double* u) { CTL_INPUT_TO_U(in, u); }
 
 /* The index of the first non-finite value, or -1. */
 static int first_not_finite(const double* u) {
