@@ -26,6 +26,13 @@ OUTPUT_COPIES = (
     "mu_estimate", "mu_confidence", "*", "mode", "mode_status", "mode_answer",
 )  # fmt: skip
 QP_ORDER = "friction, level 1, level 2"  # the QPs of stages.QP_NAMES, the order of the qp_* members
+# What the C interface adds to a block's layout doc (the layouts' docs serve the FMU and the manifest too).
+NOTES = {
+    "mode_request": "CTL_REQUEST_*; acts on the tick it changes to nonzero",
+    "q_cmd": "always within the joint limits",
+    "mode": "CTL_MODE_*",
+    "mode_status": "CTL_MODE_STATUS_*",
+}
 PROFILE_BLOCKS = ("check", "sense", "friction solve", "task", "level-1 solve", "nullspace", "level-2 solve", "command")
 
 
@@ -57,7 +64,8 @@ def _dims(b: Block, n: int) -> tuple:
 
 def _from_block(b: Block, n: int) -> Member:
     ctype = "int" if b.name in INTEGER_SIGNALS else "double"
-    return Member(b.name, ctype, _dims(b, n), f"{b.doc} [{b.unit}]")
+    note = f"; {NOTES[b.name]}" if b.name in NOTES else ""
+    return Member(b.name, ctype, _dims(b, n), f"{b.doc} [{b.unit}]{note}")
 
 
 def input_struct(u: Layout, n: int) -> tuple[Member, ...]:

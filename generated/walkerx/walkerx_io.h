@@ -23,7 +23,8 @@ typedef struct {
   double tau[CTL_N];
   /* F/T wrenches [f; m], sensor frames, left then right [N | N m] */
   double wrench[2][6];
-  /* operator request: 0 none, 1 GRASP, 2 LIFT, 3 PLACE, 4 RELEASE, 5 STOP [1] */
+  /* operator request: 0 none, 1 GRASP, 2 LIFT, 3 PLACE, 4 RELEASE, 5 STOP [1]; CTL_REQUEST_*; acts
+     on the tick it changes to nonzero */
   int mode_request;
   /* GRASP's pre-grasp contact poses [p; rotation vector], base axes, left then right [m | rad] */
   double pregrasp[2][6];
@@ -32,7 +33,7 @@ typedef struct {
 } CtlInput;
 
 typedef struct {
-  /* position command [rad] */
+  /* position command [rad]; always within the joint limits */
   double q_cmd[CTL_N];
   /* velocity command (level 2) [rad/s] */
   double dq_cmd[CTL_N];
@@ -63,9 +64,10 @@ typedef struct {
   /* steps of the exact solve that decided it, solved or proven infeasible (0: a closed-form shortcut
      or active-set steps), or -1 when OSQP solved it, it failed at once or was skipped */
   int qp_exact_steps[CTL_NQP];
-  /* the active mode: 0 OPEN, 1 APPROACH, 2 CLOSE, 3 CLAMP, 4 LIFT, 5 PLACE, 6 RELEASE [1] */
+  /* the active mode: 0 OPEN, 1 APPROACH, 2 CLOSE, 3 CLAMP, 4 LIFT, 5 PLACE, 6 RELEASE [1];
+     CTL_MODE_* */
   int mode;
-  /* outcome of the last request or mode event (grasp_modes.MODE_STATUS) [1] */
+  /* outcome of the last request or mode event (grasp_modes.MODE_STATUS) [1]; CTL_MODE_STATUS_* */
   int mode_status;
   /* the request code mode_status answers (0: none yet) [1] */
   int mode_answer;
