@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from models.description import RobotDescription, box_inertia
-from models.mjcf_writer import robot_bodies
+from models.mjcf_writer import joint_order, robot_bodies
 from models.xmlfmt import num, nums
 
 TIMESTEP = 0.0005  # physics step [s]; the controller runs at 1 ms
@@ -148,7 +148,11 @@ def scene_xml(
         out.append(f'    <jointvel name="{name}_dq" joint="{name}"/>')
     for name in joint_names:
         out.append(f'    <jointactuatorfrc name="{name}_tau" joint="{name}"/>')
-    qpos = list(q_grasp) + list(box_pos) + list(box_quat)
+    tree = joint_order(desc)  # the robot's qpos in MuJoCo's order (the tree's), its other joints fixed
+    if sorted(tree) != sorted(joint_names):
+        raise ValueError(f"{model_name}: the description's joints {tree} are not the controller's {joint_names}")
+    grasp_of = dict(zip(joint_names, q_grasp))
+    qpos = [grasp_of[n] for n in tree] + list(box_pos) + list(box_quat)
     for pos in loads_parked:
         qpos += list(pos) + [1.0, 0.0, 0.0, 0.0]  # parked, upright
     out += [

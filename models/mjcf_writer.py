@@ -56,10 +56,11 @@ def robot_bodies(desc: RobotDescription, attach, indent: int = 4) -> list[str]:
                 f' frictionloss="{num(joint.friction)}" armature="{num(joint.armature)}" actuatorgravcomp="true"/>'
             )
         I = np.array(link.inertia)
-        lines.append(
-            f'{q}<inertial pos="{nums(link.com)}" mass="{num(link.mass)}"'
-            f' fullinertia="{nums((I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]))}"/>'
-        )
+        if link.mass > 0:  # a massless link with children (a URDF's root) is a body without inertial
+            lines.append(
+                f'{q}<inertial pos="{nums(link.com)}" mass="{num(link.mass)}"'
+                f' fullinertia="{nums((I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]))}"/>'
+            )
         for k, g in enumerate(link.geoms):
             lines.append(q + _geom(g, f"{link.name}_geom{k}"))
         for site in link.sites:
@@ -77,3 +78,15 @@ def robot_bodies(desc: RobotDescription, attach, indent: int = 4) -> list[str]:
         return lines
 
     return body(desc.root, None, 0)
+
+
+def joint_order(desc: RobotDescription) -> list[str]:
+    """The revolute joints in the order robot_bodies writes them (MuJoCo's qpos order)."""
+
+    def walk(link: str) -> list[str]:
+        out = []
+        for j in desc.children(link):
+            out += ([j.name] if j.kind == "revolute" else []) + walk(j.child)
+        return out
+
+    return walk(desc.root)
