@@ -12,10 +12,21 @@ and the contact site `<side>_contact` on its face: the same links, masses and fr
 controller's URDF. Box, pads, loads, table, servos, sensors and keyframe: models/clamp_scene.py,
 with WalkerX's contact model (true mu 0.2, condim 3, elliptic cones, impratio 100, 0.5 ms).
 
-Servos (position actuators, kp [N m/rad], kv [N m s/rad]): kp = 20 rad^-1 x the joint's effort
-limit (the ratio WalkerX's servos have: the effort is reached 0.05 rad off the command), so
-1000 on the 50 N m shoulder and elbow joints and 300 on the 15 N m wrist joints; kv = kp / 30 s
-(WalkerX's), a 33 ms first-order position response; forcerange the URDF's effort limits.
+Servos (position actuators, kp [N m/rad], kv [N m s/rad]): kp = EFFORT_TO_KP x the joint's
+effort limit, 2000 on the 50 N m shoulder and elbow joints and 600 on the 15 N m wrist joints
+(the effort reached 25 mrad off the command); kv = kp / 15 s, a 67 ms first-order position
+response: damping ratio 0.88 on s0 (its reflected inertia 2.84 kg m^2 at the grasp), 1.2-3.6 on the others
+(with WalkerX's kp / 30 s, 0.44 on s0: while the plates squeezed the welded box the arms rang at
+40-50 Hz, the squeeze swinging 10-42 N and the shear +-3 N; now 10.0-10.2 N, 0.2 N; MuJoCo);
+forcerange the URDF's effort limits. Twice WalkerX's ratio (20,
+its servos reach their effort 0.05 rad off), for a reason of Baxter's geometry: the squeeze runs
+0.54 m from s0's (vertical) axis, so s0's servo deflection yaws each plate by 0.54 / kp_s0 per N
+of squeeze (the compliance coupling J K^-1 J^T at the grasp: 420 urad/N about the contact z at
+kp 2000, 840 at kp 1000; tests/test_baxter.py), and the 1 cm pads at the plate corners lift at
+a few mrad of tilt. With kp = 20 x effort the 800 g load step raised the squeeze 13 -> 45 N, the
+plates yawed 15-20 mrad, the pads came off two corners and the box tipped out of the grip
+(MuJoCo, optimized, dropped at 3.9 s, whatever the moment-loop damping); with 40 x effort it
+holds (models/baxter/controller.py).
 """
 
 from __future__ import annotations
@@ -33,8 +44,8 @@ from models.xmlfmt import nums
 
 SCENE = robot.CACHE / "baxter_scene.xml"
 JOINTS = robot.JOINTS["left"] + robot.JOINTS["right"]
-EFFORT_TO_KP = 20.0  # [1/rad]
-KV_OVER_KP = 1.0 / 30.0  # [s]
+EFFORT_TO_KP = 40.0  # [1/rad]
+KV_OVER_KP = 1.0 / 15.0  # [s]
 FLOOR_Z = -0.93  # [m] below the base frame (Baxter on its pedestal)
 # The loads start parked on the floor beyond the arms' reach (sim/disturbances.py places them).
 LOADS_PARKED = ((1.5, 0.5, FLOOR_Z + 0.025), (1.5, -0.5, FLOOR_Z + 0.015))
