@@ -18,12 +18,14 @@ differ; time constants on the model at dt = 1 ms):
   ratio, keeping WalkerX's response times: along the normal 60 x 4.35 / 6.26 = 42 N s/m, the
   shear 5 x 2.33 / 2.85 = 4.1 and 5 x 2.22 / 3.98 = 2.8 N s/m, the torsion 0.25 x 443 / 33 =
   3.4 N m s/rad. The relative tilt about y and z is held stiffly as on WalkerX (K_r = 200 N m/rad)
-  but twice as fast (B_r = 20 N m s/rad: 0.1 s instead of 0.2 s): the squeeze yaws Baxter's
+  but four times as fast (B_r = 10 N m s/rad: 50 ms instead of 0.2 s): the squeeze yaws Baxter's
   plates through s0's servo deflection (models/baxter/scene.py), and the tilt loop has to take
-  that out while a load step raises the squeeze. Measured (generated C, MuJoCo, optimized): with
-  B_r = 40 the 800 g step tilted the plates until the pads lost two corners and the box tipped
-  out (dropped at 3.9 s); with 20 and 10 both hold (slip 0.04 mm), push-arm moves the box
-  0.82 / 0.79 mm; 20 is the nearer to WalkerX. PID k_p 0.5, k_i 5 1/s, k_d 5 N s/m as WalkerX.
+  that out while a load step raises the squeeze. Measured (generated C, MuJoCo): with B_r = 40
+  the 800 g step of optimized tilted the plates until the pads lost two corners and the box
+  tipped out of the grip (dropped at 3.9 s); with 20 optimized held but loads-push (the 800 g
+  set down during a 5 N downward push, the squeeze 13 -> 73 N) tipped the box 20 mm in the grip;
+  with 10 (and 5) both hold (slip 0.03 mm) and push-arm moves the box 0.42 mm.
+  PID k_p 0.5, k_i 5 1/s, k_d 5 N s/m as WalkerX.
 - Object admittance (8): the spec's defaults, K_a/B_a = 5 1/s (0.2 s), the same 0.4 kg box
   (10 N moves it 12.5 mm); the weight fed forward (the spec's defaults).
 - Friction QP (9): mu 0.15, lam 0.01 m (the spec's), the plate's 80 x 100 mm face
@@ -69,7 +71,7 @@ def controller_spec(**changes) -> ControllerSpec:
         object_rotation_in_right=_R2a,
         dt=0.001,
         K_r=(0.0, 0.0, 0.0, 0.0, 200.0, 200.0),
-        B_r=(42.0, 4.1, 2.8, 3.4, 20.0, 20.0),
+        B_r=(42.0, 4.1, 2.8, 3.4, 10.0, 10.0),
         viscous_friction=(VISCOUS,) * 14,
         coulomb_friction=(0.0,) * 14,
         delta_y=robot.PLATE_SIZE[1],
