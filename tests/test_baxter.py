@@ -197,7 +197,7 @@ def test_the_numbers_the_gain_docstrings_quote():
     Kw, _, _ = _stiffness_and_coupling(wx_spec(), wx_sim.open_posture(0.0), wx_scene.SERVO_KP)
     assert np.allclose(Kw, [6256.6, 2848.4, 3981.7, 32.9, 35.6, 37.8], rtol=2e-3)
     B_r = np.array(controller_spec().B_r)
-    rule = np.array([60.0, 5.0, 5.0, 0.25]) * K[:4] / Kw[:4]
+    rule = np.array([60.0, 5.0, 5.0, 0.25]) * K[:4] / Kw[:4] * [1.0, 2.0, 2.0, 1.0]  # the shear doubled
     assert np.allclose(B_r[:4], rule, rtol=0.03)
 
 

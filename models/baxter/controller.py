@@ -16,8 +16,11 @@ differ; time constants on the model at dt = 1 ms):
 - Internal force (10), (11): the force-controlled directions (K_r = 0) are first-order loops
   whose time constant is B_r over that servo stiffness, so B_r is WalkerX's times the stiffness
   ratio, keeping WalkerX's response times: along the normal 60 x 4.35 / 6.26 = 42 N s/m, the
-  shear 5 x 2.33 / 2.85 = 4.1 and 5 x 2.22 / 3.98 = 2.8 N s/m, the torsion 0.25 x 443 / 33 =
-  3.4 N m s/rad. The relative tilt about y and z is held stiffly as on WalkerX (K_r = 200 N m/rad)
+  torsion 0.25 x 443 / 33 = 3.4 N m s/rad. The shear twice that rule, 2 x 5 x 2.33 / 2.85 = 8.2
+  and 2 x 5 x 2.22 / 3.98 = 5.6 N s/m: at the rule's 4.1 and 2.8 the envelope's 5 ms of latency
+  (push-both) made the shear loops ring until the box was lost (2 ms: 0.66 mm of slip, 3 ms:
+  26 mm); doubled, 5 ms holds (0.02 mm) and nothing else moved by more than rounding. The
+  relative tilt about y and z is held stiffly as on WalkerX (K_r = 200 N m/rad)
   but four times as fast (B_r = 10 N m s/rad: 50 ms instead of 0.2 s): the squeeze yaws Baxter's
   plates through s0's servo deflection (models/baxter/scene.py), and the tilt loop has to take
   that out while a load step raises the squeeze. Measured (generated C, MuJoCo): with B_r = 40
@@ -71,7 +74,7 @@ def controller_spec(**changes) -> ControllerSpec:
         object_rotation_in_right=_R2a,
         dt=0.001,
         K_r=(0.0, 0.0, 0.0, 0.0, 200.0, 200.0),
-        B_r=(42.0, 4.1, 2.8, 3.4, 10.0, 10.0),
+        B_r=(42.0, 8.2, 5.6, 3.4, 10.0, 10.0),
         viscous_friction=(VISCOUS,) * 14,
         coulomb_friction=(0.0,) * 14,
         delta_y=robot.PLATE_SIZE[1],
