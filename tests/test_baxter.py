@@ -3,14 +3,17 @@ plates, the MuJoCo scene built from it against the controller's model (frames, m
 the mass matrix), the grasp, the numbers the gain docstrings quote, and the generated C against
 the Python reference on 1000 ticks of the MuJoCo scene closed loop (slow: it builds the C).
 
-The closed loop of the C test is the scene itself, stepped here without sim/ (which is being
-made robot-agnostic): ctrl = the C's q_cmd, two 0.5 ms physics steps per 1 ms tick; q from the
+The closed loop of the C test is the scene itself, stepped here without sim/ (so that a change
+of sim/ does not move the comparison): ctrl = the C's q_cmd, two 0.5 ms physics steps per 1 ms tick; q from the
 joint sensors, dq their backward difference, tau the actuator torques, the F/T sensors weight
 compensated (sim/sensors.py's FTCalibration). The box sits on its hand-over weld while the
 squeeze builds up, is released at 0.4 s (its weight fading in over 0.2 s, as sim/disturbances.py
 does), pushed down (4 N, ramped in over 50 ms) from 0.75 to 0.95 s. Every tick
 the reference starts from the C's state (as tests/test_dual_ur5.py), within
-tests/test_codegen_equivalence.py's tolerances.
+tests/test_codegen_equivalence.py's tolerances. The issue's closed-loop targets run through sim/
+with the robot selected (slow): optimized holds (slip <= 2 mm, the mean squeeze of each load
+phase within 10 % of m g / (2 mu), mu the controller's 0.15), push-arm moves the box < 3 mm,
+push-box follows the pushes and returns, joint-limit stops left_w1 on its limit.
 """
 
 from __future__ import annotations
@@ -348,3 +351,47 @@ def test_the_closed_loop_holds_the_box_and_its_statuses_match(c_run):
     assert squeeze[RELEASE:].min() > 5.0  # the plates keep the box
     assert abs(box_z[PUSH[0] - 1] - box_z[RELEASE - 1]) < 3e-3  # released: it stays in the grip
     assert box_z[PUSH[1] - 1] < box_z[PUSH[0] - 1] - 1e-3  # pushed down: the grip follows (K_a, 0.2 s)
+
+
+# ----------------------------------------------------------------------------------------------
+# The paper's scenarios through sim/ with Baxter selected (the issue's targets).
+
+
+@pytest.fixture
+def baxter_selected(monkeypatch):
+    from sim import robot as sim_robot
+
+    monkeypatch.setenv(sim_robot.ENV, "baxter")
+    return sim_robot.active()
+
+
+def _run(name: str) -> dict:
+    from sim import experiment
+
+    return experiment.run(name, "c").metrics
+
+
+@pytest.mark.slow
+def test_optimized_holds_with_the_squeeze_the_loads_need(baxter_selected):
+    m = _run("optimized")
+    assert not m["box_dropped"] and m["box_slip_mm"] <= 2.0
+    need = [mass * 9.81 / (2 * controller_spec().mu) for mass in (0.4, 1.2, 1.4)]
+    ratios = np.array(m["squeeze_mean_n"]) / need
+    print(f"optimized: slip {m['box_slip_mm']:.3f} mm, squeeze / (m g / (2 mu)) {np.round(ratios, 3)}")
+    assert np.abs(ratios - 1.0).max() < 0.10
+
+
+@pytest.mark.slow
+def test_push_arm_leaves_the_box_and_push_box_moves_it(baxter_selected):
+    arm, box = _run("push-arm"), _run("push-box")
+    print(f"push-arm: box {arm['box_disp_arm_push_mm']:.2f} mm; push-box: box {box['box_disp_box_push_mm']:.2f} mm")
+    assert not arm["box_dropped"] and arm["box_disp_arm_push_mm"] < 3.0
+    assert not box["box_dropped"] and box["box_slip_mm"] < 1.0
+    assert box["box_disp_box_push_mm"] > 4.0 and box["box_return_mm"] < 1.0  # it follows, then comes back
+
+
+@pytest.mark.slow
+def test_joint_limit_stops_left_w1_on_its_limit(baxter_selected):
+    m = _run("joint-limit")
+    assert not m["box_dropped"] and m["box_slip_mm"] < 2.0
+    assert m["q6_limit_rad"] == 2.094 and m["q6_limit_rad"] - 0.01 < m["q6_max_rad"] <= m["q6_limit_rad"] + 1e-3
