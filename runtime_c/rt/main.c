@@ -227,125 +227,169 @@ static void log_cycle(unsigned long long cycle, int stepped, const RtSafeCommand
 }
 
 /* The loop; returns when the safety layer is done (or start-up failed). */
+/* The loop's own state from cycle to cycle (the rest is file scope: cfg, ctl, safety, rx, ...). */
+typedef struct {
+  int64_t period, t_start, startup_until;
+  int64_t next, last_wake, t_run; /* the cycle's deadline, the last wake-up, RUN's start (deadline mode) */
+  unsigned long long steps, steps_limit;
+  uint32_t tx_seq;
+  int signalled;
+} Loop;
+
+/* Sleeps to the cycle's deadline; the wake-up time (its latency and period go to the histograms). */
+static int64_t sleep_to_deadline(Loop* L) {
+  struct timespec ts;
+  int64_t wake;
+  rt_ns_to_timespec(L->next, &ts);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, 0) == EINTR && rt_now_ns() < L->next && !got_signal) {
+  }
+  wake = rt_now_ns();
+  rt_hist_add(&h_latency, wake - L->next);
+  if (L->last_wake) rt_hist_add(&h_period, wake - L->last_wake);
+  L->last_wake = wake;
+  return wake;
+}
+
+/* A signal's first cycle: hold (the safety layer stops after it); 1 when nothing was commanded
+   yet, so there is nothing to hold and the loop ends at once. */
+static int take_signal(Loop* L) {
+  if (!got_signal || L->signalled) return 0;
+  L->signalled = 1;
+  if (safety.state == RT_STARTUP) {
+    safety.reason = RT_REASON_SIGNAL;
+    return 1;
+  }
+  rt_safety_trip(&safety, RT_REASON_SIGNAL, -1, (double)got_signal);
+  return 0;
+}
+
+/* Whether a fresh state came this cycle: the socket drained, the operator polled, and in RUN a
+   bounded wait for the state (lock-step: lockstep_wait_ms; else rx_wait_us). */
+static int receive(int64_t wake) {
+  int fresh = drain(0);
+  poll_operator();
+  if (!fresh && safety.state == RT_RUN) {
+    if (cfg.sync == RT_SYNC_LOCKSTEP) fresh = wait_state(wake + (int64_t)cfg.lockstep_wait_ms * 1000000LL);
+    else if (cfg.rx_wait_us > 0) fresh = wait_state(wake + (int64_t)cfg.rx_wait_us * 1000LL);
+  }
+  return fresh;
+}
+
+/* The safety checks of this cycle's input and link, then in RUN with a good fresh state one
+   ctl_step; 1 when it stepped and its output passed the output checks (else the cycle holds). */
+static int check_and_step(Loop* L, int fresh, unsigned long long lost_before) {
+  int ok = 0;
+  if (fresh) ok = rt_safety_check_input(&safety, &rx.last);
+  else rt_safety_no_input(&safety);
+  /* the link monitor counts the seqs that left the reorder window unseen this cycle */
+  if (safety.state == RT_RUN) rt_safety_link(&safety, (int)(rx.lost - lost_before));
+  if (safety.state != RT_RUN || !fresh || !ok) return 0;
+  {
+    int64_t t0;
+    rt_op_apply(&op, &rx.last.in); /* the queued request, for this tick only */
+    t0 = rt_now_ns();
+    ctl_step(&ctl, &cfg.params, &rx.last.in, &out);
+    ++ctl_ticks;
+    rt_hist_add(&h_step, rt_now_ns() - t0);
+  }
+  info.status_count[out.status >= 0 && out.status < CTL_STATUS_COUNT ? out.status : CTL_NOT_INITIALIZED]++;
+  if (cfg.sync == RT_SYNC_LOCKSTEP) ++L->steps;
+  rt_safety_check_output(&safety, &out);
+  return safety.state == RT_RUN; /* tripped on this output: hold instead */
+}
+
+/* STARTUP: a HELLO every 10 cycles until the first good state (1: no command this cycle), or the
+   trip when startup_timeout_s passes (servos still disabled, or no state at all). */
+static int startup(Loop* L, int64_t wake, unsigned long long cycle) {
+  if (safety.state != RT_STARTUP) return 0;
+  if (wake >= L->startup_until && safety.have_last) /* states came, the servos stayed disabled */
+    rt_safety_trip(&safety, RT_REASON_SERVOS_DISABLED, -1, (double)rx.last.robot_flags);
+  else if (wake >= L->startup_until)
+    rt_safety_trip(&safety, RT_REASON_STARTUP_TIMEOUT, -1, cfg.startup_timeout_s);
+  else {
+    if (cycle % 10 == 0) {
+      uint8_t hello[RT_HELLO_SIZE];
+      rt_udp_send(&udp, hello, rt_encode_hello(L->tx_seq++, (uint64_t)rt_now_ns(), hello));
+      info.hello_sent++;
+    }
+    return 1;
+  }
+  return 0;
+}
+
+/* The cycle's COMMAND (the step's, or the safety layer's hold / stop), the duration limit, the
+   operator's view of the tick and the cycle's log line. */
+static void command(Loop* L, unsigned long long cycle, int stepped, int64_t wake, int64_t t_have) {
+  RtSafeCommand c;
+  int64_t t_sent;
+  if (cfg.sync == RT_SYNC_DEADLINE && safety.state == RT_RUN) { /* deadline mode: periods since the start */
+    if (!L->t_run) L->t_run = wake;
+    L->steps = (unsigned long long)((wake - L->t_run) / L->period) + 1;
+  }
+  rt_safety_command(&safety, stepped ? &out : 0, &c);
+  send_command(&c, stepped, &L->tx_seq);
+  if (stepped) memcpy(&last_out, &out, sizeof(out));
+  t_sent = rt_now_ns();
+  if (stepped) rt_hist_add(&h_compute, t_sent - t_have);
+  if (L->steps_limit && L->steps >= L->steps_limit) rt_safety_trip(&safety, RT_REASON_DURATION, -1, cfg.duration_s);
+  if (stepped) {
+    RtOpView v;
+    op_view(&v, &out, ctl_ticks - 1);
+    rt_op_after_tick(&op, &v);
+  }
+  if (cfg.log_csv[0] != 0 && cycle % (unsigned long long)cfg.log_every == 0)
+    log_cycle(cycle, stepped, &c, wake - L->next, stepped ? t_sent - t_have : 0);
+}
+
+/* The next deadline; a cycle that ran past it skips the deadlines already gone (an overrun). */
+static void advance_deadline(Loop* L) {
+  const int64_t now = rt_now_ns();
+  L->next += L->period;
+  if (now >= L->next) {
+    const int64_t behind = (now - L->next) / L->period + 1;
+    info.overruns++;
+    info.missed_deadlines += (unsigned long long)(behind - 1);
+    L->next += behind * L->period;
+  }
+}
+
+/* The 1 kHz loop: per cycle sleep, receive, check and step, command, until the safety layer is done. */
 static void run(void) {
-  const int64_t period = (int64_t)llround(CTL_DT * 1e9);
-  const unsigned long long steps_limit = cfg.duration_s > 0 ? (unsigned long long)llround(cfg.duration_s / CTL_DT) : 0;
-  const int64_t t_start = rt_now_ns(), startup_until = t_start + (int64_t)llround(cfg.startup_timeout_s * 1e9);
-  const int logging = cfg.log_csv[0] != 0;
-  unsigned long long cycle, steps = 0;
-  uint32_t tx_seq = 1;
-  int64_t next = t_start + period, last_wake = 0, t_run = 0;
-  int signalled = 0;
+  Loop L;
+  unsigned long long cycle;
+  memset(&L, 0, sizeof(L));
+  L.period = (int64_t)llround(CTL_DT * 1e9);
+  L.steps_limit = cfg.duration_s > 0 ? (unsigned long long)llround(cfg.duration_s / CTL_DT) : 0;
+  L.t_start = rt_now_ns();
+  L.startup_until = L.t_start + (int64_t)llround(cfg.startup_timeout_s * 1e9);
+  L.next = L.t_start + L.period;
+  L.tx_seq = 1;
 
   for (cycle = 0;; ++cycle) {
-    struct timespec ts;
-    int64_t wake, t_have, t_sent, latency;
-    int fresh, ok = 0, stepped = 0;
-    unsigned long long lost_before = rx.lost;
-    RtSafeCommand c;
+    const unsigned long long lost_before = rx.lost;
+    int64_t wake, t_have;
+    int fresh, stepped;
 
-    rt_ns_to_timespec(next, &ts);
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, 0) == EINTR && rt_now_ns() < next && !got_signal) {
-    }
-    wake = rt_now_ns();
-    latency = wake - next;
-    rt_hist_add(&h_latency, latency);
-    if (last_wake) rt_hist_add(&h_period, wake - last_wake);
-    last_wake = wake;
+    wake = sleep_to_deadline(&L);
     rt_safety_begin_cycle(&safety, cycle);
-
-    if (got_signal && !signalled) {
-      signalled = 1;
-      if (safety.state == RT_STARTUP) { /* nothing commanded yet: nothing to hold */
-        safety.reason = RT_REASON_SIGNAL;
-        break;
-      }
-      rt_safety_trip(&safety, RT_REASON_SIGNAL, -1, (double)got_signal);
-    }
-
-    /* receive */
-    fresh = drain(0);
-    poll_operator();
-    if (!fresh && safety.state == RT_RUN) {
-      if (cfg.sync == RT_SYNC_LOCKSTEP) fresh = wait_state(wake + (int64_t)cfg.lockstep_wait_ms * 1000000LL);
-      else if (cfg.rx_wait_us > 0) fresh = wait_state(wake + (int64_t)cfg.rx_wait_us * 1000LL);
-    }
+    if (take_signal(&L)) break;
+    fresh = receive(wake);
     t_have = rt_now_ns();
     if (fresh) rt_hist_add(&h_rx_wait, t_have - wake);
-
-    /* check, step */
-    if (fresh) ok = rt_safety_check_input(&safety, &rx.last);
-    else rt_safety_no_input(&safety);
-    /* the link monitor counts the seqs that left the reorder window unseen this cycle */
-    if (safety.state == RT_RUN) rt_safety_link(&safety, (int)(rx.lost - lost_before));
-    if (safety.state == RT_RUN && fresh && ok) {
-      int64_t t0;
-      rt_op_apply(&op, &rx.last.in); /* the queued request, for this tick only */
-      t0 = rt_now_ns();
-      ctl_step(&ctl, &cfg.params, &rx.last.in, &out);
-      ++ctl_ticks;
-      rt_hist_add(&h_step, rt_now_ns() - t0);
-      info.status_count[out.status >= 0 && out.status < CTL_STATUS_COUNT ? out.status : CTL_NOT_INITIALIZED]++;
-      if (cfg.sync == RT_SYNC_LOCKSTEP) ++steps;
-      stepped = 1;
-      rt_safety_check_output(&safety, &out);
-      if (safety.state != RT_RUN) stepped = 0; /* tripped on this output: hold instead */
+    stepped = check_and_step(&L, fresh, lost_before);
+    if (!startup(&L, wake, cycle)) {
+      if (safety.reason == RT_REASON_STARTUP_TIMEOUT) break; /* nothing was ever commanded */
+      command(&L, cycle, stepped, wake, t_have);
     }
-
-    if (safety.state == RT_STARTUP) {
-      if (wake >= startup_until && safety.have_last) /* states came, the servos stayed disabled */
-        rt_safety_trip(&safety, RT_REASON_SERVOS_DISABLED, -1, (double)rx.last.robot_flags);
-      else if (wake >= startup_until)
-        rt_safety_trip(&safety, RT_REASON_STARTUP_TIMEOUT, -1, cfg.startup_timeout_s);
-      else {
-        if (cycle % 10 == 0) {
-          uint8_t hello[RT_HELLO_SIZE];
-          rt_udp_send(&udp, hello, rt_encode_hello(tx_seq++, (uint64_t)rt_now_ns(), hello));
-          info.hello_sent++;
-        }
-        goto next_deadline;
-      }
-    }
-    if (safety.reason == RT_REASON_STARTUP_TIMEOUT) break; /* nothing was ever commanded */
-
-    /* command */
-    if (cfg.sync == RT_SYNC_DEADLINE && safety.state == RT_RUN) { /* deadline mode: periods since the start */
-      if (!t_run) t_run = wake;
-      steps = (unsigned long long)((wake - t_run) / period) + 1;
-    }
-    rt_safety_command(&safety, stepped ? &out : 0, &c);
-    send_command(&c, stepped, &tx_seq);
-    if (stepped) memcpy(&last_out, &out, sizeof(out));
-    t_sent = rt_now_ns();
-    if (stepped) rt_hist_add(&h_compute, t_sent - t_have);
-    if (steps_limit && steps >= steps_limit) rt_safety_trip(&safety, RT_REASON_DURATION, -1, cfg.duration_s);
-    if (stepped) {
-      RtOpView v;
-      op_view(&v, &out, ctl_ticks - 1);
-      rt_op_after_tick(&op, &v);
-    }
-    if (logging && cycle % (unsigned long long)cfg.log_every == 0)
-      log_cycle(cycle, stepped, &c, latency, stepped ? t_sent - t_have : 0);
-
-  next_deadline:
     {
       RtOpView v;
       op_view(&v, &last_out, ctl_ticks);
       rt_op_end_cycle(&op, &v);
     }
     if (rt_safety_done(&safety)) break;
-    next += period;
-    {
-      const int64_t now = rt_now_ns();
-      if (now >= next) { /* the cycle ran past the next deadline: skip the deadlines already gone */
-        const int64_t behind = (now - next) / period + 1;
-        info.overruns++;
-        info.missed_deadlines += (unsigned long long)(behind - 1);
-        next += behind * period;
-      }
-    }
+    advance_deadline(&L);
   }
-  info.wall_s = (double)(rt_now_ns() - t_start) * 1e-9;
+  info.wall_s = (double)(rt_now_ns() - L.t_start) * 1e-9;
 }
 
 static void json_string(FILE* f, const char* s) {
@@ -496,16 +540,13 @@ static int exit_code(void) {
   return 3;
 }
 
-int main(int argc, char** argv) {
-  const char* path = 0;
-  int k, check = 0, print = 0, rc;
-  char err[600];
-  struct sigaction sa;
-
-  rt_config_defaults(&cfg);
-  for (k = 1; k < argc; ++k) { /* first pass: flags and the file */
-    if (strcmp(argv[k], "--check") == 0) check = 1;
-    else if (strcmp(argv[k], "--print-config") == 0) print = 1;
+/* The command line's first pass: the flags and the config file (the --set values are taken in
+   the second pass, over the file). -1 to go on, else the exit code. */
+static int parse_args(int argc, char** argv, const char** path, int* check, int* print) {
+  int k;
+  for (k = 1; k < argc; ++k) {
+    if (strcmp(argv[k], "--check") == 0) *check = 1;
+    else if (strcmp(argv[k], "--print-config") == 0) *print = 1;
     else if (strcmp(argv[k], "--help") == 0 || strcmp(argv[k], "-h") == 0) {
       usage(stdout);
       return 0;
@@ -518,22 +559,25 @@ int main(int argc, char** argv) {
       fprintf(stderr, "ctl_runtime: unknown option %s\n", argv[k]);
       usage(stderr);
       return 2;
-    } else if (path) {
-      fprintf(stderr, "ctl_runtime: one CONFIG only (got %s and %s)\n", path, argv[k]);
+    } else if (*path) {
+      fprintf(stderr, "ctl_runtime: one CONFIG only (got %s and %s)\n", *path, argv[k]);
       return 2;
     } else {
-      path = argv[k];
+      *path = argv[k];
     }
   }
-  if (!path && !print) {
+  if (!*path && !*print) {
     usage(stderr);
     return 2;
   }
-  if (path && rt_config_load(&cfg, path, err, sizeof(err)) != 0) {
-    fprintf(stderr, "ctl_runtime: error: %s\n", err);
-    return 2;
-  }
-  for (k = 1; k < argc; ++k) /* second pass: --set overrides the file */
+  return -1;
+}
+
+/* The second pass: every --set FIELD=VALUE over the file's values. 0, or 2 with the error printed. */
+static int apply_sets(int argc, char** argv) {
+  char err[600];
+  int k;
+  for (k = 1; k < argc; ++k)
     if (strcmp(argv[k], "--set") == 0) {
       char field[128];
       const char* eq = strchr(argv[++k], '=');
@@ -549,6 +593,22 @@ int main(int argc, char** argv) {
         return 2;
       }
     }
+  return 0;
+}
+
+/* The config: defaults, the file, the --set values, validated; --print-config and --check end
+   here. -1 to run, else the exit code. */
+static int configure(int argc, char** argv) {
+  const char* path = 0;
+  int check = 0, print = 0, rc;
+  char err[600];
+  rt_config_defaults(&cfg);
+  if ((rc = parse_args(argc, argv, &path, &check, &print)) >= 0) return rc;
+  if (path && rt_config_load(&cfg, path, err, sizeof(err)) != 0) {
+    fprintf(stderr, "ctl_runtime: error: %s\n", err);
+    return 2;
+  }
+  if (apply_sets(argc, argv) != 0) return 2;
   if (rt_config_validate(&cfg, err, sizeof(err)) != 0) {
     fprintf(stderr, "ctl_runtime: error: %s\n", err);
     return 2;
@@ -566,7 +626,16 @@ int main(int argc, char** argv) {
            cfg.sync == RT_SYNC_LOCKSTEP ? "lockstep" : "deadline", rt_network_allowed());
     return 0;
   }
+  return -1;
+}
 
+/* Everything the loop needs, before it starts: the signal handlers, the controller, the robot's
+   and the operator's sockets, the histograms, the log thread, the real-time set-up. -1 when all
+   is ready, else the exit code (what was opened is closed again). */
+static int start(void) {
+  struct sigaction sa;
+  char err[600];
+  int rc;
   memset(&sa, 0, sizeof(sa));
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
@@ -601,9 +670,12 @@ int main(int argc, char** argv) {
   if (op.fd >= 0)
     fprintf(stderr, "ctl_runtime: operator requests on %s:%d from %s\n", cfg.local_address, cfg.operator_port,
             cfg.operator_address);
+  return -1;
+}
 
-  run();
-
+/* After the loop: everything closed, the summary printed, the stats saved; the exit code. */
+static int finish(void) {
+  int rc;
   ctl_release(&ctl);
   rt_udp_close(&udp);
   rt_op_close(&op);
@@ -612,4 +684,12 @@ int main(int argc, char** argv) {
   rc = exit_code();
   if (save_stats() != 0 && rc == 0) rc = 5; /* a clean run whose record is missing is not clean */
   return rc;
+}
+
+int main(int argc, char** argv) {
+  int rc;
+  if ((rc = configure(argc, argv)) >= 0) return rc;
+  if ((rc = start()) >= 0) return rc;
+  run();
+  return finish();
 }
