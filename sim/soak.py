@@ -44,6 +44,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import ctypes
+import functools
 import json
 import math
 import os
@@ -262,36 +264,65 @@ def run_segment(
 # -- analysis
 
 
+RT_HIST_BINS = 5000  # timing.h; checked against the library's sizeof(RtHist) at load
+
+
+class _RtHist(ctypes.Structure):
+    """runtime_c/rt/timing.h's RtHist."""
+
+    _fields_ = [
+        ("bins", ctypes.c_ulonglong * RT_HIST_BINS),
+        ("overflow", ctypes.c_ulonglong),
+        ("count", ctypes.c_ulonglong),
+        ("min_ns", ctypes.c_int64),
+        ("max_ns", ctypes.c_int64),
+        ("sum_ns", ctypes.c_double),
+    ]
+
+
+@functools.cache
+def _timing_lib() -> ctypes.CDLL:
+    """The runtime's own histogram code (timing.c in build/<robot>/libctl_rt.so, `make runtime`)."""
+    path = robot.active().library.parent / "libctl_rt.so"
+    if not path.exists():
+        raise FileNotFoundError(f"{path} not found: run `make runtime` first")
+    lib = ctypes.CDLL(str(path))
+    lib.rt_hist_size.restype = ctypes.c_ulong
+    if lib.rt_hist_size() != ctypes.sizeof(_RtHist):
+        raise RuntimeError(
+            f"{path}: RtHist is {lib.rt_hist_size()} bytes, sim/soak.py's mirror {ctypes.sizeof(_RtHist)}"
+        )
+    lib.rt_hist_init.argtypes = [ctypes.POINTER(_RtHist)]
+    lib.rt_hist_merge.argtypes = [ctypes.POINTER(_RtHist), ctypes.POINTER(_RtHist)]
+    lib.rt_hist_quantile_us.argtypes = [ctypes.POINTER(_RtHist), ctypes.c_double]
+    lib.rt_hist_quantile_us.restype = ctypes.c_double
+    return lib
+
+
+def _hist_from_json(h: dict) -> _RtHist:
+    """A run's histogram back from its stats JSON (rt_hist_json: the non-empty 1 us bins)."""
+    out = _RtHist()
+    for k, c in h.get("histogram_us", []):
+        out.bins[int(k)] = int(c)
+    out.overflow, out.count = int(h.get("overflow", 0)), int(h["count"])
+    out.min_ns, out.max_ns = round(h["min_us"] * 1e3), round(h["max_us"] * 1e3)
+    out.sum_ns = h["mean_us"] * 1e3 * h["count"]
+    return out
+
+
 def _hist_merge(hists: list[dict]) -> dict:
-    """Merged runtime histograms (1 us bins, timing.c), quantiles as timing.c computes them."""
+    """Merged runtime histograms (1 us bins), merged and read by timing.c itself."""
     hists = [h for h in hists if h.get("count")]
     if not hists:
         return {"count": 0}
-    bins: dict[int, int] = {}
+    lib, merged = _timing_lib(), _RtHist()
+    lib.rt_hist_init(ctypes.byref(merged))
     for h in hists:
-        for k, c in h.get("histogram_us", []):
-            bins[k] = bins.get(k, 0) + c
-    count = sum(h["count"] for h in hists)
-    keys = sorted(bins)
-    cum = np.cumsum([bins[k] for k in keys])
-    mx = max(h["max_us"] for h in hists)
-
-    def q(p):
-        need = min(int(p * count), count - 1)
-        i = int(np.searchsorted(cum, need, side="right"))
-        return float(keys[i]) if i < len(keys) else mx
-
-    return {
-        "count": count,
-        "min_us": min(h["min_us"] for h in hists),
-        "mean_us": sum(h["mean_us"] * h["count"] for h in hists) / count,
-        "p50_us": q(0.5),
-        "p90_us": q(0.9),
-        "p99_us": q(0.99),
-        "p999_us": q(0.999),
-        "max_us": mx,
-        "overflow": sum(h.get("overflow", 0) for h in hists),
-    }
+        lib.rt_hist_merge(ctypes.byref(merged), ctypes.byref(_hist_from_json(h)))
+    out = {"count": merged.count, "min_us": merged.min_ns * 1e-3, "mean_us": merged.sum_ns / merged.count * 1e-3}
+    for name, q in (("p50_us", 0.5), ("p90_us", 0.9), ("p99_us", 0.99), ("p999_us", 0.999)):
+        out[name] = lib.rt_hist_quantile_us(ctypes.byref(merged), q)
+    return {**out, "max_us": merged.max_ns * 1e-3, "overflow": merged.overflow}
 
 
 def _windows(mask: np.ndarray) -> list[tuple[int, int]]:

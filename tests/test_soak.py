@@ -174,3 +174,29 @@ def test_a_short_soak_on_the_wall_clock_holds_1khz(wall):
     assert report["holds"]["events"][0]["t_s"] == WALL
     box = report["box"]
     assert not box["dropped"] and box["slip_max_mm"] < soak.SLIP_WARN_MM and box["disp_box_push_max_mm"] > 1.0
+
+
+def test_the_runs_histograms_merge_through_timing_c_to_the_pooled_samples_order_statistics():
+    """Two runs' timing histograms as the runtime writes them (rt_hist_json's 1 us bins), merged
+    by timing.c's rt_hist_merge and read by its quantile: equal to the pooled samples' own order
+    statistics (the floor in us of the sample of rank floor(q n)), one run's tail in overflow."""
+    build()
+    rng = np.random.default_rng(SEED)
+    runs = [rng.gamma(4.0, 6.0, 4000) * 1e3, np.r_[rng.gamma(2.0, 20.0, 3000), [7000.0, 9000.0]] * 1e3]  # [ns]
+
+    def as_json(ns):  # what rt_hist_json writes of these samples
+        us = np.floor(ns / 1e3).astype(int)
+        keys, counts = np.unique(us[us < soak.RT_HIST_BINS], return_counts=True)
+        over = int((us >= soak.RT_HIST_BINS).sum())
+        bins = list(zip(keys.tolist(), counts.tolist()))
+        return {"count": ns.size, "min_us": ns.min() / 1e3, "mean_us": ns.mean() / 1e3, "max_us": ns.max() / 1e3,
+                "overflow": over, "histogram_us": bins}  # fmt: skip
+
+    merged = soak._hist_merge([as_json(r) for r in runs] + [{"count": 0}])
+    pooled = np.sort(np.concatenate(runs))
+    assert merged["count"] == pooled.size and merged["overflow"] == 2
+    for name, q in (("p50_us", 0.5), ("p90_us", 0.9), ("p99_us", 0.99)):
+        assert merged[name] == np.floor(pooled[int(q * pooled.size)] / 1e3), name
+    assert merged["p999_us"] == np.floor(pooled[int(0.999 * pooled.size)] / 1e3) or merged["p999_us"] == 9000.0
+    assert merged["min_us"] == pytest.approx(pooled[0] / 1e3, abs=1e-3) and merged["max_us"] == pytest.approx(9000.0)
+    assert merged["mean_us"] == pytest.approx(pooled.mean() / 1e3)

@@ -23,6 +23,18 @@ void rt_hist_add(RtHist* h, int64_t ns) {
   if (ns > h->max_ns) h->max_ns = ns;
 }
 
+void rt_hist_merge(RtHist* into, const RtHist* from) {
+  int k;
+  for (k = 0; k < RT_HIST_BINS; ++k) into->bins[k] += from->bins[k];
+  into->overflow += from->overflow;
+  into->count += from->count;
+  into->sum_ns += from->sum_ns;
+  if (from->count && from->min_ns < into->min_ns) into->min_ns = from->min_ns;
+  if (from->count && from->max_ns > into->max_ns) into->max_ns = from->max_ns;
+}
+
+unsigned long rt_hist_size(void) { return (unsigned long)sizeof(RtHist); }
+
 double rt_hist_quantile_us(const RtHist* h, double q) {
   unsigned long long need, seen = 0;
   int k;

@@ -20,6 +20,10 @@ typedef struct {
 
 void rt_hist_init(RtHist* h);
 void rt_hist_add(RtHist* h, int64_t ns);
+/* Adds `from`'s samples to `into` (the soak merges its runs' histograms with it, sim/soak.py). */
+void rt_hist_merge(RtHist* into, const RtHist* from);
+/* sizeof(RtHist): a caller's mirror of the struct checks its size against it. */
+unsigned long rt_hist_size(void);
 /* The q-quantile (0..1) [us], to the 1 us bin (an overflowed quantile reports max). */
 double rt_hist_quantile_us(const RtHist* h, double q);
 /* {"count":..,"min_us":..,"mean_us":..,"p50_us":..,"p90_us":..,"p99_us":..,"p999_us":..,"max_us":..,
