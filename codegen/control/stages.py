@@ -190,53 +190,15 @@ def _sense(spec, robot, U, X, P, C1, q_min, q_max, v_max) -> tuple[ca.Function, 
     state, the mode machine, observer (13), pose errors, velocity bounds and the friction estimate.
     Also returns the pattern of J_c, which task and command keep."""
     n = robot.n
-    rs = spec.robot
     dt = spec.dt
-    R1a = ca.DM(np.array(spec.object_rotation_in_left))
-    R2a = ca.DM(np.array(spec.object_rotation_in_right))
     u, x, p = U.sym(), X.sym(), P.sym()
     iu, ix, ip = U.unpack(u), X.unpack(x), P.unpack(p)
     q, dq, tau, wr = iu["q"], iu["dq"], iu["tau"], iu["wrench"]
-    p1, R1 = robot.frame[rs.left_contact](q)
-    p2, R2 = robot.frame[rs.right_contact](q)
-    ps1, Rs1 = robot.frame[rs.ft_frames[0]](q)
-    ps2, Rs2 = robot.frame[rs.ft_frames[1]](q)
-    J = ca.sparsify(robot.J_c(q))
-    M, Cm, g = robot.M(q), robot.C(q, dq), robot.g(q)
-    W1, W1b = contact_wrench(wr[:, 0], ps1, Rs1, p1, R1)
-    W2, W2b = contact_wrench(wr[:, 1], ps2, Rs2, p2, R2)
-    W_c, W_cb = ca.vertcat(W1, W2), ca.vertcat(W1b, W2b)
-    pa, Ra = object_pose(p1, R1, p2, R2, R1a, R2a)
-    G, E, Q, Q_inv = grasp_matrices(p1, R1, p2, R2, pa)
-    W_a, W_r = G @ W_c, E @ W_c
-    p_r, R_r = R1.T @ (p2 - p1), R1.T @ R2
-
-    first = ix["initialized"] < 0.5
-
-    def keep(new, old):
-        return ca.if_else(first, new, old)
-
-    s0 = keep(M @ dq, ix["obs_s"])
-    r0 = keep(ca.SX.zeros(n), ix["obs_r"])
-    # The first tick's state: the set-points from this reading, the squeeze at its least, the
-    # weight not yet known, the start mode; every other block starts at zero.
-    seat = _grasp_seat(ip, pa, Ra, p_r, R_r, q)
-    reset = {
-        **seat,
-        "q_ref": ca.fmin(ca.fmax(q, q_min), q_max),  # commands stay inside the limits
-        "mode": ca.if_else(ip["start_clamped"] > 0.5, grasp_modes.MODE["CLAMP"], grasp_modes.MODE["OPEN"]),
-    }
-    x1 = {b.name: keep(_shaped(reset.get(b.name, 0.0), X, b.name), ix[b.name]) for b in X.blocks}
-    x1["initialized"] = 1.0
-    meas = {"press": ca.vertcat(-W_c[0], -W_c[6]), "p1": p1, "R1": R1, "p2": p2, "R2": R2, "pa": pa,
-            "weight_f": x1["weight_f"]}  # fmt: skip
-    mode = grasp_modes.transition(iu, x1, ip, dt, spec.mode_transitions, meas)
-    x1.update({b: mode[b] for b in MODE_STATE})
-    # Both plates touching in CLOSE: the clamp's set-points from this grasp, its states afresh.
-    for name, value in seat.items():
-        x1[name] = ca.if_else(mode["reseat"], _shaped(value, X, name), x1[name])
-    x1["lost"] = ca.if_else(mode["clear_loss"], 0.0, x1["lost"])
-    x1["armed"] = ca.if_else(mode["clear_loss"], 0.0, x1["armed"])
+    p1, R1, p2, R2, J, M, Cm, g, W_c, W_cb, pa, Ra, G, E, Q, Q_inv, W_a, W_r, p_r, R_r = _kinematics(
+        spec, robot, q, dq, wr
+    )
+    x1, mode, s0, r0 = _state_and_mode(spec, X, iu, ix, ip, q, dq, M, W_c, p1, R1, p2, R2, pa, Ra, p_r, R_r,
+                                       q_min, q_max)  # fmt: skip
     tau_f = friction_torque(dq, ip["viscous_friction"], ip["coulomb_friction"], ip["coulomb_velocity"])
     r, s_new = momentum_observer(M, Cm, g, tau, tau_f, dq, s0, r0, ip["K_obs"], dt)
     x1["obs_s"], x1["obs_r"] = s_new, r
@@ -245,25 +207,8 @@ def _sense(spec, robot, U, X, P, C1, q_min, q_max, v_max) -> tuple[ca.Function, 
     xt_r = pose_error(p_r, R_r, x1["p_r_d"], x1["R_r_d"])
     Rb = _blockdiag_rot(R1, R2)
     xdot = Q_inv.T @ (Rb.T @ (J @ dq))  # (6): [xdot_a; xdot_r] from the contact twists
-    # A plate's first contact in CLOSE: its arm's command steps back towards the measured pose
-    # (the servos' lead while closing would go on pressing the plate in), by at most one tick at
-    # the velocity limit, and this tick's bounds keep the whole step within it.
-    n_left = len(rs.left_joints)
-    touched_now = mode["touched_now"]
-    arm_touched = ca.vertcat(ca.repmat(touched_now[0], n_left, 1), ca.repmat(touched_now[1], n - n_left, 1))
-    back = arm_touched * ca.fmin(ca.fmax(q - x1["q_ref"], -v_max * dt), v_max * dt)
-    x1["q_ref"] = x1["q_ref"] + back
-    b_m, b_M = hqp.velocity_bounds(q, x1["q_ref"], q_min, q_max, v_max, ip["max_command_lead"], dt)
-    b_m, b_M = ca.fmax(b_m, -v_max - back / dt), ca.fmin(b_M, v_max - back / dt)
-    # The friction estimate from this reading; QP (9) is posed with its mu (the spec's mu when off).
-    can_probe, can_slip = grasp_modes.is_mode(x1["mode"], "CLAMP"), grasp_modes.is_mode(x1["mode"], "CLAMP", "LIFT")
-    est = friction_estimate.estimate(W_c, W_a[2], x1, ip, dt, can_probe, can_slip)
-    x1.update({k: est[k] for k in friction_estimate.STATE})
-    fqp = friction_qp.friction_qp_data(
-        G, E, W_a, friction_estimate.qp_mu(x1, ip), ip["lam"], ip["delta_y"], ip["delta_z"], ip["normal_force_max"],
-        friction_estimate.qp_force_min(x1, ip), ip["regularisation"], spec.cone_faces,
-        friction_estimate.cone_turns(W_c, ip),
-    )  # fmt: skip
+    b_m, b_M = _velocity_bounds(spec, n, ip, x1, mode, q, q_min, q_max, v_max)
+    fqp = _friction(spec, W_c, W_a, G, E, x1, ip)
     c1 = C1.pack(
         {
             "x": X.pack(x1),
@@ -297,6 +242,94 @@ def _sense(spec, robot, U, X, P, C1, q_min, q_max, v_max) -> tuple[ca.Function, 
     return sense, J.sparsity()
 
 
+def _kinematics(spec, robot, q, dq, wr):
+    """Contact and F/T frames, J_c, the dynamics, the F/T wrenches at the contacts, the object's
+    pose, the grasp matrices and the plates' relative pose."""
+    rs = spec.robot
+    R1a = ca.DM(np.array(spec.object_rotation_in_left))
+    R2a = ca.DM(np.array(spec.object_rotation_in_right))
+    p1, R1 = robot.frame[rs.left_contact](q)
+    p2, R2 = robot.frame[rs.right_contact](q)
+    ps1, Rs1 = robot.frame[rs.ft_frames[0]](q)
+    ps2, Rs2 = robot.frame[rs.ft_frames[1]](q)
+    J = ca.sparsify(robot.J_c(q))
+    M, Cm, g = robot.M(q), robot.C(q, dq), robot.g(q)
+    W1, W1b = contact_wrench(wr[:, 0], ps1, Rs1, p1, R1)
+    W2, W2b = contact_wrench(wr[:, 1], ps2, Rs2, p2, R2)
+    W_c, W_cb = ca.vertcat(W1, W2), ca.vertcat(W1b, W2b)
+    pa, Ra = object_pose(p1, R1, p2, R2, R1a, R2a)
+    G, E, Q, Q_inv = grasp_matrices(p1, R1, p2, R2, pa)
+    W_a, W_r = G @ W_c, E @ W_c
+    p_r, R_r = R1.T @ (p2 - p1), R1.T @ R2
+
+    return p1, R1, p2, R2, J, M, Cm, g, W_c, W_cb, pa, Ra, G, E, Q, Q_inv, W_a, W_r, p_r, R_r
+
+
+def _state_and_mode(spec, X, iu, ix, ip, q, dq, M, W_c, p1, R1, p2, R2, pa, Ra, p_r, R_r, q_min, q_max):
+    """The state on the first tick (set-points from this reading), then the mode machine's
+    transition and a new grasp's reseat: (x1, the mode's outputs, the observer's s and r before
+    this tick)."""
+    n, dt = len(spec.robot.joints), spec.dt
+    first = ix["initialized"] < 0.5
+
+    def keep(new, old):
+        return ca.if_else(first, new, old)
+
+    s0 = keep(M @ dq, ix["obs_s"])
+    r0 = keep(ca.SX.zeros(n), ix["obs_r"])
+    # The first tick's state: the set-points from this reading, the squeeze at its least, the
+    # weight not yet known, the start mode; every other block starts at zero.
+    seat = _grasp_seat(ip, pa, Ra, p_r, R_r, q)
+    reset = {
+        **seat,
+        "q_ref": ca.fmin(ca.fmax(q, q_min), q_max),  # commands stay inside the limits
+        "mode": ca.if_else(ip["start_clamped"] > 0.5, grasp_modes.MODE["CLAMP"], grasp_modes.MODE["OPEN"]),
+    }
+    x1 = {b.name: keep(_shaped(reset.get(b.name, 0.0), X, b.name), ix[b.name]) for b in X.blocks}
+    x1["initialized"] = 1.0
+    meas = {"press": ca.vertcat(-W_c[0], -W_c[6]), "p1": p1, "R1": R1, "p2": p2, "R2": R2, "pa": pa,
+            "weight_f": x1["weight_f"]}  # fmt: skip
+    mode = grasp_modes.transition(iu, x1, ip, dt, spec.mode_transitions, meas)
+    x1.update({b: mode[b] for b in MODE_STATE})
+    # Both plates touching in CLOSE: the clamp's set-points from this grasp, its states afresh.
+    for name, value in seat.items():
+        x1[name] = ca.if_else(mode["reseat"], _shaped(value, X, name), x1[name])
+    x1["lost"] = ca.if_else(mode["clear_loss"], 0.0, x1["lost"])
+    x1["armed"] = ca.if_else(mode["clear_loss"], 0.0, x1["armed"])
+    return x1, mode, s0, r0
+
+
+def _velocity_bounds(spec, n, ip, x1, mode, q, q_min, q_max, v_max):
+    """The HQP's joint-velocity bounds (x1's q_ref moved by a first contact's step back)."""
+    rs, dt = spec.robot, spec.dt
+    # A plate's first contact in CLOSE: its arm's command steps back towards the measured pose
+    # (the servos' lead while closing would go on pressing the plate in), by at most one tick at
+    # the velocity limit, and this tick's bounds keep the whole step within it.
+    n_left = len(rs.left_joints)
+    touched_now = mode["touched_now"]
+    arm_touched = ca.vertcat(ca.repmat(touched_now[0], n_left, 1), ca.repmat(touched_now[1], n - n_left, 1))
+    back = arm_touched * ca.fmin(ca.fmax(q - x1["q_ref"], -v_max * dt), v_max * dt)
+    x1["q_ref"] = x1["q_ref"] + back
+    b_m, b_M = hqp.velocity_bounds(q, x1["q_ref"], q_min, q_max, v_max, ip["max_command_lead"], dt)
+    b_m, b_M = ca.fmax(b_m, -v_max - back / dt), ca.fmin(b_M, v_max - back / dt)
+    return b_m, b_M
+
+
+def _friction(spec, W_c, W_a, G, E, x1, ip):
+    """The friction estimate from this reading (into x1) and QP (9)'s data, posed with its mu."""
+    dt = spec.dt
+    # The friction estimate from this reading; QP (9) is posed with its mu (the spec's mu when off).
+    can_probe, can_slip = grasp_modes.is_mode(x1["mode"], "CLAMP"), grasp_modes.is_mode(x1["mode"], "CLAMP", "LIFT")
+    est = friction_estimate.estimate(W_c, W_a[2], x1, ip, dt, can_probe, can_slip)
+    x1.update({k: est[k] for k in friction_estimate.STATE})
+    fqp = friction_qp.friction_qp_data(
+        G, E, W_a, friction_estimate.qp_mu(x1, ip), ip["lam"], ip["delta_y"], ip["delta_z"], ip["normal_force_max"],
+        friction_estimate.qp_force_min(x1, ip), ip["regularisation"], spec.cone_faces,
+        friction_estimate.cone_turns(W_c, ip),
+    )  # fmt: skip
+    return fqp
+
+
 def _task(spec, U, X, P, C1, C2, J_sp) -> ca.Function:
     """task(u, p, c1, w, ok) -> c2, level-1 QP (15) data: from QP (9)'s w* (ok: 1 solved, 2 infeasible,
     0 failed) the squeeze target and its shaping, grasp loss, PID (10) -> W*_r,d, the internal (11) and
@@ -310,76 +343,10 @@ def _task(spec, U, X, P, C1, C2, J_sp) -> ca.Function:
     mode = xs["mode"]
     clamp = k1["clamp"] > 0.5
     in_close, in_release = grasp_modes.is_mode(mode, "CLOSE"), grasp_modes.is_mode(mode, "RELEASE")
-    Ew = k1["E"] @ w  # the internal wrench of QP (9)'s contact wrenches
-    optimized = ca.fmax(Ew[0], friction_estimate.qp_force_min(xs, ip))
-    # ok: 1 QP (9) solved; 2 infeasible (more load than the safe cones hold below normal_force_max):
-    # the best the plates can do is their most, normal_force_max; 0 failed otherwise, or 3 not run
-    # in this mode: keep the last
-    solved, infeasible = ca.logic_and(ok > 0.5, ok < 1.5), ca.logic_and(ok > 1.5, ok < 2.5)
-    from_qp = ca.if_else(infeasible, ip["normal_force_max"], ca.if_else(solved, optimized, xs["target_f"]))
-    need = grip_need(k1["W_c"], k1["W_r"][0], xs, ip, dt)
-    # armed: once the squeeze is established (before that its own rise reads as a lack)
-    from_qp = ca.if_else(ip["squeeze_for_measured"] * xs["armed"] > 0.5, ca.fmax(from_qp, need["need"]), from_qp)
-    shaped = squeeze_shaping(ca.fmin(from_qp, ip["normal_force_max"]), xs, ip, dt)
-    # CLOSE ramps towards the QP's target low-passed, without the lead and the held peak: the
-    # plates' impact on the object reads as a load for a few ms, which they would hold for
-    # squeeze_hold_s.
-    shaped["target_peak"] = ca.if_else(in_close, shaped["target_f"], shaped["target_peak"])
-    # A friction probe lowers the squeeze on purpose and then raises it to the safe one: neither
-    # is a load to hold the peak of (the return keeps its lead, the object may be sliding).
-    probing = ca.logic_or(xs["probe"] > 0.5, xs["probe_age"] < ip["squeeze_hold_s"])
-    shaped["target_peak"] = ca.if_else(probing, shaped["want"], shaped["target_peak"])
-    shaped["peak_age"] = ca.if_else(ca.logic_or(in_close, probing), 0.0, shaped["peak_age"])
-    target = ca.if_else(ip["constant_mode"] > 0.5, ip["constant_internal_force"], shaped["target_peak"])
-    target = ca.fmin(target, ip["normal_force_max"])
-    # each plate's own normal force (contact x is the normal out of the object: pressing is f_x < 0)
-    pressing = ca.fmin(-k1["W_c"][0], -k1["W_c"][6])
-    # Loss detection arms once CLOSE's ramp is over (the impact of the plates bounces for a few ms):
-    # until then no squeeze reaches the target it is asked to reach.
-    ramping = ca.logic_and(in_close, k1["ramp"] < 1.0)
-    grasp = grasp_loss(pressing, ca.if_else(ramping, ca.inf, target), k1["gap"], xs, ip, dt)
-    grasp["lost"] = ca.if_else(in_release, xs["lost"], grasp["lost"])  # RELEASE lets the squeeze go on purpose
-    held = 1 - grasp["lost"]  # on a loss: no squeeze, no relative or object motion (the arms hold)
-    # CLOSE ramps the squeeze up from contact to the target; RELEASE ramps it down to zero.
-    scale = ca.if_else(in_close, k1["ramp"], ca.if_else(in_release, k1["release"], 1.0))
-    commanded = ca.if_else(
-        in_close,
-        ca.fmax(ip["contact_force"], scale * target),
-        ca.if_else(in_release, scale * xs["release_from"], target),
-    )
-    commanded = held * clamp * commanded
-    # The rest of W_r,d = E w* (internal shear and moments): the tangential load sharing QP (9)
-    # counted on, low-passed like the target and held while the QP has no answer. Its torsion is
-    # zero at the optimum (the plates share the object's moment about the squeeze axis equally;
-    # p_12 x f has no component along p_12): taken as zero, so no solver rounding reaches the
-    # soft torsion loop (B_r = 0.25 N m s/rad turns 1e-3 N m into 4e-3 rad/s).
-    Ew_rest = ca.vertcat(Ew[1], Ew[2], 0.0, Ew[4], Ew[5])
-    rest_f = low_pass(xs["W_r_d_rest"], Ew_rest, ip["squeeze_filter_s"], dt)
-    rest = ca.if_else(ca.logic_and(ok > 0.5, ok < 1.5), rest_f, xs["W_r_d_rest"])
-    use_rest = (ip["internal_wrench_full"] > 0.5) * (ip["constant_mode"] < 0.5)
-    W_rd_star, pid_int = internal_wrench_pid(
-        commanded, k1["W_r"], k1["xdot_r"], xs["pid_int"], dt, ip["k_p"], ip["k_i"], ip["k_d"],
-        ip["pid_integral_limit"], use_rest * scale * rest,
-    )  # fmt: skip
-    W_rd_star, pid_int = held * W_rd_star, held * pid_int
-    xdot_r_c = held * internal_admittance(k1["W_r"], W_rd_star, k1["xt_r"], ip["K_r"], ip["B_r"])
-    weight = weight_feedforward(k1["W_a"][2], grasp["armed"], xs, ip, dt)
-    # LIFT and PLACE track their profile: the load the plates carry is followed, not complied
-    # with (the table takes it over in PLACE); after PLACE the weight is to be found again.
-    moving, placing = grasp_modes.is_mode(mode, "LIFT", "PLACE"), grasp_modes.is_mode(mode, "PLACE")
-    weight["weight"] = ca.if_else(ca.logic_and(moving, grasp["armed"] > 0.5), weight["weight_f"], weight["weight"])
-    weight["weight_at_grasp"] = ca.if_else(placing, 1.0, weight["weight_at_grasp"])
-    weight["weight_f0"] = ca.if_else(placing, weight["weight_f"], weight["weight_f0"])
-    # Set down by PLACE (until the next LIFT) the table carries the object: no weight fed forward,
-    # so what the plates still carry is complied with and settled onto the table (a box that had
-    # slid 1.3 mm in the grip met the table early, the plates kept 1.3-1.7 N, RELEASE was refused).
-    feed = (ip["weight_feedforward"] > 0.5) * weight["weight"] * (xs["set_down"] < 0.5)
-    W_a_less_weight = k1["W_a"] - ca.vertcat(0.0, 0.0, feed, 0.0, 0.0, 0.0)
-    # In a friction probe a support short of the weight is the object starting to slide, not a
-    # push from below: complying with it would lift the plates off the falling object.
-    lift = ca.if_else(xs["probe"] > 0.5, ca.fmax(W_a_less_weight[2], 0.0), W_a_less_weight[2])
-    W_a_less_weight = ca.vertcat(W_a_less_weight[0:2], lift, W_a_less_weight[3:6])
-    xdot_a_c = held * (object_admittance(W_a_less_weight, k1["xt_a"], ip["K_a"], ip["B_a"]) + k1["xdot_a_d"])
+    Ew, target, shaped, need = _squeeze_target(ip, xs, k1, w, ok, in_close, dt)
+    grasp, held, scale, commanded = _grip(ip, xs, k1, target, in_close, in_release, clamp, dt)
+    W_rd_star, pid_int, rest, xdot_r_c = _internal_loop(ip, xs, k1, Ew, ok, commanded, held, scale, dt)
+    weight, xdot_a_c = _object_loop(ip, xs, k1, mode, grasp, held, dt)
     xdot_clamp = _blockdiag_rot(k1["R1"], k1["R2"]) @ (k1["Q"].T @ ca.vertcat(xdot_a_c, xdot_r_c))
     xdot_cmd = ca.if_else(clamp, xdot_clamp, k1["xdot_free"])
     # Keep J_c's structural zeros (left contact rows do not depend on right joints, and so on).
@@ -425,6 +392,100 @@ def _task(spec, U, X, P, C1, C2, J_sp) -> ca.Function:
         {"cse": True},
     )
     return task
+
+
+def _squeeze_target(ip, xs, k1, w, ok, in_close, dt):
+    """The squeeze target from QP (9)'s w* (ok: its outcome) and its shaping: (E w*, the target,
+    the shaping's states, the grip need)."""
+    Ew = k1["E"] @ w  # the internal wrench of QP (9)'s contact wrenches
+    optimized = ca.fmax(Ew[0], friction_estimate.qp_force_min(xs, ip))
+    # ok: 1 QP (9) solved; 2 infeasible (more load than the safe cones hold below normal_force_max):
+    # the best the plates can do is their most, normal_force_max; 0 failed otherwise, or 3 not run
+    # in this mode: keep the last
+    solved, infeasible = ca.logic_and(ok > 0.5, ok < 1.5), ca.logic_and(ok > 1.5, ok < 2.5)
+    from_qp = ca.if_else(infeasible, ip["normal_force_max"], ca.if_else(solved, optimized, xs["target_f"]))
+    need = grip_need(k1["W_c"], k1["W_r"][0], xs, ip, dt)
+    # armed: once the squeeze is established (before that its own rise reads as a lack)
+    from_qp = ca.if_else(ip["squeeze_for_measured"] * xs["armed"] > 0.5, ca.fmax(from_qp, need["need"]), from_qp)
+    shaped = squeeze_shaping(ca.fmin(from_qp, ip["normal_force_max"]), xs, ip, dt)
+    # CLOSE ramps towards the QP's target low-passed, without the lead and the held peak: the
+    # plates' impact on the object reads as a load for a few ms, which they would hold for
+    # squeeze_hold_s.
+    shaped["target_peak"] = ca.if_else(in_close, shaped["target_f"], shaped["target_peak"])
+    # A friction probe lowers the squeeze on purpose and then raises it to the safe one: neither
+    # is a load to hold the peak of (the return keeps its lead, the object may be sliding).
+    probing = ca.logic_or(xs["probe"] > 0.5, xs["probe_age"] < ip["squeeze_hold_s"])
+    shaped["target_peak"] = ca.if_else(probing, shaped["want"], shaped["target_peak"])
+    shaped["peak_age"] = ca.if_else(ca.logic_or(in_close, probing), 0.0, shaped["peak_age"])
+    target = ca.if_else(ip["constant_mode"] > 0.5, ip["constant_internal_force"], shaped["target_peak"])
+    target = ca.fmin(target, ip["normal_force_max"])
+    return Ew, target, shaped, need
+
+
+def _grip(ip, xs, k1, target, in_close, in_release, clamp, dt):
+    """Grasp-loss detection and the squeeze commanded (CLOSE's ramp, RELEASE's let-down, zero once
+    lost): (the loss detector's states, held, the ramp's scale, the commanded squeeze)."""
+    # each plate's own normal force (contact x is the normal out of the object: pressing is f_x < 0)
+    pressing = ca.fmin(-k1["W_c"][0], -k1["W_c"][6])
+    # Loss detection arms once CLOSE's ramp is over (the impact of the plates bounces for a few ms):
+    # until then no squeeze reaches the target it is asked to reach.
+    ramping = ca.logic_and(in_close, k1["ramp"] < 1.0)
+    grasp = grasp_loss(pressing, ca.if_else(ramping, ca.inf, target), k1["gap"], xs, ip, dt)
+    grasp["lost"] = ca.if_else(in_release, xs["lost"], grasp["lost"])  # RELEASE lets the squeeze go on purpose
+    held = 1 - grasp["lost"]  # on a loss: no squeeze, no relative or object motion (the arms hold)
+    # CLOSE ramps the squeeze up from contact to the target; RELEASE ramps it down to zero.
+    scale = ca.if_else(in_close, k1["ramp"], ca.if_else(in_release, k1["release"], 1.0))
+    commanded = ca.if_else(
+        in_close,
+        ca.fmax(ip["contact_force"], scale * target),
+        ca.if_else(in_release, scale * xs["release_from"], target),
+    )
+    commanded = held * clamp * commanded
+    return grasp, held, scale, commanded
+
+
+def _internal_loop(ip, xs, k1, Ew, ok, commanded, held, scale, dt):
+    """The internal wrench: QP (9)'s load sharing, the PID (10) -> W*_r,d and the internal
+    admittance (11) -> the relative twist: (W*_r,d, the PID's integral, the sharing, the twist)."""
+    # The rest of W_r,d = E w* (internal shear and moments): the tangential load sharing QP (9)
+    # counted on, low-passed like the target and held while the QP has no answer. Its torsion is
+    # zero at the optimum (the plates share the object's moment about the squeeze axis equally;
+    # p_12 x f has no component along p_12): taken as zero, so no solver rounding reaches the
+    # soft torsion loop (B_r = 0.25 N m s/rad turns 1e-3 N m into 4e-3 rad/s).
+    Ew_rest = ca.vertcat(Ew[1], Ew[2], 0.0, Ew[4], Ew[5])
+    rest_f = low_pass(xs["W_r_d_rest"], Ew_rest, ip["squeeze_filter_s"], dt)
+    rest = ca.if_else(ca.logic_and(ok > 0.5, ok < 1.5), rest_f, xs["W_r_d_rest"])
+    use_rest = (ip["internal_wrench_full"] > 0.5) * (ip["constant_mode"] < 0.5)
+    W_rd_star, pid_int = internal_wrench_pid(
+        commanded, k1["W_r"], k1["xdot_r"], xs["pid_int"], dt, ip["k_p"], ip["k_i"], ip["k_d"],
+        ip["pid_integral_limit"], use_rest * scale * rest,
+    )  # fmt: skip
+    W_rd_star, pid_int = held * W_rd_star, held * pid_int
+    xdot_r_c = held * internal_admittance(k1["W_r"], W_rd_star, k1["xt_r"], ip["K_r"], ip["B_r"])
+    return W_rd_star, pid_int, rest, xdot_r_c
+
+
+def _object_loop(ip, xs, k1, mode, grasp, held, dt):
+    """The object admittance (8) with the weight fed forward (not while set down, not complying
+    with a probe's slide): (the weight estimate's states, the object's twist)."""
+    weight = weight_feedforward(k1["W_a"][2], grasp["armed"], xs, ip, dt)
+    # LIFT and PLACE track their profile: the load the plates carry is followed, not complied
+    # with (the table takes it over in PLACE); after PLACE the weight is to be found again.
+    moving, placing = grasp_modes.is_mode(mode, "LIFT", "PLACE"), grasp_modes.is_mode(mode, "PLACE")
+    weight["weight"] = ca.if_else(ca.logic_and(moving, grasp["armed"] > 0.5), weight["weight_f"], weight["weight"])
+    weight["weight_at_grasp"] = ca.if_else(placing, 1.0, weight["weight_at_grasp"])
+    weight["weight_f0"] = ca.if_else(placing, weight["weight_f"], weight["weight_f0"])
+    # Set down by PLACE (until the next LIFT) the table carries the object: no weight fed forward,
+    # so what the plates still carry is complied with and settled onto the table (a box that had
+    # slid 1.3 mm in the grip met the table early, the plates kept 1.3-1.7 N, RELEASE was refused).
+    feed = (ip["weight_feedforward"] > 0.5) * weight["weight"] * (xs["set_down"] < 0.5)
+    W_a_less_weight = k1["W_a"] - ca.vertcat(0.0, 0.0, feed, 0.0, 0.0, 0.0)
+    # In a friction probe a support short of the weight is the object starting to slide, not a
+    # push from below: complying with it would lift the plates off the falling object.
+    lift = ca.if_else(xs["probe"] > 0.5, ca.fmax(W_a_less_weight[2], 0.0), W_a_less_weight[2])
+    W_a_less_weight = ca.vertcat(W_a_less_weight[0:2], lift, W_a_less_weight[3:6])
+    xdot_a_c = held * (object_admittance(W_a_less_weight, k1["xt_a"], ip["K_a"], ip["B_a"]) + k1["xdot_a_d"])
+    return weight, xdot_a_c
 
 
 def _nullspace(spec, n: int, C2) -> ca.Function:
