@@ -31,7 +31,7 @@ ROBOT_SERVER_C := build/sim/librobot_server.so
 include runtime_c/warnings.mk  # WARN: the compiler warning policy of every C build
 MUJOCO_DIR  = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/mujoco))
 
-.PHONY: help setup demo test test-fast bench soak envelope-quick friction envelope models check-models generate check-generated lib check-gen plant-loop robot-server-c fmu runtime bundle exporter fuzz lint format clean distclean
+.PHONY: help setup demo test test-fast bench soak envelope-quick friction envelope models check-models generate check-generated lib libs check-gen plant-loop robot-server-c fmu runtime bundle exporter fuzz lint format clean distclean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -62,12 +62,12 @@ demo: setup models plant-loop
 	$(MAKE) lib ROBOT=$(ROBOT)
 	$(PY) -m sim.demo --robot $(ROBOT)
 
-## test             run the whole test suite (builds the C library first)
-test: setup lib plant-loop robot-server-c runtime
+## test             run the whole test suite (builds the C libraries first)
+test: setup libs plant-loop robot-server-c runtime
 	$(PY) -m pytest -q
 
 ## test-fast        the unit tests: the suite less those marked slow (C builds, closed loops, runtime sessions)
-test-fast: setup lib plant-loop robot-server-c runtime
+test-fast: setup libs plant-loop robot-server-c runtime
 	$(PY) -m pytest -q -m "not slow"
 
 ## bench            time ctl_step (100k ticks, per block; paced as the runtime) against qpOASES, instruction counts, both qp_solver modes -> results/bench.json (OUT=bench/results.json: the committed numbers)
@@ -131,6 +131,9 @@ lib: check-gen $(OSQP)/VERSION
 	  rm -f $(LIB) $(SPEC_OUT)/libctl.a; exit 1; }
 	@$(LINK_DEFAULT)
 	@echo "lib: $(LIB) (spec $(SPEC_NAME) $$(echo $(SPEC_HASH) | cut -c1-16))"
+## libs             the C controller of every committed generated/<robot>/ (make lib ROBOT=<robot> each)
+libs: check-gen $(OSQP)/VERSION
+	@set -e; for r in $(GENERATED_ROBOTS); do $(MAKE) -s lib ROBOT=$$r; done
 check-gen:
 	@test -n "$(SPEC_NAME)" -a -n "$(SPEC_HASH)" || { echo "lib: $(GEN) holds no generated controller \
 	  (no *_config.h with CTL_SPEC_HASH): run \`make generate\` or pass GEN=<a generated folder>"; exit 1; }

@@ -60,7 +60,15 @@ class CtlLibrary:
             library = r.library if library is None else library
             generated = r.generated if generated is None else generated
         if not Path(library).exists():
-            make = "make lib" if Path(generated) == DEFAULT_GENERATED else f"make lib GEN={generated}"
+            gen = Path(generated)
+            robot_gen = gen.parent == DEFAULT_GENERATED.parent and (gen.parent.parent / "models" / gen.name).is_dir()
+            make = (
+                "make lib"
+                if gen == DEFAULT_GENERATED
+                else f"make lib ROBOT={gen.name}"
+                if robot_gen
+                else f"make lib GEN={gen}"
+            )
             raise CtlError(f"{library} not found: run `{make}` first")
         self.library, self.generated = Path(library), Path(generated)
         self.manifest = json.loads((Path(generated) / "manifest.json").read_text())

@@ -399,7 +399,7 @@ def summary(metrics: dict) -> str:
         f" box pushes {f(metrics['box_disp_box_push_mm'], '.2f', ' mm')}",
         f"  tau_l_hat peak {f(metrics['tau_l_hat_peak_nm'], '.3f', ' N m')}"
         f" (applied {f(metrics['tau_l_applied_peak_nm'], '.3f', ' N m')})",
-        f"  left_j6 max {metrics['q6_max_rad']:.4f} rad (limit {metrics['q6_limit_rad']:.4f} rad),"
+        f"  {limit_joint()[1]} max {metrics['q6_max_rad']:.4f} rad (limit {metrics['q6_limit_rad']:.4f} rad),"
         f" limit violation {metrics['q_limit_violation_rad']:.2e} rad",
         f"  servo saturated {metrics['servo_saturated_s']:.3f} s, QP failures {metrics['qp_failures']},"
         f" status != 0 in {metrics['status_nonzero_ticks']} ticks",

@@ -14,11 +14,13 @@ settles until `FIRST_EVENT`, before any load or disturbance comes.
 | push-box | 5 N push and pull on the box along z, x, y in turn (box follows, tau_l_hat small) |
 | push-arm | 20 N pulls up and down on the forearms and upper arms (box still, tau_l_hat large) |
 | push-both | box pushes and arm pulls at the same time |
-| joint-limit | 80 N outward pull on the left elbow along the self-motion that raises left_j6 (K_j 2 N m/rad) |
+| joint-limit | a pull on the left arm along the self-motion that drives a joint onto its limit (WalkerX: left_j6) |
 | push-arms-same | 20 N pulls on both forearms at once, up together, then down together |
 | push-arms-opposite | 20 N pulls on both forearms at once, left up with right down, then the reverse |
 | loads-push | the optimized loads, each set down during a 5 N downward push on the box |
 | pick-place | from open hands (5 cm each side), the box on the table: GRASP, LIFT 5 cm, hold 3 s, PLACE, RELEASE |
+
+The arm pulls push the robot's forearms and upper arms (models/<robot>/sim_robot.py `links`).
 
 pick-place is the whole task from open hands instead: the controller starts in OPEN, the box
 rests on the table, and an operator's requests (sim/operator.py) drive the modes.
