@@ -30,17 +30,18 @@ def _grasp(weight: float, p=P) -> dict:
     return x
 
 
-def _wrenches(f_n: float, support: float) -> ca.DM:
-    """Both plates pressing with f_n [N] and carrying half the support each (contact y axis)."""
+def _wrenches(f_n: float, support: float, side: float = 0.0) -> ca.DM:
+    """Both plates pressing with f_n [N] and carrying half the support each (contact y axis); a
+    push `side` [N] along the squeeze presses one plate that much more than the other."""
     W = np.zeros(12)
-    W[0] = W[6] = -f_n
+    W[0], W[6] = -(f_n + side / 2), -(f_n - side / 2)
     W[1], W[7] = -support / 2, support / 2
     return ca.DM(W)
 
 
-def _step(x: dict, f_n: float, support: float, p=P, probe_mode=1.0, slip_mode=1.0) -> tuple[dict, dict]:
+def _step(x: dict, f_n: float, support: float, p=P, probe_mode=1.0, slip_mode=1.0, side=0.0) -> tuple[dict, dict]:
     pc = {k: ca.DM(v) for k, v in p.items()}
-    out = fe.estimate(_wrenches(f_n, support), ca.DM(support), {k: ca.DM(v) for k, v in x.items()}, pc, DT,
+    out = fe.estimate(_wrenches(f_n, support, side), ca.DM(support), {k: ca.DM(v) for k, v in x.items()}, pc, DT,
                       ca.DM(probe_mode), ca.DM(slip_mode))  # fmt: skip
     new = dict(x)
     new.update({k: float(out[k]) for k in fe.STATE})
@@ -73,6 +74,32 @@ def test_a_probe_finds_the_friction_where_the_support_drops(mu_true):
     assert x["mu_hat"] == pytest.approx(mu_true, rel=0.02)  # the ratio the plates held at most
     assert qp_mu == pytest.approx(x["mu_hat"] / SAFETY)  # the QP back at the safe cone at once
     assert x["probe_weight"] == pytest.approx(weight, rel=0.01)
+
+
+def test_a_push_along_the_squeeze_ends_a_probe_without_an_estimate():
+    """A probe lowers the squeeze: a push along the squeeze axis then lets one plate go (push-box's
+    5 N along y under a probe took a plate off the box). It ends the probe once the push reaches
+    SQUEEZE_PUSH_MAX of the squeeze (the less-pressed plate keeps about 90 % of it), well before
+    the probe would have found the slip, without an estimate, the QP back at the safe cone."""
+    weight, mu_true = 11.77, 0.3
+    x = _grasp(weight)
+    x["ratio_f"] = P["mu"]
+    qp_mu, ended = P["mu"], None
+    for k in range(int(1.0 / DT)):
+        side = 5.0 * min(1.0, max(0.0, (k - 100) / 300))  # from 0.1 s into the probe, over 0.3 s
+        f_n, support = _object(weight, mu_true, qp_mu)
+        x, info = _step(x, f_n, support, side=side)
+        qp_mu = info["qp_mu"]
+        if k == 50:
+            assert x["probe"] == 1.0  # it started
+        if x["probe"] == 0.0 and k > 50:
+            ended = k
+            break
+    # without the push the probe finds the slip at ln(0.3 / 0.15) / 1.6 = 0.43 s
+    assert ended is not None and ended * DT < 0.4
+    assert side <= fe.SQUEEZE_PUSH_MAX * f_n + 0.5  # [N] (the side's low-pass lags the ramp by 0.3 N)
+    assert not info["probe_end"] and x["mu_conf"] == 0.0 and x["mu_hat"] == pytest.approx(0.2)
+    assert qp_mu == pytest.approx(0.15)
 
 
 def test_no_probe_again_until_the_load_changes_by_probe_reprobe():

@@ -26,7 +26,8 @@ confidence 1, and the squeeze returns to the safe one at once (its lead kept, no
 squeeze_hold_s). Reaching probe_mu_max or the least squeeze without a slip gives a lower bound
 (confidence 0.5); a rising support (a load, a push from above) or another mode ends the probe
 without an estimate, and so does a rise of the plates' shear (a push from the side: a 5 N push
-along x in pick-place's hold slid the box 5 mm under a probe). No probe starts under a side load
+along x in pick-place's hold slid the box 5 mm under a probe) or of their normal-force
+difference (a push along the squeeze, SQUEEZE_PUSH_MAX). No probe starts under a side load
 (SIDE_LOAD_MAX) nor within probe_settle_s of the last one's end, and none once PLACE has set the
 object down, until the next LIFT (nor a slip: the table carries it). An upward push during a
 probe reads as a slip (MuJoCo's sliding ratio dips 1-2 % at the onset, so the ratio cannot tell
@@ -59,10 +60,16 @@ from codegen.control.low_pass import low_pass
 # horizontal load of at most half the vertical one). Under a side push the slip is partly
 # sideways, the support drops late: a probe under pick-place's 5 N push slid the box 6 mm.
 SIDE_LOAD_MAX = 0.5
+# A push along the squeeze presses one plate more and lets the other go by half of it: a probe
+# ends when the plates' normal-force difference has grown by this part of their mean squeeze
+# (push-box's 5 N along y under a probe took a plate off the box at 7.9 s). Against the weight,
+# as the shear is, the readings' own difference ended every probe of the 0.4 kg box. Not once
+# the support has begun to drop: the object's first slide jolts the plates' normal forces apart.
+SQUEEZE_PUSH_MAX = 0.2
 
 # The estimator's state blocks, in the order estimate() returns them.
 STATE = ("mu_hat", "mu_conf", "probe", "mu_probe", "probe_ref", "probe_peak", "probe_weight", "ratio_f", "support_f",
-         "ratio_ref", "slip_t", "probe_age", "shear_f", "probe_shear", "set_down")  # fmt: skip
+         "ratio_ref", "slip_t", "probe_age", "shear_f", "probe_shear", "set_down", "side_f", "probe_side")  # fmt: skip
 
 
 def fresh(p) -> dict:
@@ -111,6 +118,7 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     ratio_f = low_pass(x["ratio_f"], f_t / f_n, p["ratio_filter_s"], dt)
     support_f = low_pass(x["support_f"], support, p["support_filter_s"], dt)
     shear_f = low_pass(x["shear_f"], f_t, p["support_filter_s"], dt)
+    side_f = low_pass(x["side_f"], ca.fabs(W_c[0] - W_c[6]), p["support_filter_s"], dt)
     # set down by PLACE (a support under it) until the next LIFT: no probe, the table carries it
     set_down = ca.if_else(is_mode(x["mode"], "PLACE"), 1.0, ca.if_else(is_mode(x["mode"], "LIFT"), 0.0, x["set_down"]))
     weight = x["weight"]
@@ -145,6 +153,10 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     # a push from the side loads the plates' shear: the probe would lower the squeeze under it
     probe_shear = ca.if_else(start, shear_f, x["probe_shear"])
     pushed = shear_f - probe_shear >= p["slip_fraction"] * ca.fmax(probe_ref, 1e-3)
+    # ... and so does a push along the squeeze (SQUEEZE_PUSH_MAX), unless the support drops
+    probe_side = ca.if_else(start, side_f, x["probe_side"])
+    squeeze_push = ca.logic_and(side_f - probe_side >= SQUEEZE_PUSH_MAX * 0.5 * f_n, drop < 0.5 * p["slip_fraction"])
+    pushed = ca.logic_or(pushed, squeeze_push)
     disturbed = ca.logic_or(-drop >= p["slip_fraction"], pushed)
     # lower bound: the QP's mu at its most, or the least squeeze reached (the weight shared by two plates)
     bound = ca.logic_or(mu_probe >= p["probe_mu_max"], probe_ref / (2 * mu_probe) <= p["probe_force_min"])
@@ -193,5 +205,7 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
         "shear_f": shear_f,
         "probe_shear": probe_shear,
         "set_down": set_down,
+        "side_f": side_f,
+        "probe_side": probe_side,
         "probe_end": ca.logic_or(found, bounded),
     }

@@ -101,6 +101,8 @@ def state_layout(n: int) -> Layout:
             Block("probe_age", (1, 1), "s", "time since the last friction probe ended (squeeze_hold_s at the start)"),
             Block("shear_f", (1, 1), "N", "both plates' tangential force, low-passed over support_filter_s"),
             Block("probe_shear", (1, 1), "N", "shear_f when the probe began"),
+            Block("side_f", (1, 1), "N", "the plates' normal-force difference (a push along the squeeze), low-passed"),
+            Block("probe_side", (1, 1), "N", "side_f when the probe began"),
             Block("set_down", (1, 1), "1", "1 from a PLACE until the next LIFT (no probe)"),
         ],
     )
