@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.robot.spec import RobotSpec
+from models import clamp_grasp
 from models.description import box_inertia, cylinder_inertia
 from models.urdf_reader import matrix_to_rpy
 
@@ -118,14 +119,7 @@ def urdf_text() -> str:
 
 def urdf_path() -> Path:
     """build/models/baxter/baxter.urdf, written when missing or stale."""
-    text = urdf_text()
-    path = CACHE / "baxter.urdf"
-    if not path.exists() or path.read_text() != text:
-        CACHE.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(text)
-        tmp.replace(path)
-    return path
+    return clamp_grasp.write_if_changed(CACHE / "baxter.urdf", urdf_text())
 
 
 def robot_spec(nominal: bool = True) -> RobotSpec:

@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from models import clamp_scene
+from models import clamp_grasp, clamp_scene
 from models.baxter import grasp, robot
 from models.clamp_scene import PAD_CORNERS, PAD_RADIUS, pad_geoms
 from models.urdf_reader import read_urdf
@@ -133,13 +133,7 @@ def scene_text() -> str:
 @functools.lru_cache(maxsize=1)
 def scene_path() -> Path:
     """build/models/baxter/baxter_scene.xml, rewritten only when its text changes."""
-    text = scene_text()
-    if not SCENE.exists() or SCENE.read_text() != text:
-        SCENE.parent.mkdir(parents=True, exist_ok=True)
-        tmp = SCENE.with_suffix(".tmp")
-        tmp.write_text(text)
-        tmp.replace(SCENE)
-    return SCENE
+    return clamp_grasp.write_if_changed(SCENE, scene_text())
 
 
 if __name__ == "__main__":

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from models import clamp_grasp
+
 BOX_CENTRE = np.array([0.0, 0.0, 0.30])  # in the world frame [m]
 BOX_SIZE = (0.15, 0.28, 0.15)  # x, y (between the plates), z [m]
 BOX_MASS = 0.4  # [kg]
@@ -32,38 +34,14 @@ NOMINAL_Q = (
 def contact_targets(opening: float = 0.0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """side -> (position [m], rotation) of its contact frame on the box face, moved `opening` [m]
     out of the box along the frame's x axis."""
-    out = {}
-    for side, sign in (("left", 1.0), ("right", -1.0)):
-        p = BOX_CENTRE + np.array([0.0, sign * BOX_SIZE[1] / 2, 0.0])
-        out[side] = (p + opening * CONTACT_ROTATION[side][:, 0], CONTACT_ROTATION[side])
-    return out
+    return clamp_grasp.contact_targets(BOX_CENTRE, BOX_SIZE, CONTACT_ROTATION, opening)
 
 
 def solve(opening: float = 0.0) -> np.ndarray:
     """Joint angles [rad] (the spec's order) that put both contact frames on the box faces."""
-    import pinocchio as pin
-    from scipy.optimize import least_squares
-
     from models.dual_ur5.robot import robot_spec
 
-    spec = robot_spec(nominal=False)
-    model, idx = spec.numeric_model()
-    data = model.createData()
-    targets = {model.getFrameId(f"{side}_contact"): pin.SE3(R, p) for side, (p, R) in contact_targets(opening).items()}
-    lo, hi = model.lowerPositionLimit[idx] + 0.05, model.upperPositionLimit[idx] - 0.05
-    start = np.array(START * 2)
-
-    def pose_error(q: np.ndarray) -> np.ndarray:
-        qp = pin.neutral(model)
-        qp[idx] = q
-        pin.framesForwardKinematics(model, data, qp)
-        return np.concatenate([pin.log6(data.oMf[fid].actInv(t)).vector for fid, t in targets.items()])
-
-    rough = least_squares(lambda q: np.concatenate([pose_error(q), 1e-2 * (q - start)]), start, bounds=(lo, hi))
-    fine = least_squares(pose_error, rough.x, bounds=(lo, hi), xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    if np.abs(fine.fun).max() > 1e-7:
-        raise RuntimeError(f"no grasp posture within the joint limits: pose error {np.abs(fine.fun).max():.3e}")
-    return np.round(fine.x, 6)
+    return clamp_grasp.solve_posture(robot_spec(nominal=False), contact_targets(opening), START * 2)
 
 
 if __name__ == "__main__":

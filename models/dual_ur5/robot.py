@@ -25,6 +25,7 @@ from importlib import metadata
 from pathlib import Path
 
 from codegen.robot.spec import OffsetFrame, RobotSpec
+from models import clamp_grasp
 
 ROOT = Path(__file__).resolve().parents[2]
 CACHE = ROOT / "build" / "models" / "dual_ur5"
@@ -88,14 +89,7 @@ def urdf_text() -> str:
 
 def urdf_path() -> Path:
     """build/models/dual_ur5/dual_ur5.urdf, written when missing or stale."""
-    text = urdf_text()
-    path = CACHE / "dual_ur5.urdf"
-    if not path.exists() or path.read_text() != text:
-        CACHE.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(text)
-        tmp.replace(path)
-    return path
+    return clamp_grasp.write_if_changed(CACHE / "dual_ur5.urdf", urdf_text())
 
 
 def offset_frames() -> tuple[OffsetFrame, ...]:

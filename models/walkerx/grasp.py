@@ -11,6 +11,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import least_squares
 
+from models import clamp_grasp
+
 BOX_CENTRE = np.array([0.225, 0.0, -0.10])  # in the torso frame [m]
 BOX_SIZE = (0.15, 0.28, 0.15)  # x, y (between the plates), z [m]
 BOX_MASS = 0.4  # [kg]
@@ -29,11 +31,7 @@ RELAXED = {  # j1..j7 [rad], left arm; the right one is its mirror
 def contact_targets(opening: float = 0.0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """side -> (position [m], rotation) of its contact frame on the box face, moved `opening` [m]
     out of the box along the frame's x axis (the plate normal out of the object)."""
-    out = {}
-    for side, sign in (("left", 1.0), ("right", -1.0)):
-        p = BOX_CENTRE + np.array([0.0, sign * BOX_SIZE[1] / 2, 0.0])
-        out[side] = (p + opening * CONTACT_ROTATION[side][:, 0], CONTACT_ROTATION[side])
-    return out
+    return clamp_grasp.contact_targets(BOX_CENTRE, BOX_SIZE, CONTACT_ROTATION, opening)
 
 
 def grasp_posture(urdf_text: str, joint_names: list[str], opening: float = 0.0) -> np.ndarray:
