@@ -66,6 +66,56 @@ def qp_shapes(cf: ControllerFunctions) -> dict:
     return shapes
 
 
+QP_DATA = ("P", "q", "A", "l", "u")  # each QP's block of CtlState's qp_data, in this order
+
+
+def qp_data_offsets(shapes: dict) -> tuple[dict, int]:
+    """Where each QP's P, q, A, l, u (nonzeros; vectors) start in one block of doubles (CtlState's
+    qp_data), QP after QP in QP_NAMES' order; and the block's size."""
+    offsets, at = {}, 0
+    for qp in QP_NAMES:
+        s = shapes[qp]
+        sizes = {"P": s["P"].nnz(), "q": s["n"], "A": s["A"].nnz(), "l": s["m"], "u": s["m"]}
+        offsets[qp] = {}
+        for part in QP_DATA:
+            offsets[qp][part] = at
+            at += sizes[part]
+    return offsets, at
+
+
+def _qp_table_macros(shapes: dict, osqp_settings: dict) -> list[str]:
+    """The QPs as data: their ids (the index of ctl_qp_table, CtlState's per-QP buffers and
+    CtlOutput's qp_* arrays), the per-QP buffer block and tables for C initialisers."""
+    offsets, total = qp_data_offsets(shapes)
+    h = ["/* The QPs' ids, in the order of CTL_QP_POOL_HEADER's ctl_qp_table and CtlOutput's qp_* arrays. */"]
+    h += ["enum {"] + [f"  CTL_QP_{qp.upper()}_ID = {k}," for k, qp in enumerate(QP_NAMES)] + ["};"]
+    h += [
+        "/* Every QP's data, one block of doubles (CtlState's qp_data): per QP its P and A nonzeros, q, l",
+        "   and u at the offsets CTL_QP_<QP>_OFF_<part> (also in ctl_qp_table). */",
+        f"#define CTL_QP_DATA_SIZE {total}",
+    ]
+    for qp in QP_NAMES:
+        h += [f"#define CTL_QP_{qp.upper()}_OFF_{part.upper()} {offsets[qp][part]}" for part in QP_DATA]
+    starts = ", ".join(str(offsets[qp]["P"]) for qp in QP_NAMES)
+    h += [
+        f"#define CTL_QP_N_MAX {max(shapes[qp]['n'] for qp in QP_NAMES)}  /* the largest QP's variables */",
+        f"#define CTL_QP_M_MAX {max(shapes[qp]['m'] for qp in QP_NAMES)}  /* and constraints */",
+        "/* Where each QP's part of qp_data starts (its P), by id, then the block's end: QP k's data are",
+        "   the doubles from entry k to entry k + 1. */",
+        f"#define CTL_QP_DATA_STARTS {{{starts}, {total}}}",
+    ]
+    names = ", ".join(_c_string(qp) for qp in QP_NAMES)
+    limits = ", ".join(str(osqp_settings[qp]["max_iter"]) for qp in QP_NAMES)
+    h += [
+        "/* Initialisers of CTL_NQP entries, by QP id: names and OSQP iteration caps. */",
+        f"#define CTL_QP_NAMES {{{names}}}",
+        f"#define CTL_QP_ITER_LIMITS {{{limits}}}",
+        f"#define CTL_QP_NS {{{', '.join(str(shapes[qp]['n']) for qp in QP_NAMES)}}}  /* their variables */",
+        "",
+    ]
+    return h
+
+
 def table_names() -> list[str]:
     """The short names of the tables <robot>_config.c defines (each as <robot>_<short name>)."""
     names = ["ctl_q_min", "ctl_q_max", "ctl_v_max", "ctl_default_param_values", "ctl_param_lo", "ctl_param_hi"]
@@ -120,7 +170,7 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
         " OSQP where that fails numerically; 0: OSQP alone */",
         "",
     ]
-    h.append("/* The three QPs' sizes (their OSQP workspaces, embedded mode 2: CTL_QP_POOL_HEADER). */")
+    h.append("/* The QPs' sizes (their OSQP workspaces, embedded mode 2: CTL_QP_POOL_HEADER). */")
     for qp in QP_NAMES:
         s = shapes[qp]
         key = qp.upper()
@@ -132,6 +182,7 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
             f"#define CTL_QP_{key}_RHO {_c_double(osqp_settings[qp]['rho'])}  /* initial ADMM rho (adaptive) */",
         ]
     h += [f"#define CTL_QP_{qp.upper()}_ITER_LIMIT {osqp_settings[qp]['max_iter']}" for qp in QP_NAMES] + [""]
+    h += _qp_table_macros(shapes, osqp_settings)
     h += ["/* Controller status: worse conditions have larger values; a tick reports the worst. */", "typedef enum {"]
     h += [f"  CTL_{n} = {k}," for k, (n, _) in enumerate(CONTROLLER_STATUS)]
     h += ["  CTL_STATUS_COUNT", "} CtlStatus;", "", "typedef enum {"]

@@ -41,7 +41,7 @@ def generate(spec: ControllerSpec, out: Path) -> list[Path]:
     for name, shape in shapes.items():
         qp_shape = osqp_code.QPShape(name, shape["n"], shape["m"], shape["P"], shape["A"])
         files += osqp_code.generate_workspaces(qp_shape, out, qp_settings, spec.name, spec.instances)
-    files += osqp_code.generate_pool(spec.name, QP_NAMES, spec.instances, out)
+    files += osqp_code.generate_pool(spec.name, QP_NAMES, spec.instances, out, shapes, qp_settings)
     files += config_code.generate(cf, out)
     files += io_code.generate(spec.name, cf.u, cf.y, cf.robot.n, len(QP_NAMES), out)
     files = sorted(set(files))

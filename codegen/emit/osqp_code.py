@@ -117,9 +117,16 @@ def generate_workspaces(shape: QPShape, folder: Path, qp_settings: dict, spec_na
     return files
 
 
-def generate_pool(spec_name: str, qp_names: tuple[str, ...], instances: int, folder: Path) -> list[Path]:
-    """<spec>_qp_pool.h/.c: per QP the table of its workspace copies, CTL_INSTANCES long (the
-    short name ctl_qp_<qp>_pool, which ctl.c uses, is mapped onto the prefixed symbol)."""
+def generate_pool(
+    spec_name: str, qp_names: tuple[str, ...], instances: int, folder: Path, shapes: dict, qp_settings: dict
+) -> list[Path]:
+    """<spec>_qp_pool.h/.c: per QP the table of its workspace copies, CTL_INSTANCES long, and the QP
+    table ctl_qp_table (CTL_NQP entries by QP id: name, sizes, sparsity, rho, iteration cap, its
+    workspace pool and the offsets of its data in CtlState's qp_data), which ctl.c loops over (the
+    short names, ctl_qp_table and ctl_qp_<qp>_pool, are mapped onto the prefixed symbols)."""
+    from codegen.emit.config_code import QP_DATA, qp_data_offsets
+
+    offsets, _ = qp_data_offsets(shapes)
     up = spec_name.upper()
     h = [
         f"#ifndef {up}_QP_POOL_H",
@@ -127,6 +134,7 @@ def generate_pool(spec_name: str, qp_names: tuple[str, ...], instances: int, fol
         "",
         '#include "osqp_api_types.h"',
         f'#include "{spec_name}_config.h"',
+        f'#include "{spec_name}_io.h"',
         "",
         "/* Each QP's OSQP workspaces, one per controller instance: ctl_init hands entry k of every",
         "   table to one CtlState (CTL_INSTANCES of them, the spec's `instances`). */",
@@ -139,6 +147,35 @@ def generate_pool(spec_name: str, qp_names: tuple[str, ...], instances: int, fol
         h += [f"#define ctl_qp_{qp}_pool {symbol}", f"extern OSQPSolver* const {symbol}[CTL_INSTANCES];"]
         entries = ", ".join(f"&{workspace_prefix(spec_name, qp, k)}solver" for k in range(instances))
         c.append(f"OSQPSolver* const {symbol}[CTL_INSTANCES] = {{{entries}}};")
+    table = f"{spec_name}_ctl_qp_table"
+    h += [
+        "",
+        "/* One QP of the controller: its OSQP workspaces (pool[slot], one per instance), sizes, constant",
+        "   sparsity (CSC; P upper triangle), initial rho, OSQP iteration cap and where its P, q, A, l, u",
+        "   start in CtlState's qp_data. */",
+        "typedef struct {",
+        "  const char* name;",
+        "  OSQPSolver* const* pool;",
+        "  int n, m, p_nnz, a_nnz;",
+        "  const int *P_colptr, *P_row, *A_colptr, *A_row;",
+        "  double rho;",
+        "  int iter_limit;",
+        "  int " + ", ".join(f"off_{part}" for part in QP_DATA) + ";",
+        "} CtlQpInfo;",
+        "",
+        "/* The QPs, by id (CTL_QP_<QP>_ID). */",
+        f"#define ctl_qp_table {table}",
+        f"extern const CtlQpInfo {table}[CTL_NQP];",
+    ]
+    c += ["", f"const CtlQpInfo {table}[CTL_NQP] = {{"]
+    for qp in qp_names:
+        key, pre = qp.upper(), f"{spec_name}_ctl_qp_{qp}"
+        c += [
+            f'  {{"{qp}", {pre}_pool, CTL_QP_{key}_N, CTL_QP_{key}_M, CTL_QP_{key}_P_NNZ, CTL_QP_{key}_A_NNZ,',
+            f"   {pre}_P_colptr, {pre}_P_row, {pre}_A_colptr, {pre}_A_row, CTL_QP_{key}_RHO, CTL_QP_{key}_ITER_LIMIT,",
+            "   " + ", ".join(str(offsets[qp][part]) for part in QP_DATA) + "},",
+        ]
+    c.append("};")
     h += ["", f"#endif /* {up}_QP_POOL_H */"]
     hp, cp = folder / f"{spec_name}_qp_pool.h", folder / f"{spec_name}_qp_pool.c"
     hp.write_text("\n".join(h) + "\n")

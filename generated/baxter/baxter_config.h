@@ -215,7 +215,7 @@
 #define CTL_QP_SOLVER "exact-then-osqp"  /* the spec's qp_solver */
 #define CTL_QP_EXACT 1  /* 1: each QP solved exactly (runtime_c/qp_dual.c), OSQP where that fails numerically; 0: OSQP alone */
 
-/* The three QPs' sizes (their OSQP workspaces, embedded mode 2: CTL_QP_POOL_HEADER). */
+/* The QPs' sizes (their OSQP workspaces, embedded mode 2: CTL_QP_POOL_HEADER). */
 #define CTL_QP_FRICTION_N 12
 #define CTL_QP_FRICTION_M 37
 #define CTL_QP_FRICTION_P_NNZ 18
@@ -234,6 +234,40 @@
 #define CTL_QP_FRICTION_ITER_LIMIT 150
 #define CTL_QP_LEVEL1_ITER_LIMIT 100
 #define CTL_QP_LEVEL2_ITER_LIMIT 100
+
+/* The QPs' ids, in the order of CTL_QP_POOL_HEADER's ctl_qp_table and CtlOutput's qp_* arrays. */
+enum {
+  CTL_QP_FRICTION_ID = 0,
+  CTL_QP_LEVEL1_ID = 1,
+  CTL_QP_LEVEL2_ID = 2,
+};
+/* Every QP's data, one block of doubles (CtlState's qp_data): per QP its P and A nonzeros, q, l
+   and u at the offsets CTL_QP_<QP>_OFF_<part> (also in ctl_qp_table). */
+#define CTL_QP_DATA_SIZE 394
+#define CTL_QP_FRICTION_OFF_P 0
+#define CTL_QP_FRICTION_OFF_Q 18
+#define CTL_QP_FRICTION_OFF_A 30
+#define CTL_QP_FRICTION_OFF_L 162
+#define CTL_QP_FRICTION_OFF_U 199
+#define CTL_QP_LEVEL1_OFF_P 236
+#define CTL_QP_LEVEL1_OFF_Q 292
+#define CTL_QP_LEVEL1_OFF_A 306
+#define CTL_QP_LEVEL1_OFF_L 320
+#define CTL_QP_LEVEL1_OFF_U 334
+#define CTL_QP_LEVEL2_OFF_P 348
+#define CTL_QP_LEVEL2_OFF_Q 350
+#define CTL_QP_LEVEL2_OFF_A 352
+#define CTL_QP_LEVEL2_OFF_L 366
+#define CTL_QP_LEVEL2_OFF_U 380
+#define CTL_QP_N_MAX 14  /* the largest QP's variables */
+#define CTL_QP_M_MAX 37  /* and constraints */
+/* Where each QP's part of qp_data starts (its P), by id, then the block's end: QP k's data are
+   the doubles from entry k to entry k + 1. */
+#define CTL_QP_DATA_STARTS {0, 236, 348, 394}
+/* Initialisers of CTL_NQP entries, by QP id: names and OSQP iteration caps. */
+#define CTL_QP_NAMES {"friction", "level1", "level2"}
+#define CTL_QP_ITER_LIMITS {150, 100, 100}
+#define CTL_QP_NS {12, 14, 2}  /* their variables */
 
 /* Controller status: worse conditions have larger values; a tick reports the worst. */
 typedef enum {

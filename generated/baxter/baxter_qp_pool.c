@@ -17,3 +17,15 @@
 OSQPSolver* const baxter_ctl_qp_friction_pool[CTL_INSTANCES] = {&baxter_friction_0_solver, &baxter_friction_1_solver, &baxter_friction_2_solver, &baxter_friction_3_solver};
 OSQPSolver* const baxter_ctl_qp_level1_pool[CTL_INSTANCES] = {&baxter_level1_0_solver, &baxter_level1_1_solver, &baxter_level1_2_solver, &baxter_level1_3_solver};
 OSQPSolver* const baxter_ctl_qp_level2_pool[CTL_INSTANCES] = {&baxter_level2_0_solver, &baxter_level2_1_solver, &baxter_level2_2_solver, &baxter_level2_3_solver};
+
+const CtlQpInfo baxter_ctl_qp_table[CTL_NQP] = {
+  {"friction", baxter_ctl_qp_friction_pool, CTL_QP_FRICTION_N, CTL_QP_FRICTION_M, CTL_QP_FRICTION_P_NNZ, CTL_QP_FRICTION_A_NNZ,
+   baxter_ctl_qp_friction_P_colptr, baxter_ctl_qp_friction_P_row, baxter_ctl_qp_friction_A_colptr, baxter_ctl_qp_friction_A_row, CTL_QP_FRICTION_RHO, CTL_QP_FRICTION_ITER_LIMIT,
+   0, 18, 30, 162, 199},
+  {"level1", baxter_ctl_qp_level1_pool, CTL_QP_LEVEL1_N, CTL_QP_LEVEL1_M, CTL_QP_LEVEL1_P_NNZ, CTL_QP_LEVEL1_A_NNZ,
+   baxter_ctl_qp_level1_P_colptr, baxter_ctl_qp_level1_P_row, baxter_ctl_qp_level1_A_colptr, baxter_ctl_qp_level1_A_row, CTL_QP_LEVEL1_RHO, CTL_QP_LEVEL1_ITER_LIMIT,
+   236, 292, 306, 320, 334},
+  {"level2", baxter_ctl_qp_level2_pool, CTL_QP_LEVEL2_N, CTL_QP_LEVEL2_M, CTL_QP_LEVEL2_P_NNZ, CTL_QP_LEVEL2_A_NNZ,
+   baxter_ctl_qp_level2_P_colptr, baxter_ctl_qp_level2_P_row, baxter_ctl_qp_level2_A_colptr, baxter_ctl_qp_level2_A_row, CTL_QP_LEVEL2_RHO, CTL_QP_LEVEL2_ITER_LIMIT,
+   348, 350, 352, 366, 380},
+};

@@ -4,6 +4,7 @@
 
 #include "osqp_api_types.h"
 #include "baxter_config.h"
+#include "baxter_io.h"
 
 /* Each QP's OSQP workspaces, one per controller instance: ctl_init hands entry k of every
    table to one CtlState (CTL_INSTANCES of them, the spec's `instances`). */
@@ -13,5 +14,22 @@ extern OSQPSolver* const baxter_ctl_qp_friction_pool[CTL_INSTANCES];
 extern OSQPSolver* const baxter_ctl_qp_level1_pool[CTL_INSTANCES];
 #define ctl_qp_level2_pool baxter_ctl_qp_level2_pool
 extern OSQPSolver* const baxter_ctl_qp_level2_pool[CTL_INSTANCES];
+
+/* One QP of the controller: its OSQP workspaces (pool[slot], one per instance), sizes, constant
+   sparsity (CSC; P upper triangle), initial rho, OSQP iteration cap and where its P, q, A, l, u
+   start in CtlState's qp_data. */
+typedef struct {
+  const char* name;
+  OSQPSolver* const* pool;
+  int n, m, p_nnz, a_nnz;
+  const int *P_colptr, *P_row, *A_colptr, *A_row;
+  double rho;
+  int iter_limit;
+  int off_P, off_q, off_A, off_l, off_u;
+} CtlQpInfo;
+
+/* The QPs, by id (CTL_QP_<QP>_ID). */
+#define ctl_qp_table baxter_ctl_qp_table
+extern const CtlQpInfo baxter_ctl_qp_table[CTL_NQP];
 
 #endif /* BAXTER_QP_POOL_H */
