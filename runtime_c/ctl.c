@@ -1,5 +1,6 @@
 /*
- * ctl.c: one controller tick, sequencing the generated functions and the three QP solves.
+ * ctl.c: one controller tick, sequencing the generated functions and the QP solves (the QPs'
+ * sizes, sparsity, workspaces and buffers are data: the generated ctl_qp_table, by QP id).
  * The controller's math is in the generated functions and the QPs are solved by qp_dual.c (exact,
  * its answers KKT-checked and its infeasibility proofs checked in the data) with OSQP's generated
  * solver as the fallback; this file orders the calls, checks statuses and applies the fallbacks
@@ -14,7 +15,14 @@
 #include CTL_QP_POOL_HEADER
 #include "osqp.h"
 
-enum { QP_FRICTION = 0, QP_LEVEL1 = 1, QP_LEVEL2 = 2 };
+/* QP k's data in this tick: its part (P, q, A, l, u) in the state's qp_data (offsets generated into
+   ctl_qp_table). */
+#define QP_DATA(s, k, part) ((s)->qp_data + ctl_qp_table[k].off_##part)
+/* QP k's P, q, A, l, u: the outputs of the stage that poses it, in that order. */
+#define QP_ALL(s, k) QP_DATA(s, k, P), QP_DATA(s, k, q), QP_DATA(s, k, A), QP_DATA(s, k, l), QP_DATA(s, k, u)
+/* The QPs ctl_step sequences (the sequencing is the hand-written part: which stage poses which QP
+   and what a QP's answer feeds). */
+enum { QP_FRICTION = CTL_QP_FRICTION_ID, QP_LEVEL1 = CTL_QP_LEVEL1_ID, QP_LEVEL2 = CTL_QP_LEVEL2_ID };
 
 #ifdef CTL_PROFILE
 #include <time.h>
@@ -89,12 +97,9 @@ void ctl_reset(CtlState* s) {
   if (s->owner) {
     /* back to the generated workspaces' starting point: zero iterates and the initial rho
        (adaptive rho would otherwise carry over from a previous run in the same process) */
-    osqp_cold_start(ctl_qp_friction_pool[s->slot]);
-    osqp_cold_start(ctl_qp_level1_pool[s->slot]);
-    osqp_cold_start(ctl_qp_level2_pool[s->slot]);
-    osqp_update_rho(ctl_qp_friction_pool[s->slot], CTL_QP_FRICTION_RHO);
-    osqp_update_rho(ctl_qp_level1_pool[s->slot], CTL_QP_LEVEL1_RHO);
-    osqp_update_rho(ctl_qp_level2_pool[s->slot], CTL_QP_LEVEL2_RHO);
+    int k;
+    for (k = 0; k < CTL_NQP; ++k) osqp_cold_start(ctl_qp_table[k].pool[s->slot]);
+    for (k = 0; k < CTL_NQP; ++k) osqp_update_rho(ctl_qp_table[k].pool[s->slot], ctl_qp_table[k].rho);
   }
 }
 
@@ -154,20 +159,12 @@ static void clamp_bounds(double* l, double* u, int m) {
   }
 }
 
-/* One QP of the tick: its OSQP workspaces (one per instance: pool[state->slot]), sizes and
-   constant sparsity (CSC, P upper). */
-typedef struct {
-  OSQPSolver* const* pool;
-  int n, m, p_nnz, a_nnz;
-  const int *P_colptr, *P_row, *A_colptr, *A_row;
-} QpInfo;
-#define QP_INFO(KEY, key)                                                                                 \
-  {ctl_qp_##key##_pool, CTL_QP_##KEY##_N, CTL_QP_##KEY##_M, CTL_QP_##KEY##_P_NNZ, CTL_QP_##KEY##_A_NNZ, \
-   ctl_qp_##key##_P_colptr, ctl_qp_##key##_P_row, ctl_qp_##key##_A_colptr, ctl_qp_##key##_A_row}
-static const QpInfo qp_info[3] = {QP_INFO(FRICTION, friction), QP_INFO(LEVEL1, level1), QP_INFO(LEVEL2, level2)};
+/* One QP of the tick (generated, CTL_QP_POOL_HEADER): its OSQP workspaces (one per instance:
+   pool[state->slot]), sizes, constant sparsity (CSC, P upper), rho and data offsets. */
+typedef CtlQpInfo QpInfo;
 
 /* QP k's OSQP workspace of this state's instance. */
-static OSQPSolver* qp_solver(const CtlState* s, int k) { return qp_info[k].pool[s->slot]; }
+static OSQPSolver* qp_solver(const CtlState* s, int k) { return ctl_qp_table[k].pool[s->slot]; }
 
 /* KKT residual, relative to the terms it sums (kkt_scale), up to which an exact solve is taken:
    rounding leaves ~1e-12 of them; an absolute 1e-7 refused answers to wrenches of kN. */
@@ -190,7 +187,7 @@ static double friction_solution_bound(const double* p) {
 static double solution_bound(const CtlState* s, const QpInfo* qp, const double* p, const double* l,
                              const double* u) {
   const double rows = qpd_row_box_bound(&s->qpd, qp->n, qp->m, s->A_dense, l, u);
-  if (qp != &qp_info[QP_FRICTION]) return rows;
+  if (qp != &ctl_qp_table[QP_FRICTION]) return rows;
   return rows < friction_solution_bound(p) ? rows : friction_solution_bound(p);
 }
 
@@ -323,9 +320,10 @@ static int finite_data(const QpInfo* qp, const double* P, const double* q, const
    methods (solve_exact) decide (solved or proven infeasible), else by OSQP; data that
    is not finite or beyond QP_DATA_MAX (an overflow upstream) fails at once (OSQP ran to its cap
    on it). */
-static int solve(CtlState* s, CtlOutput* out, int k, const double* p, double* P, double* q, double* A, double* l,
-                 double* u, double* x) {
-  const QpInfo* qp = &qp_info[k];
+static int solve(CtlState* s, CtlOutput* out, int k, const double* p, double* x) {
+  const QpInfo* qp = &ctl_qp_table[k];
+  const double *P = QP_DATA(s, k, P), *q = QP_DATA(s, k, q), *A = QP_DATA(s, k, A);
+  double *l = QP_DATA(s, k, l), *u = QP_DATA(s, k, u);
   clamp_bounds(l, u, qp->m);
   if (!finite_data(qp, P, q, A, l, u)) return CTL_QP_STATUS_FAILED;
   if (CTL_QP_EXACT) {
@@ -352,13 +350,14 @@ static int within_bounds_identity(const double* x, const double* l, const double
    their bounds, the gradient pointing out of the box at each held one (or within `rounding` of
    zero: the gradient's own rounding error; any gradient where both bounds are one). */
 static int level1_kkt(const CtlState* s, double rounding) {
+  const double *al = QP_DATA(s, QP_LEVEL1, l), *au = QP_DATA(s, QP_LEVEL1, u); /* level 1's bounds */
   int k;
   for (k = 0; k < CTL_N; ++k) {
     if (s->fixed[k] == 0.0) {
-      if (!(s->dq1_act[k] >= s->al[k] && s->dq1_act[k] <= s->au[k])) return 0;
-    } else if (s->al[k] == s->au[k]) {
+      if (!(s->dq1_act[k] >= al[k] && s->dq1_act[k] <= au[k])) return 0;
+    } else if (al[k] == au[k]) {
       continue; /* both bounds hold it: any gradient */
-    } else if (s->x_fixed[k] == s->au[k]) {
+    } else if (s->x_fixed[k] == au[k]) {
       if (!(s->grad[k] <= rounding)) return 0;
     } else if (!(s->grad[k] >= -rounding)) {
       return 0;
@@ -373,12 +372,13 @@ static const double LEVEL1_GRAD_ROUNDING = 1e-12;
 /* Holds at its bound each free variable of the last level1_active solve outside it; returns
    how many. */
 static int hold_violated(CtlState* s) {
+  const double *al = QP_DATA(s, QP_LEVEL1, l), *au = QP_DATA(s, QP_LEVEL1, u); /* level 1's bounds */
   int k, held = 0;
   for (k = 0; k < CTL_N; ++k) {
-    const int low = s->dq1_act[k] < s->al[k], high = s->dq1_act[k] > s->au[k];
+    const int low = s->dq1_act[k] < al[k], high = s->dq1_act[k] > au[k];
     if (s->fixed[k] != 0.0 || !(low || high)) continue;
     s->fixed[k] = 1.0;
-    s->x_fixed[k] = low ? s->al[k] : s->au[k];
+    s->x_fixed[k] = low ? al[k] : au[k];
     held++;
   }
   return held;
@@ -387,10 +387,11 @@ static int hold_violated(CtlState* s) {
 /* Lets go of every held variable whose gradient pulls it into the box by more than its rounding;
    returns how many. */
 static int release_pulled_in(CtlState* s, double rounding) {
+  const double *al = QP_DATA(s, QP_LEVEL1, l), *au = QP_DATA(s, QP_LEVEL1, u); /* level 1's bounds */
   int k, released = 0;
   for (k = 0; k < CTL_N; ++k) {
-    const double in = s->x_fixed[k] == s->au[k] ? s->grad[k] : -s->grad[k]; /* > 0: towards the inside */
-    if (s->fixed[k] == 0.0 || s->al[k] == s->au[k] || !(in > rounding)) continue;
+    const double in = s->x_fixed[k] == au[k] ? s->grad[k] : -s->grad[k]; /* > 0: towards the inside */
+    if (s->fixed[k] == 0.0 || al[k] == au[k] || !(in > rounding)) continue;
     s->fixed[k] = 0.0;
     s->x_fixed[k] = 0.0;
     released++;
@@ -407,19 +408,20 @@ static int release_pulled_in(CtlState* s, double rounding) {
    (level1_beyond_dual). Returns 1 when accepted. */
 enum { LEVEL1_ACTIVE_STEPS = 7 };
 static int level1_active_set(CtlState* s, int max_solves) {
-  const double box = abs_max(s->al, CTL_N) + abs_max(s->au, CTL_N);
+  const double *al = QP_DATA(s, QP_LEVEL1, l), *au = QP_DATA(s, QP_LEVEL1, u); /* level 1's bounds */
+  const double box = abs_max(al, CTL_N) + abs_max(au, CTL_N);
   const double rounding =
-      LEVEL1_GRAD_ROUNDING * (1.0 + abs_max(s->aq, CTL_N) + abs_max(s->aP, CTL_QP_LEVEL1_P_NNZ) * box);
+      LEVEL1_GRAD_ROUNDING * (1.0 + abs_max(QP_DATA(s, QP_LEVEL1, q), CTL_N) + abs_max(QP_DATA(s, QP_LEVEL1, P), CTL_QP_LEVEL1_P_NNZ) * box);
   double x;
   int k, step;
   if (!(rounding < INFINITY)) return 0; /* data that is not finite: no answer */
   for (k = 0; k < CTL_N; ++k) {
-    x = clampd(s->dq1_free[k], s->al[k], s->au[k]);
+    x = clampd(s->dq1_free[k], al[k], au[k]);
     s->fixed[k] = x != s->dq1_free[k] ? 1.0 : 0.0;
     s->x_fixed[k] = s->fixed[k] != 0.0 ? x : 0.0;
   }
   for (step = 0; step < max_solves; ++step) {
-    call(CTL_FN_LEVEL1_ACTIVE, s, ARGS(s->aP, s->aq, s->fixed, s->x_fixed), RES(s->dq1_act, s->grad));
+    call(CTL_FN_LEVEL1_ACTIVE, s, ARGS(QP_DATA(s, QP_LEVEL1, P), QP_DATA(s, QP_LEVEL1, q), s->fixed, s->x_fixed), RES(s->dq1_act, s->grad));
     if (level1_kkt(s, rounding)) return 1;
     if (!(release_pulled_in(s, rounding) + hold_violated(s))) return 0;
   }
@@ -432,7 +434,8 @@ static int level1_active_set(CtlState* s, int max_solves) {
 static const double DUAL_SCALE_LIMIT = 1e6;
 
 static int level1_beyond_dual(const CtlState* s) {
-  const double box = abs_max(s->al, CTL_N) + abs_max(s->au, CTL_N);
+  const double *al = QP_DATA(s, QP_LEVEL1, l), *au = QP_DATA(s, QP_LEVEL1, u); /* level 1's bounds */
+  const double box = abs_max(al, CTL_N) + abs_max(au, CTL_N);
   return !(abs_max(s->dq1_free, CTL_N) <= DUAL_SCALE_LIMIT * (1.0 + box));
 }
 
@@ -536,7 +539,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     return out->status;
   }
 
-  call(CTL_FN_SENSE, s, ARGS(s->u, s->x, p), RES(s->c1, s->fP, s->fq, s->fA, s->fl, s->fu, &s->friction_on));
+  call(CTL_FN_SENSE, s, ARGS(s->u, s->x, p), RES(s->c1, QP_ALL(s, QP_FRICTION), &s->friction_on));
   PROFILE_MARK(1);
   if (p[CTL_P_CONSTANT_MODE] > 0.5) {
     memset(s->w_opt, 0, sizeof(s->w_opt));
@@ -546,7 +549,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     memset(s->w_opt, 0, sizeof(s->w_opt));
     ok = 3.0;
   } else {
-    const int st = solve(s, out, QP_FRICTION, p, s->fP, s->fq, s->fA, s->fl, s->fu, s->w_opt);
+    const int st = solve(s, out, QP_FRICTION, p, s->w_opt);
     out->qp_status[QP_FRICTION] = st;
     ok = st == CTL_QP_STATUS_SOLVED ? 1.0 : (st == CTL_QP_STATUS_INFEASIBLE ? 2.0 : 0.0); /* as the task stage reads it */
     if (st == CTL_QP_STATUS_INFEASIBLE) status = worse(status, CTL_FRICTION_QP_INFEASIBLE);
@@ -554,10 +557,10 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
   }
 
   PROFILE_MARK(2);
-  call(CTL_FN_TASK, s, ARGS(s->u, p, s->c1, s->w_opt, &ok), RES(s->c2, s->aP, s->aq, s->aA, s->al, s->au, s->dq1_free));
+  call(CTL_FN_TASK, s, ARGS(s->u, p, s->c1, s->w_opt, &ok), RES(s->c2, QP_ALL(s, QP_LEVEL1), s->dq1_free));
   PROFILE_MARK(3);
   /* the closed-form shortcuts are exact solves too: qp_solver "osqp" leaves every QP to OSQP */
-  if (CTL_QP_EXACT && within_bounds_identity(s->dq1_free, s->al, s->au, CTL_N)) {
+  if (CTL_QP_EXACT && within_bounds_identity(s->dq1_free, QP_DATA(s, QP_LEVEL1, l), QP_DATA(s, QP_LEVEL1, u), CTL_N)) {
     memcpy(s->dq1, s->dq1_free, sizeof(s->dq1));
     osqp_warm_start(qp_solver(s, QP_LEVEL1), s->dq1, OSQP_NULL);
     out->qp_status[QP_LEVEL1] = CTL_QP_STATUS_SOLVED;
@@ -568,7 +571,7 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     out->qp_status[QP_LEVEL1] = CTL_QP_STATUS_SOLVED;
     out->qp_exact_steps[QP_LEVEL1] = 0;
   } else {
-    out->qp_status[QP_LEVEL1] = solve(s, out, QP_LEVEL1, p, s->aP, s->aq, s->aA, s->al, s->au, s->dq1);
+    out->qp_status[QP_LEVEL1] = solve(s, out, QP_LEVEL1, p, s->dq1);
   }
   PROFILE_MARK(4);
   if (out->qp_status[QP_LEVEL1] != CTL_QP_STATUS_SOLVED) {
@@ -577,15 +580,15 @@ int ctl_step(CtlState* s, const CtlParams* params, const CtlInput* in, CtlOutput
     memset(s->z, 0, sizeof(s->z));
   } else {
     /* level 2 moves along the null space of J_c: dq = dq1 + N z (the command stage forms it) */
-    call(CTL_FN_NULLSPACE, s, ARGS(s->c2, s->dq1), RES(s->bP, s->bq, s->bA, s->bl, s->bu, s->z_free));
+    call(CTL_FN_NULLSPACE, s, ARGS(s->c2, s->dq1), RES(QP_ALL(s, QP_LEVEL2), s->z_free));
     PROFILE_MARK(5);
-    if (CTL_QP_EXACT && within_bounds_null(s->bA, s->z_free, s->bl, s->bu)) {
+    if (CTL_QP_EXACT && within_bounds_null(QP_DATA(s, QP_LEVEL2, A), s->z_free, QP_DATA(s, QP_LEVEL2, l), QP_DATA(s, QP_LEVEL2, u))) {
       memcpy(s->z, s->z_free, sizeof(s->z));
       osqp_warm_start(qp_solver(s, QP_LEVEL2), s->z, OSQP_NULL);
       out->qp_status[QP_LEVEL2] = CTL_QP_STATUS_SOLVED;
       out->qp_exact_steps[QP_LEVEL2] = 0;
     } else {
-      out->qp_status[QP_LEVEL2] = solve(s, out, QP_LEVEL2, p, s->bP, s->bq, s->bA, s->bl, s->bu, s->z);
+      out->qp_status[QP_LEVEL2] = solve(s, out, QP_LEVEL2, p, s->z);
     }
     if (out->qp_status[QP_LEVEL2] != CTL_QP_STATUS_SOLVED) {
       status = worse(status, CTL_LEVEL2_FAILED);

@@ -1,7 +1,8 @@
 /*
  * ctl.h: the clamping controller's step, the only public header of the controller.
  *
- * One tick (1 kHz) sequences the generated functions and three QPs, each solved exactly
+ * One tick (1 kHz) sequences the generated functions and the spec's QPs (CTL_NQP, generated as
+ * a table: CTL_QP_POOL_HEADER's ctl_qp_table), each solved exactly
  * (closed-form shortcuts and active-set steps, then qp_dual.h, which also proves infeasibility)
  * with OSQP's embedded solver as the fallback, capped to fit the cycle (the spec's qp_solver
  * 'osqp' leaves every QP to OSQP alone, CTL_QP_EXACT 0):
@@ -58,12 +59,9 @@ typedef struct {
   double x_next[CTL_NX];            /* the next state, taken only when the command is finite */
   double u[CTL_NU];
   double c1[CTL_NC1], c2[CTL_NC2];
-  double fP[CTL_QP_FRICTION_P_NNZ], fq[CTL_QP_FRICTION_N], fA[CTL_QP_FRICTION_A_NNZ];
-  double fl[CTL_QP_FRICTION_M], fu[CTL_QP_FRICTION_M];
-  double aP[CTL_QP_LEVEL1_P_NNZ], aq[CTL_QP_LEVEL1_N], aA[CTL_QP_LEVEL1_A_NNZ];
-  double al[CTL_QP_LEVEL1_M], au[CTL_QP_LEVEL1_M];
-  double bP[CTL_QP_LEVEL2_P_NNZ], bq[CTL_QP_LEVEL2_N], bA[CTL_QP_LEVEL2_A_NNZ];
-  double bl[CTL_QP_LEVEL2_M], bu[CTL_QP_LEVEL2_M];
+  /* every QP's data (P and A nonzeros, q, l, u), as the stages write it: QP k's parts start at
+     ctl_qp_table[k].off_* (CTL_QP_<QP>_OFF_*, generated); ctl_qp_data(s, k, part) in ctl.c */
+  double qp_data[CTL_QP_DATA_SIZE];
   double w_opt[CTL_QP_FRICTION_N], dq1[CTL_N], z[CTL_QP_LEVEL2_N];
   double dq1_free[CTL_N], z_free[CTL_QP_LEVEL2_N];  /* the levels' optima without bounds */
   double fixed[CTL_N], x_fixed[CTL_N], dq1_act[CTL_N], grad[CTL_N];  /* level 1's active-set step */

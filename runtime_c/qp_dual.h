@@ -31,8 +31,8 @@ extern "C" {
 
 /* large enough for each of the controller's three QPs */
 #define QPD_MAX2(a, b) ((a) > (b) ? (a) : (b))
-#define QPD_N_MAX QPD_MAX2(CTL_QP_FRICTION_N, QPD_MAX2(CTL_QP_LEVEL1_N, CTL_QP_LEVEL2_N))
-#define QPD_M_MAX QPD_MAX2(CTL_QP_FRICTION_M, QPD_MAX2(CTL_QP_LEVEL1_M, CTL_QP_LEVEL2_M))
+#define QPD_N_MAX CTL_QP_N_MAX /* the spec's largest QP (generated) */
+#define QPD_M_MAX CTL_QP_M_MAX
 #define QPD_C_MAX (2 * QPD_M_MAX) /* a two-sided row gives two one-sided constraints */
 
 /* A bound at or beyond this magnitude is absent (OSQP's infinity is 1e30). */
