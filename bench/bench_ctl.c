@@ -5,8 +5,8 @@
    runs them (back to back otherwise); EVICT_MB > 0: before each tick, write that many MB of
    other memory (another process's work between two ticks).
    INPUTS.bin: rows of q, dq, tau (CTL_N each), wrench (12) as little-endian doubles.
-   OUT_TIMES.bin: per tick, 9 int64 (total ns, then the 8 blocks), 3 int32 OSQP iterations, the
-   3 int32 steps of the exact solves (-1: OSQP solved it) and the double priority violation.
+   OUT_TIMES.bin: per tick, 9 int64 (total ns, then the 8 blocks), CTL_NQP int32 OSQP iterations,
+   the CTL_NQP int32 steps of the exact solves (-1: OSQP solved it) and the double priority violation.
    OUT_QPDATA.bin: for the first pass, each QP's data (P, q, A, l, u nonzeros) and solution,
    for the qpOASES comparison. */
 #include <stdio.h>
@@ -83,19 +83,18 @@ int main(int argc, char** argv) {
     rec[0] = now_ns() - t0;
     for (j = 0; j < 8; ++j) rec[j + 1] = out.profile_ns[j];
     fwrite(rec, sizeof(long long), 9, times);
-    fwrite(out.qp_iter, sizeof(int), 3, times);
-    fwrite(out.qp_exact_steps, sizeof(int), 3, times);
+    fwrite(out.qp_iter, sizeof(int), CTL_NQP, times);
+    fwrite(out.qp_exact_steps, sizeof(int), CTL_NQP, times);
     fwrite(&out.priority_violation, sizeof(double), 1, times);
     if (k < n_in) {
-      put(qp, state.fP, CTL_QP_FRICTION_P_NNZ); put(qp, state.fq, CTL_QP_FRICTION_N);
-      put(qp, state.fA, CTL_QP_FRICTION_A_NNZ); put(qp, state.fl, CTL_QP_FRICTION_M);
-      put(qp, state.fu, CTL_QP_FRICTION_M); put(qp, state.w_opt, CTL_QP_FRICTION_N);
-      put(qp, state.aP, CTL_QP_LEVEL1_P_NNZ); put(qp, state.aq, CTL_QP_LEVEL1_N);
-      put(qp, state.aA, CTL_QP_LEVEL1_A_NNZ); put(qp, state.al, CTL_QP_LEVEL1_M);
-      put(qp, state.au, CTL_QP_LEVEL1_M); put(qp, state.dq1, CTL_QP_LEVEL1_N);
-      put(qp, state.bP, CTL_QP_LEVEL2_P_NNZ); put(qp, state.bq, CTL_QP_LEVEL2_N);
-      put(qp, state.bA, CTL_QP_LEVEL2_A_NNZ); put(qp, state.bl, CTL_QP_LEVEL2_M);
-      put(qp, state.bu, CTL_QP_LEVEL2_M); put(qp, state.z, CTL_QP_LEVEL2_N);
+      /* each QP's data (P, q, A, l, u: one run of qp_data) and its answer, by QP id */
+      const double* answer[CTL_NQP] = {state.w_opt, state.dq1, state.z};
+      static const int starts[CTL_NQP + 1] = CTL_QP_DATA_STARTS, n[CTL_NQP] = CTL_QP_NS;
+      int q;
+      for (q = 0; q < CTL_NQP; ++q) {
+        put(qp, state.qp_data + starts[q], starts[q + 1] - starts[q]);
+        put(qp, answer[q], n[q]);
+      }
     }
   }
   fclose(times);

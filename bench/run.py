@@ -30,16 +30,17 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # bench this checkout, not the one the venv's editable install points to
 from codegen.control.signals import pack_input  # noqa: E402
+from codegen.control.stages import QP_NAMES  # noqa: E402
 from sim import sequences  # noqa: E402
 
 BUILD = ROOT / "build" / "bench"
 GEN = ROOT / "generated" / "walkerx"
 OSQP = ROOT / "build" / "osqp"
 BLOCKS = ("check", "sense", "friction_qp", "task", "level1_qp", "nullspace", "level2_qp", "command")
-QPS = ("friction", "level1", "level2")
+QPS = QP_NAMES
 OSQP_MODE = BUILD / "osqp-mode"  # the qp_solver='osqp' controller: gen/, the plain library, profile/
 CORPUS = ROOT / "runtime_c" / "fuzz" / "corpus" / "ctl_step"
-TIMES = np.dtype([("ns", "<i8", 9), ("iter", "<i4", 3), ("exact", "<i4", 3), ("pv", "<f8")])
+TIMES = np.dtype([("ns", "<i8", 9), ("iter", "<i4", len(QPS)), ("exact", "<i4", len(QPS)), ("pv", "<f8")])
 # OSQP alone under callgrind: thousands of iterations on an infeasible friction QP (9) and on the
 # corpus' extremes, so each sequence is cut to its first ticks (or files) there
 OSQP_MODE_LIMITS = {"golden": 3000, "infeasible": 100, "fuzz_corpus": 150}

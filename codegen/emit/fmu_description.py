@@ -366,7 +366,7 @@ def variables_c(spec: ControllerSpec, name: str) -> tuple[str, str]:
         f"#define FMU_NU {u.size}",
         f"#define FMU_NY {y.size}",
         f"#define FMU_NP {p.size}",
-        f"#define FMU_N_STATUS {1 + len(QP_LABELS)}  /* status, qp_status[3] */",
+        f"#define FMU_N_STATUS {1 + len(QP_LABELS)}  /* status, qp_status[CTL_NQP] */",
         f"#define FMU_N_VARIABLES {len(vs)}",
         f"#define FMU_DT_TOLERANCE {_num(DT_TOLERANCE)}  /* [s] */",
         "",

@@ -110,7 +110,7 @@ static void fill_input(const FmuInstance* inst, CtlInput* in) {
 static void take_statuses(FmuInstance* inst, int status) {
   int k;
   inst->status[0] = status;
-  for (k = 0; k < 3; ++k) inst->status[1 + k] = inst->out.qp_status[k];
+  for (k = 0; k < CTL_NQP; ++k) inst->status[1 + k] = inst->out.qp_status[k];
 }
 
 /* Before the first tick the outputs are ctl_step's answer for a state that has not run: hold the

@@ -49,7 +49,7 @@ typedef struct {
   CtlParams params;
   double u[FMU_NU];         /* inputs, in the controller's input layout */
   CtlOutput out;
-  int status[FMU_N_STATUS]; /* status, qp_status[3] */
+  int status[FMU_N_STATUS]; /* status, qp_status[CTL_NQP] */
   double start_time;        /* [s] */
   unsigned long long ticks; /* ticks since the start time */
   int last_status;          /* for logging status changes only */

@@ -354,13 +354,14 @@ static int outside(const double* u, int i) {
   return (v < u_lo[i] || v > u_hi[i]) ? 2 : 0;
 }
 
-static const int qp_iter_limit[3] = {CTL_QP_FRICTION_ITER_LIMIT, CTL_QP_LEVEL1_ITER_LIMIT, CTL_QP_LEVEL2_ITER_LIMIT};
+static const int qp_iter_limit[CTL_NQP] = CTL_QP_ITER_LIMITS;
 
 static void describe(const char* what, const double* u, const CtlParams* p, int tick, const CtlOutput* out) {
   int k;
-  fprintf(stderr, "tick %d (%s): status %d (%s), bad_input_index %d, qp_status %d %d %d, qp_iter %d %d %d\n", tick,
-          what, out->status, ctl_status_message(out->status), out->bad_input_index, out->qp_status[0],
-          out->qp_status[1], out->qp_status[2], out->qp_iter[0], out->qp_iter[1], out->qp_iter[2]);
+  fprintf(stderr, "tick %d (%s): status %d (%s), bad_input_index %d, qp_status/qp_iter", tick, what, out->status,
+          ctl_status_message(out->status), out->bad_input_index);
+  for (k = 0; k < CTL_NQP; ++k) fprintf(stderr, " %d/%d", out->qp_status[k], out->qp_iter[k]);
+  fprintf(stderr, "\n");
   fprintf(stderr, "  u:");
   for (k = 0; k < CTL_NU; ++k) fprintf(stderr, " %.17g", u[k]);
   fprintf(stderr, "\n  params differing from the defaults:");
@@ -388,7 +389,7 @@ static void check_tick(const double* u, const CtlParams* p, int tick, int ret, c
   FAIL_IF(st == fail_status, "status %d (%s): FUZZ_FAIL_STATUS", st, ctl_status_message(st));
   status_ticks[st]++;
   if (!known_status(st)) record_unknown(st);
-  for (k = 0; k < 3; ++k) {
+  for (k = 0; k < CTL_NQP; ++k) {
     FAIL_IF(out->qp_status[k] < 0 || out->qp_status[k] >= CTL_QP_STATUS_COUNT, "qp_status[%d] = %d outside [0, %d)",
             k, out->qp_status[k], CTL_QP_STATUS_COUNT);
     FAIL_IF(out->qp_iter[k] < 0 || out->qp_iter[k] > qp_iter_limit[k], "qp_iter[%d] = %d outside [0, %d]", k,
@@ -474,25 +475,26 @@ static void check_tick(const double* u, const CtlParams* p, int tick, int ret, c
 }
 
 static void feedback(int tick, const CtlOutput* out, const CtlParams* p) {
+  enum { G = 2 + 2 * CTL_NQP }; /* the groups after the QPs' */
   int k;
   double m = 0.0;
   feature(0, out->status + 1, 16);
   feature(1, tick * 16 + out->status, 130);
-  for (k = 0; k < 3; ++k) {
+  for (k = 0; k < CTL_NQP; ++k) {
     feature(2 + k, out->qp_status[k], 8);
-    feature(5 + k, log2_bucket((double)out->qp_iter[k]) - 60, 40);
+    feature(2 + CTL_NQP + k, log2_bucket((double)out->qp_iter[k]) - 60, 40);
   }
   for (k = 0; k < CTL_NY; ++k) m = fabs(out->y[k]) > m ? fabs(out->y[k]) : m;
-  feature(8, log2_bucket(m), 132);
+  feature(G + 0, log2_bucket(m), 132);
   for (k = 0, m = 0.0; k < CTL_N; ++k) m = fabs(out->dq_cmd[k]) > m ? fabs(out->dq_cmd[k]) : m;
-  feature(9, log2_bucket(m), 132);
+  feature(G + 1, log2_bucket(m), 132);
   for (k = 0, m = 0.0; k < CTL_N; ++k) m = fabs(out->tau_ext_hat[k]) > m ? fabs(out->tau_ext_hat[k]) : m;
-  feature(10, log2_bucket(m), 132);
-  feature(11, log2_bucket(out->internal_force_target), 132);
-  feature(12, log2_bucket(out->priority_violation), 132);
+  feature(G + 2, log2_bucket(m), 132);
+  feature(G + 3, log2_bucket(out->internal_force_target), 132);
+  feature(G + 4, log2_bucket(out->priority_violation), 132);
   for (k = 0; k < CTL_NP; ++k)
     if (!same_bits(p->values[k], defaults.values[k]))
-      feature(13, (int)(param_block(k) - ctl_param_info) * 8 + value_class(p->values[k]), 8 * CTL_N_PARAM_BLOCKS);
+      feature(G + 5, (int)(param_block(k) - ctl_param_info) * 8 + value_class(p->values[k]), 8 * CTL_N_PARAM_BLOCKS);
 }
 
 /* ------------------------------------------------------------------ the input */
