@@ -104,7 +104,8 @@ class FmuController:
         self.output_vrs = [v.valueReference for v in real_out]
         self.output_index = {v.name: k for k, v in enumerate(real_out)}
         status = {v.name: v.valueReference for v in by_kind["output"] if v.type not in ("Real", "Float64")}
-        self.status_vrs = [status["status"]] + [status[f"qp_status[{k}]"] for k in (1, 2, 3)]
+        n_qp = sum(1 for name in status if name.startswith("qp_status["))  # the description's QPs
+        self.status_vrs = [status["status"]] + [status[f"qp_status[{k}]"] for k in range(1, n_qp + 1)]
         self._own_unzipdir = unzipdir is None
         self._unzipdir = extract(str(path)) if unzipdir is None else str(unzipdir)
         self._logging_on = logging_on

@@ -63,15 +63,15 @@ def test_the_overloaded_ticks_match_the_reference(overloaded_runs, controller_fu
 
 
 def _replay_corpus() -> list[list[int]]:
-    """qp_iter of every tick of the ctl_step corpus replayed by the harness (fuzz_replay.c)."""
+    """qp_status then qp_iter of every tick of the ctl_step corpus replayed by the harness (fuzz_replay.c)."""
     subprocess.run(["make", "-s", "-C", str(FUZZ), "replay"], check=True, capture_output=True)
     corpus = sorted(str(p) for p in (FUZZ / "corpus" / "ctl_step").iterdir())
     r = subprocess.run(
         [str(ROOT / "build" / "fuzz" / "fuzz_ctl_step_replay"), *corpus],
         capture_output=True, text=True, check=True, env={"FUZZ_VERBOSE": "1"},
     )  # fmt: skip
-    ticks = re.findall(r"qp_status (\d+) (\d+) (\d+), qp_iter (\d+) (\d+) (\d+)", r.stderr)
-    return [[int(v) for v in t] for t in ticks]
+    ticks = re.findall(r"qp_status ([\d ]+), qp_iter ([\d ]+)", r.stderr)  # CTL_NQP numbers each
+    return [[int(v) for v in (st + " " + it).split()] for st, it in ticks]
 
 
 def test_no_tick_of_the_fuzz_corpus_calls_osqp():

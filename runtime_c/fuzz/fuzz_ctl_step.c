@@ -358,9 +358,11 @@ static const int qp_iter_limit[CTL_NQP] = CTL_QP_ITER_LIMITS;
 
 static void describe(const char* what, const double* u, const CtlParams* p, int tick, const CtlOutput* out) {
   int k;
-  fprintf(stderr, "tick %d (%s): status %d (%s), bad_input_index %d, qp_status/qp_iter", tick, what, out->status,
+  fprintf(stderr, "tick %d (%s): status %d (%s), bad_input_index %d, qp_status", tick, what, out->status,
           ctl_status_message(out->status), out->bad_input_index);
-  for (k = 0; k < CTL_NQP; ++k) fprintf(stderr, " %d/%d", out->qp_status[k], out->qp_iter[k]);
+  for (k = 0; k < CTL_NQP; ++k) fprintf(stderr, " %d", out->qp_status[k]);
+  fprintf(stderr, ", qp_iter");
+  for (k = 0; k < CTL_NQP; ++k) fprintf(stderr, " %d", out->qp_iter[k]);
   fprintf(stderr, "\n");
   fprintf(stderr, "  u:");
   for (k = 0; k < CTL_NU; ++k) fprintf(stderr, " %.17g", u[k]);

@@ -251,9 +251,9 @@ void rt_safety_check_output(RtSafety* s, const CtlOutput* out) {
   /* Once the grasp is established an infeasible friction QP has the controller's answer (the
      plates' most, normal_force_max, status FRICTION_QP_INFEASIBLE): not a failure; if the object
      then goes, OBJECT_LOST says so. Before it (plates not facing an object) it is one. */
-  for (k = 0; k < 3; ++k)
+  for (k = 0; k < CTL_NQP; ++k)
     if (out->qp_status[k] != CTL_QP_STATUS_SOLVED && out->qp_status[k] != CTL_QP_STATUS_SKIPPED &&
-        !(k == 0 && out->qp_status[k] == CTL_QP_STATUS_INFEASIBLE && out->y[CTL_Y_GRASP_ARMED] > 0.5))
+        !(k == CTL_QP_FRICTION_ID && out->qp_status[k] == CTL_QP_STATUS_INFEASIBLE && out->y[CTL_Y_GRASP_ARMED] > 0.5))
       failed = 1;
   if (!failed) {
     s->qp_fail_count = 0;
