@@ -5,7 +5,7 @@
  *
  * It starts from the unconstrained minimum and adds the most violated constraint until none is
  * violated, keeping every multiplier of the right sign: a finite number of steps to the exact
- * optimum, or a proof of infeasibility. ctl.c solves each of its three QPs with it (after the
+ * optimum, or a proof of infeasibility. ctl.c solves each of its QPs (CTL_NQP) with it (after the
  * closed-form shortcuts) and checks the answer (qpd_kkt_error) or the proof
  * (qpd_infeasibility_proven) before taking it; OSQP solves only when neither holds. ADMM
  * needed hundreds to thousands of iterations on the friction QP (9) around load steps (and
@@ -29,8 +29,7 @@
 extern "C" {
 #endif
 
-/* large enough for each of the controller's three QPs */
-#define QPD_MAX2(a, b) ((a) > (b) ? (a) : (b))
+/* large enough for each of the controller's QPs (the generated maxima) */
 #define QPD_N_MAX CTL_QP_N_MAX /* the spec's largest QP (generated) */
 #define QPD_M_MAX CTL_QP_M_MAX
 #define QPD_C_MAX (2 * QPD_M_MAX) /* a two-sided row gives two one-sided constraints */

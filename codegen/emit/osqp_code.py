@@ -1,4 +1,4 @@
-"""OSQP's own code generation of the three QPs (embedded mode 2: matrices updated each tick).
+"""OSQP's own code generation of the QPs (embedded mode 2: matrices updated each tick).
 
 Each workspace is set up once on a problem with the exact sparsity the stage Functions output
 (casadi CSC order = OSQP CSC order, so the runtime passes the Function's nonzeros straight to
