@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from codegen.control.layout import Block, Layout
+from codegen.control.qps import QP_ORDER  # the QPs, the order of the qp_* members
 
 # Blocks whose values are integer codes: int members (the vector holds them as doubles).
 INTEGER_SIGNALS = ("mode_request", "mode", "mode_status", "mode_answer")
@@ -25,7 +26,6 @@ OUTPUT_COPIES = (
     "q_cmd", "dq_cmd", "internal_force_target", "internal_force", "tau_l_hat", "tau_ext_hat", "priority_violation",
     "mu_estimate", "mu_confidence", "*", "mode", "mode_status", "mode_answer",
 )  # fmt: skip
-QP_ORDER = "friction, level 1, level 2"  # the QPs of stages.QP_NAMES, the order of the qp_* members
 # What the C interface adds to a block's layout doc (the layouts' docs serve the FMU and the manifest too).
 NOTES = {
     "mode_request": "CTL_REQUEST_*; acts on the tick it changes to nonzero",

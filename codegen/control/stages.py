@@ -36,13 +36,13 @@ from codegen.control.layout import Block, Layout
 from codegen.control.low_pass import low_pass
 from codegen.control.object_admittance import object_admittance, pose_error
 from codegen.control.observer import friction_torque, momentum_observer
+from codegen.control.qps import QP_NAMES  # noqa: F401 (re-exported: the QPs, in id order)
 from codegen.control.signals import input_layout, output_layout, param_layout, state_layout
 from codegen.control.spec import ControllerSpec
 from codegen.control.squeeze_shaping import squeeze_shaping
 from codegen.control.weight_feedforward import weight_feedforward
 from codegen.robot.functions import RobotFunctions
 
-QP_NAMES = ("friction", "level1", "level2")
 # OSQP form: min 1/2 x^T P x + q^T x, l <= A x <= u. After the HQP levels' QP data comes their
 # optimum without bounds, which the runtime takes when it satisfies every bound (it is then
 # the exact optimum); else the QP is solved.

@@ -18,13 +18,13 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 
 from codegen.control.layout import Block, Layout
+from codegen.control.qps import QP_LABELS
 from codegen.control.signals import input_layout, output_layout, param_layout, param_values
 from codegen.control.spec import ControllerSpec
 from codegen.control.status import CONTROLLER_STATUS
 from codegen.emit.stamp import GENERATOR, VERSION, stamp_line
 
 DT_TOLERANCE = 1e-9  # [s] how far a communication point may sit from the controller's tick grid
-QP_LABELS = ("friction QP (9)", "level-1 QP (15)", "level-2 QP (16)")
 _COMPONENTS = ("x", "y", "z", "rx", "ry", "rz")
 _WRENCH_COMPONENTS = ("fx", "fy", "fz", "mx", "my", "mz")
 _SIDES = ("left", "right")
