@@ -46,7 +46,6 @@ def contents(runtime: Path, name: str = DEFAULT_ROBOT) -> dict[str, bytes]:
     """Archive path (under <name>-runtime/) -> bytes, for the controller generated in generated/<name>."""
     generated = GENERATED / name
     manifest = json.loads((generated / "manifest.json").read_text())
-    robot = manifest["robot"]
     files: dict[str, bytes] = {}
     for p in _files(generated):
         files[f"src/generated/{name}/{p.relative_to(generated)}"] = p.read_bytes()
@@ -63,11 +62,7 @@ def contents(runtime: Path, name: str = DEFAULT_ROBOT) -> dict[str, bytes]:
     files["build.sh"] = (HERE / "build.sh").read_bytes()
     readme = (HERE / "README.robot.md").read_text()
     files["README.md"] = (
-        readme.replace("{robot}.cfg", f"{name}.cfg")
-        .replace("src/generated/{robot}/", f"src/generated/{name}/")
-        .replace("{robot}", robot)
-        .replace("{spec_hash}", manifest["spec_hash"])
-        .replace("{osqp}", osqp_version)
+        readme.replace("{robot}", name).replace("{spec_hash}", manifest["spec_hash"]).replace("{osqp}", osqp_version)
     ).encode()
     files[f"{name}.cfg"] = subprocess.run([str(runtime), "--print-config"], check=True, capture_output=True).stdout
     info = {

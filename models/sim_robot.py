@@ -95,6 +95,11 @@ class SimRobot:
         """The C controller's shared library (`make lib ROBOT=<name>`)."""
         return ROOT / "build" / self.name / "libctl.so"
 
+    @property
+    def runtime(self) -> Path:
+        """The 1 kHz controller process (`make runtime ROBOT=<name>`)."""
+        return self.library.parent / "ctl_runtime"
+
     def controller_spec(self, **changes):
         """The robot's ControllerSpec with `changes` (field -> value)."""
         import importlib

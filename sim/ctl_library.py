@@ -100,14 +100,11 @@ class CtlLibrary:
             library = r.library if library is None else library
             generated = r.generated if generated is None else generated
         if not Path(library).exists():
-            gen = Path(generated)
-            robot_gen = gen.parent == DEFAULT_GENERATED.parent and (gen.parent.parent / "models" / gen.name).is_dir()
+            from sim import robot
+
+            gen = Path(generated)  # a robot's generated/<robot>, or a folder of the user's
             make = (
-                "make lib"
-                if gen == DEFAULT_GENERATED
-                else f"make lib ROBOT={gen.name}"
-                if robot_gen
-                else f"make lib GEN={gen}"
+                robot.make_command("lib", gen.name) if gen.parent == DEFAULT_GENERATED.parent else f"make lib GEN={gen}"
             )
             raise CtlError(f"{library} not found: run `{make}` first")
         self.library, self.generated = Path(library), Path(generated)

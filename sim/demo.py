@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     except robot.UnknownRobotError as exc:
         p.error(f"argument --robot: {exc}")
     if args.out is None:
-        args.out = OUT if args.robot == robot.DEFAULT else OUT / args.robot
+        args.out = robot.results_dir()
     unknown = [n for n in args.scenarios if n not in scenarios.SCENARIOS]
     if unknown:
         p.error(f"unknown scenario {unknown[0]!r}; choose from: {', '.join(scenarios.SCENARIOS)}")

@@ -73,9 +73,7 @@ class FmuController:
         if not path.exists():
             from sim import robot
 
-            name = robot.active().name
-            make = "make fmu" if name == robot.DEFAULT else f"make fmu ROBOT={name}"
-            raise FmuControllerError(f"{path} not found: build the FMUs with `{make}`")
+            raise FmuControllerError(f"{path} not found: build the FMUs with `{robot.make_command('fmu')}`")
         self.md = read_model_description(str(path))
         if self.md.fmiVersion[0] != str(fmi):
             raise FmuControllerError(f"{path} is an FMI {self.md.fmiVersion} FMU, not FMI {fmi}")

@@ -1,7 +1,7 @@
 """The operator's side of the grasp lifecycle: requests on a time line (GRASP with its pre-grasp
 poses, LIFT and PLACE with their offsets, RELEASE, STOP; codegen/control/grasp_modes.py), and the
-robot's poses a scenario asks for (sim/robot.py) (the open start, the pre-grasp poses, from the box's pose on the
-table as the operator sees it).
+active robot's poses a scenario asks for (the open start, the pre-grasp poses, from the box's
+pose on the table as the operator sees it).
 
 A request goes into the controller's input for one tick and is taken back the next (the
 controller acts on a request code when it changes to nonzero).

@@ -36,14 +36,13 @@ class Plant:
 
     model, data: MuJoCo's. control_dt [s]; n_sub: physics steps per controller period.
     qadr, dofadr: (14,) qpos/qvel addresses of the arm joints (controller order). scene: the
-    MuJoCo file (None: the active robot's); joints: the controller's joints in it (None: the
-    active robot's).
+    MuJoCo file (None: the active robot's), with the active robot's joints.
     """
 
-    def __init__(self, scene: Path | None = None, control_dt: float = CONTROL_DT, joints=None):
+    def __init__(self, scene: Path | None = None, control_dt: float = CONTROL_DT):
         robot = robots.active()
         scene = Path(robot.scene() if scene is None else scene)
-        self.joints = tuple(robot.joints if joints is None else joints)
+        self.joints = robot.joints
         self.model = mujoco.MjModel.from_xml_path(str(scene))
         self.data = mujoco.MjData(self.model)
         h = self.model.opt.timestep

@@ -23,6 +23,7 @@ from models.sim_robot import SimRobot
 ENV = "DUALARM_ROBOT"
 DEFAULT = "walkerx"
 MODELS = Path(__file__).resolve().parent.parent / "models"
+RESULTS = MODELS.parent / "results"
 # The simulation's C loops (sim/plant_loop, sim/robot_server_c) and the runtime's protocol carry
 # two arms of 7 joints; a robot with other arms runs at the C level only (models/dual_ur5).
 SIM_JOINTS = 14
@@ -64,6 +65,19 @@ def select(name: str) -> SimRobot:
 def active() -> SimRobot:
     """The robot selected (DUALARM_ROBOT), walkerx by default."""
     return load(os.environ.get(ENV) or DEFAULT)
+
+
+def make_command(target: str, name: str | None = None) -> str:
+    """The make command that builds `target` for robot `name` (None: the active one), e.g. for
+    an error that says what to run: `make lib`, `make lib ROBOT=baxter`."""
+    name = active().name if name is None else name
+    return f"make {target}" if name == DEFAULT else f"make {target} ROBOT={name}"
+
+
+def results_dir() -> Path:
+    """results/ for the default robot, results/<robot>/ for another (the demo's, the campaigns')."""
+    name = active().name
+    return RESULTS if name == DEFAULT else RESULTS / name
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -154,7 +154,7 @@ def run_session(
     if runtime is None:  # the active robot's (sim/robot.py); WalkerX's is RUNTIME
         from sim import robot
 
-        runtime = robot.active().library.parent / "ctl_runtime"
+        runtime = robot.active().runtime
     if not Path(runtime).exists():
         raise SessionError(f"{runtime} not found: run `make runtime` first")
     folder = Path(folder)

@@ -341,6 +341,8 @@ def _build(robot) -> dict[str, Scenario]:
     return {s.name: s for s in out if s is not None}
 
 
+# Every scenario's name (the command line's choices, before a robot is chosen); a robot without a
+# joint-limit pull has all but joint-limit (tests/test_sim_scenarios.py checks WalkerX has these).
 NAMES = (
     "constant-12n",
     "optimized",
@@ -362,8 +364,7 @@ def _for_robot(name: str) -> dict[str, Scenario]:
 
 class _Scenarios(Mapping):
     """name -> Scenario of the active robot (sim/robot.py), built on first use: the pushed links,
-    the joint-limit pull and the pick-place poses are the robot's. Iterates the names that
-    robot has (a robot without a joint-limit pull has no joint-limit)."""
+    the joint-limit pull and the pick-place poses are the robot's."""
 
     def _current(self) -> dict[str, Scenario]:
         return _for_robot(robots.active().name)
@@ -372,11 +373,10 @@ class _Scenarios(Mapping):
         return self._current()[name]
 
     def __iter__(self):
-        robot = robots.active()
-        return iter(n for n in NAMES if n != "joint-limit" or robot.joint_limit is not None)
+        return iter(self._current())
 
     def __len__(self) -> int:
-        return sum(1 for _ in self)
+        return len(self._current())
 
 
 SCENARIOS: Mapping[str, Scenario] = _Scenarios()
@@ -384,7 +384,7 @@ SCENARIOS: Mapping[str, Scenario] = _Scenarios()
 
 def get(name: str) -> Scenario:
     """The scenario called `name`; UnknownScenarioError names the known ones."""
-    if name not in list(SCENARIOS):
+    if name not in SCENARIOS:
         raise UnknownScenarioError(f"unknown scenario {name!r}; choose from: {', '.join(SCENARIOS)}")
     return SCENARIOS[name]
 

@@ -144,15 +144,13 @@ class Sensors:
     """Turns the MuJoCo state into the robot's `SensorReading`, with optional seeded noise.
 
     noise: SensorNoise; seed: the noise generator's seed; dt: the controller period [s] (for
-    the velocity difference); joints: the controller's joints (None: the active robot's).
+    the velocity difference). The joints read are the active robot's (sim/robot.py).
     """
 
-    def __init__(
-        self, model: mujoco.MjModel, noise: SensorNoise = NO_NOISE, seed: int = 0, dt: float = 0.001, joints=None
-    ):
+    def __init__(self, model: mujoco.MjModel, noise: SensorNoise = NO_NOISE, seed: int = 0, dt: float = 0.001):
         self.model, self.noise, self.seed, self.dt = model, noise, seed, dt
         self.calibration = FTCalibration(model)
-        joints = robots.active().joints if joints is None else joints
+        joints = robots.active().joints
         self.q_adr = np.array([model.sensor(f"{n}_q").adr[0] for n in joints])
         self.dq_adr = np.array([model.sensor(f"{n}_dq").adr[0] for n in joints])
         self.tau_adr = np.array([model.sensor(f"{n}_tau").adr[0] for n in joints])

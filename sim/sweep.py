@@ -299,8 +299,7 @@ def main(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error(f"campaign: {exc}")
     if args.workers is not None and args.workers < 1:
         parser.error(f"argument --workers: must be at least 1, got {args.workers}")
-    name = robot.active().name  # another robot's results go under results/<robot>/
-    out = args.out or (ROOT / "results" / c.name if name == robot.DEFAULT else ROOT / "results" / name / c.name)
+    out = args.out or robot.results_dir() / c.name
     try:
         rows, completed = sweep(c, out, args.workers, args.ray, args.resume, progress=not args.quiet)
     except SweepError as exc:

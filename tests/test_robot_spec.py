@@ -188,15 +188,9 @@ def test_ur5_tool0_as_contact_is_caught_and_says_which_axis_is_the_normal():
 
 
 def _baxter_urdf() -> Path:
-    import cmeel
+    from models import robot_data
 
-    urdf = (
-        Path(cmeel.__file__).parent.parent
-        / "cmeel.prefix/share/example-robot-data/robots/baxter_description/urdf/baxter.urdf"
-    )
-    if not urdf.exists():
-        urdf = next(Path(pin.__file__).parents[3].rglob("baxter_description/urdf/baxter.urdf"))
-    return urdf
+    return robot_data.package_file("baxter_description/urdf/baxter.urdf")
 
 
 BAXTER_ARM = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")

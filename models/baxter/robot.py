@@ -22,19 +22,17 @@ same values are in the MuJoCo scene, so model and plant agree).
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
 from codegen.robot.spec import RobotSpec
-from models import clamp_grasp
+from models import clamp_grasp, robot_data
 from models.description import box_inertia, cylinder_inertia
 from models.urdf_reader import matrix_to_rpy
 
 ROOT = Path(__file__).resolve().parents[2]
 CACHE = ROOT / "build" / "models" / "baxter"
-PACKAGE = "example-robot-data"
 BAXTER_URDF = "baxter_description/urdf/baxter.urdf"
 
 ARM = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
@@ -59,14 +57,7 @@ CONTACT_IN_GRIPPER = ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (-1.0, 0.0, 0.0))
 
 def baxter_urdf() -> Path:
     """example-robot-data's Baxter URDF where pip installed the package."""
-    try:
-        dist = metadata.distribution(PACKAGE)
-    except metadata.PackageNotFoundError:
-        raise FileNotFoundError(f"{PACKAGE} is not installed: make setup (it is a dev dependency)") from None
-    for f in dist.files or ():
-        if str(f).endswith(BAXTER_URDF):
-            return Path(dist.locate_file(f)).resolve()
-    raise FileNotFoundError(f"{PACKAGE} {dist.version} has no {BAXTER_URDF}")
+    return robot_data.package_file(BAXTER_URDF)
 
 
 def _r(v) -> str:
@@ -96,7 +87,7 @@ def urdf_text() -> str:
     """The package's Baxter URDF with the F/T sensor and the plate at each gripper."""
     source = baxter_urdf()
     robot = ET.parse(source).getroot()
-    origin = f"{PACKAGE} {metadata.version(PACKAGE)}'s {BAXTER_URDF}"
+    origin = robot_data.origin(BAXTER_URDF)
     robot.insert(0, ET.Comment(f" composed by models/baxter/robot.py from {origin} (+ F/T sensors, plates) "))
     plate_rpy = matrix_to_rpy(np.array(CONTACT_IN_GRIPPER))
     for side in ("left", "right"):

@@ -21,15 +21,13 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from importlib import metadata
 from pathlib import Path
 
 from codegen.robot.spec import OffsetFrame, RobotSpec
-from models import clamp_grasp
+from models import clamp_grasp, robot_data
 
 ROOT = Path(__file__).resolve().parents[2]
 CACHE = ROOT / "build" / "models" / "dual_ur5"
-PACKAGE = "example-robot-data"
 UR5_URDF = "ur_description/urdf/ur5_robot.urdf"
 
 BASE_HALF_DISTANCE = 0.5  # each base from the box centre, along y [m]
@@ -42,14 +40,7 @@ CONTACT_IN_TOOL0 = ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (-1.0, 0.0, 0.0))
 
 def ur5_urdf() -> Path:
     """example-robot-data's UR5 URDF where pip installed the package."""
-    try:
-        dist = metadata.distribution(PACKAGE)
-    except metadata.PackageNotFoundError:
-        raise FileNotFoundError(f"{PACKAGE} is not installed: make setup (it is a dev dependency)") from None
-    for f in dist.files or ():
-        if str(f).endswith(UR5_URDF):
-            return Path(dist.locate_file(f)).resolve()
-    raise FileNotFoundError(f"{PACKAGE} {dist.version} has no {UR5_URDF}")
+    return robot_data.package_file(UR5_URDF)
 
 
 def _arm_elements(root: ET.Element, side: str) -> list[ET.Element]:
@@ -73,7 +64,7 @@ def urdf_text() -> str:
     """The two-arm URDF: example-robot-data's UR5 twice, both bases on `world`, facing each other."""
     source = ur5_urdf()
     robot = ET.Element("robot", name="dual_ur5")
-    origin = f"{PACKAGE} {metadata.version(PACKAGE)}'s {UR5_URDF}"
+    origin = robot_data.origin(UR5_URDF)
     robot.append(ET.Comment(f" composed by models/dual_ur5/robot.py from {origin}; do not edit "))
     ET.SubElement(robot, "link", name="world")
     for side, y, yaw in (("left", BASE_HALF_DISTANCE, -math.pi / 2), ("right", -BASE_HALF_DISTANCE, math.pi / 2)):
