@@ -157,9 +157,11 @@ $(PLANT_LOOP): sim/plant_loop/plant_loop.c
 
 ## robot-server-c   the robot server's wall-clock tick in C (sim/robot_server_c) -> build/sim/librobot_server.so
 robot-server-c: $(ROBOT_SERVER_C)
-$(ROBOT_SERVER_C): sim/robot_server_c/robot_server.c
+# the packets and their codecs: protocol_layout.h (CTL_N, CtlInput from GEN: every robot the
+# simulation runs has 2 x 7 joints and the same input blocks)
+$(ROBOT_SERVER_C): sim/robot_server_c/robot_server.c runtime_c/rt/protocol_layout.h runtime_c/rt/wire.h $(wildcard $(GEN)/*.h)
 	@mkdir -p $(dir $@)
-	$(CC) -std=c99 -O2 $(WARN) -fPIC -shared -o $@ $< -lm
+	$(CC) -std=c99 -O2 $(WARN) -fPIC -shared -Iruntime_c/rt -Iruntime_c -I$(GEN) -o $@ $< -lm
 
 ## fmu              FMI 2.0 and 3.0 Co-Simulation FMUs of the controller -> build/fmu/WalkerXController{,_fmi3}.fmu (ROBOT=NAME: its descriptor's fmu_name)
 fmu: $(OSQP)/VERSION

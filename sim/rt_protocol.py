@@ -81,19 +81,29 @@ class Layout:
             out[f.name] = np.array(v[s]).reshape(self.shapes[f.name]) if f.shape else v[s.start]
         return out
 
-    def ctypes_struct(self, n_joints: int = NJ) -> type[ctypes.Structure]:
-        """The C struct of the decoded packet (protocol_layout.h's RtCommand, ...) as ctypes."""
-        if self.packet.struct is None:
-            raise ValueError(f"{self.name} has no C struct")
+    def ctypes_struct(self, n_joints: int = NJ, embedded: dict | None = None) -> type[ctypes.Structure]:
+        """The C struct of the decoded packet (protocol_layout.h's RtCommand, ...) as ctypes.
+        embedded: the ctypes type of each struct the packet embeds, by C name (STATE's CtlInput:
+        sim/ctl_library.py builds it from the manifest); a member named like a Python keyword
+        takes its PY_NAMES name (STATE's `in` is `input`)."""
         ctype = {"u16": ctypes.c_uint16, "u32": ctypes.c_uint32, "i32": ctypes.c_int32, "u64": ctypes.c_uint64,
                  "f64": ctypes.c_double}  # fmt: skip
         fields = [("seq", ctypes.c_uint32)]
         for f in self.packet.fields:
+            if "." in f.c_member():
+                continue  # in an embedded struct
             t = ctype[f.type]
             for d in reversed(f.shape):
                 t = t * (n_joints if d == "n" else d)
             fields.append((f.name, t))
+        for c_type, member in self.packet.embeds:
+            if not embedded or c_type not in embedded:
+                raise ValueError(f"{self.name}'s struct embeds {c_type}: pass its ctypes type as embedded[{c_type!r}]")
+            fields.append((PY_NAMES.get(member, member), embedded[c_type]))
         return type(self.packet.struct, (ctypes.Structure,), {"_fields_": fields})
+
+
+PY_NAMES = {"in": "input"}  # C member -> ctypes field, where the C name is a Python keyword
 
 
 LAYOUTS = {p.name: Layout(p.name) for p in table.PACKETS}

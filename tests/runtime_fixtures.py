@@ -38,14 +38,8 @@ def ctl_types():
     return lib.Input, lib.Output
 
 
-class RtState(ctypes.Structure):
-    _fields_ = [
-        ("seq", ctypes.c_uint32),
-        ("t_sample_ns", ctypes.c_uint64),
-        ("t_send_ns", ctypes.c_uint64),
-        ("robot_flags", ctypes.c_uint32),
-        ("input", ctl_types()[0]),
-    ]
+# the decoded packets' structs of protocol_layout.h, from the same table (RtState holds CtlInput)
+RtState = rt_protocol.LAYOUTS["STATE"].ctypes_struct(embedded={"CtlInput": ctl_types()[0]})
 
 
 class RtRx(ctypes.Structure):
@@ -60,11 +54,12 @@ class RtRx(ctypes.Structure):
     ]
 
 
-# the decoded packets' structs of protocol_layout.h, from the same table
 RtCommand = rt_protocol.LAYOUTS["COMMAND"].ctypes_struct()
+RtHello = rt_protocol.LAYOUTS["HELLO"].ctypes_struct()
 RtOpRequest = rt_protocol.LAYOUTS["OPERATOR_REQUEST"].ctypes_struct()
 RtOpReply = rt_protocol.LAYOUTS["OPERATOR_REPLY"].ctypes_struct()
-MIRRORS = {"RtState": RtState, "RtRx": RtRx, "RtCommand": RtCommand, "RtOpRequest": RtOpRequest, "RtOpReply": RtOpReply}
+MIRRORS = {"RtState": RtState, "RtRx": RtRx, "RtCommand": RtCommand, "RtHello": RtHello, "RtOpRequest": RtOpRequest,
+           "RtOpReply": RtOpReply}  # fmt: skip
 
 
 def check_mirrors(lib: ctypes.CDLL) -> None:

@@ -6,6 +6,7 @@ builds included."""
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import json
 import shutil
 import subprocess
@@ -17,8 +18,10 @@ import pytest
 from codegen.control import signals, stages
 from codegen.control.io_structs import OUTPUT_COPIES
 from codegen.control.layout import Block, Layout
-from codegen.emit import generate
+from codegen.emit import generate, protocol_code
+from codegen.emit import protocol_table as table
 from codegen.spec_reference import spec_from_reference
+from sim import rt_protocol
 from sim.ctl_library import CtlError, CtlLibrary, _check_struct_sizes, _ctypes_struct
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,12 +108,13 @@ def test_check_generated_fails_on_a_stale_io_header(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_an_input_block_added_to_the_layout_reaches_the_c_and_the_binding(lib, tmp_path, monkeypatch):
+def test_an_input_block_added_to_the_layout_reaches_the_c_the_binding_and_the_wire(lib, tmp_path, monkeypatch):
     """An input block added to input_layout() alone: the generated CtlInput has it, the C packs it
     into u, the manifest and so the ctypes mirror have it; built with CTL_PROFILE, CtlOutput has
     the timers and the mirror follows; the controller computes what it did without the block. The
     library of the grown layout has the same spec hash: only the size check refuses it with the
-    committed manifest."""
+    committed manifest. A robot input, it is one STATE field more in the protocol table (member
+    in.extra): the runtime built from that table alone decodes it into the controller's input."""
     original = signals.input_layout
 
     def grown(n: int) -> Layout:
@@ -156,3 +160,37 @@ def test_an_input_block_added_to_the_layout_reaches_the_c_and_the_binding(lib, t
         CtlLibrary(out / "libctl.so", GEN)
     for c in (a, b):
         c.close()
+    _the_field_on_the_wire(big, gen, tmp_path, monkeypatch)
+
+
+def _the_field_on_the_wire(big: CtlLibrary, gen: Path, tmp_path: Path, monkeypatch) -> None:
+    """The STATE field `extra` -> in.extra added to the protocol table only: the generated codec of
+    a copy of runtime_c decodes a packet that sim/rt_protocol (from the same table) encodes."""
+    state = table.packet("STATE")
+    field = table.Field("extra", "f64", (3,), "a robot input added by the test", member="in.extra")
+    grown = dataclasses.replace(state, fields=state.fields[:-1] + (field,) + state.fields[-1:])
+    monkeypatch.setattr(table, "PACKETS", tuple(grown if p is state else p for p in table.PACKETS))
+    src = tmp_path / "runtime_c"
+    shutil.copytree(ROOT / "runtime_c", src)
+    (src / "rt" / "protocol_layout.h").write_text(protocol_code.render_header())
+    out = tmp_path / "out_rt"
+    subprocess.run(
+        ["make", "-s", "-C", str(src), "-j2", f"GEN={gen}", f"OSQP={OSQP}", f"OUT={out}", "OPT=-O1", "runtime"],
+        check=True,
+        capture_output=True,
+    )
+    rt = ctypes.CDLL(str(out / "libctl_rt.so"))
+    RtState = rt_protocol.Layout("STATE").ctypes_struct(embedded={"CtlInput": big.Input})
+    rt.rt_struct_size.restype = ctypes.c_ulong
+    assert rt.rt_struct_size(b"RtState") == ctypes.sizeof(RtState)
+    q = np.linspace(-0.5, 0.5, big.n)
+    buf = rt_protocol.Layout("STATE").encode(7, t_sample_ns=5_000_000, q=q, extra=[1.5, -2.0, 0.25], robot_flags=1)
+    assert len(buf) == 472 + 24
+    rt.rt_rx_size.restype = ctypes.c_ulong
+    rx = ctypes.create_string_buffer(rt.rt_rx_size())
+    rt.rt_rx_init(rx)
+    assert rt.rt_rx_feed(rx, buf, ctypes.c_size_t(len(buf))) == 0  # accepted
+    last = RtState.from_buffer(rx, rt.rt_rx_size() - ctypes.sizeof(RtState))  # RtRx ends with its last state
+    np.testing.assert_array_equal(np.array(last.input.extra), [1.5, -2.0, 0.25])
+    np.testing.assert_array_equal(np.array(last.input.q), q)
+    assert (last.seq, last.robot_flags, last.input.t) == (7, 1, 0.005)

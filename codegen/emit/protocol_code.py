@@ -87,7 +87,8 @@ def render_header() -> str:
         "",
         "#include <stdint.h>",
         "",
-        '#include "ctl.h" /* CTL_N */',
+        '#include "ctl.h" /* CTL_N, CtlInput */',
+        '#include "wire.h" /* byte order, CRC */',
         "",
         f"#define RT_PROTO_MAGIC 0x{T.MAGIC:08X}u",
         f"#define RT_PROTO_VERSION {T.VERSION}",
@@ -122,12 +123,10 @@ def render_header() -> str:
             asserts.append(f"RT_{p.c_name}_{_c_name(f.name)} % {T.TYPES[f.type][1]} == 0")
     L += ["", "/* the decoded packets (the header's constants left out) */"]
     for p in T.PACKETS:
-        if p.struct is None:
-            continue
-        L += [f"/* {p.doc} */", "typedef struct {", "  uint32_t seq;"]
-        for f in p.fields:
-            L.append(f"  {T.TYPES[f.type][2]} {f.name}{_c_dims(f)};")
-        L.append(f"}} {p.struct};")
+        L += _struct(p)
+    L += ["", _HEADER_CODEC]
+    for p in T.PACKETS:
+        L += _codec(p)
     L += ["", "/* compile-time checks: every packet fits a datagram, ends with its CRC, its fields aligned */"]
     for k, a in enumerate(asserts):
         L.append(f"typedef char rt_layout_check_{k}[({a}) ? 1 : -1];")
@@ -136,6 +135,69 @@ def render_header() -> str:
         L.append(f"typedef char rt_layout_doc_{k}[RT_{p.c_name}_SIZE == {T.size(p, n)} ? 1 : -1];")
     L += ["#endif", "", "#endif /* RT_PROTOCOL_LAYOUT_H */", ""]
     return "\n".join(L)
+
+
+def _struct(p: T.Packet) -> list[str]:
+    L = [f"/* {p.doc} */", "typedef struct {", "  uint32_t seq;"]
+    for f in p.fields:
+        if "." not in f.c_member():
+            L.append(f"  {T.TYPES[f.type][2]} {f.name}{_c_dims(f)};")
+    for ctype, member in p.embeds:
+        held = ", ".join(f.name for f in p.fields if f.c_member().startswith(member + "."))
+        L.append(f"  {ctype} {member}; /* {held} */")
+    return L + [f"}} {p.struct};"]
+
+
+_HEADER_CODEC = """/* the header of a packet of `type` and `length` bytes */
+static inline void rt_put_header(uint8_t* b, uint16_t type, uint32_t length, uint32_t seq) {
+  rt_put_u32(b + RT_HDR_MAGIC, RT_PROTO_MAGIC);
+  rt_put_u16(b + RT_HDR_VERSION, RT_PROTO_VERSION);
+  rt_put_u16(b + RT_HDR_TYPE, type);
+  rt_put_u32(b + RT_HDR_LENGTH, length);
+  rt_put_u32(b + RT_HDR_SEQ, seq);
+}
+
+/* What a datagram of len bytes is, checked as a packet of `type` and `size` bytes: RT_RX_ACCEPTED
+   or the RT_RX_BAD_* of the first thing wrong (size, magic, version, type, length field, CRC). */
+static inline int rt_check_packet(const uint8_t* b, size_t len, uint16_t type, size_t size) {
+  if (len < RT_HEADER_SIZE) return RT_RX_BAD_SIZE;
+  if (rt_get_u32(b + RT_HDR_MAGIC) != RT_PROTO_MAGIC) return RT_RX_BAD_MAGIC;
+  if (rt_get_u16(b + RT_HDR_VERSION) != RT_PROTO_VERSION) return RT_RX_BAD_VERSION;
+  if (rt_get_u16(b + RT_HDR_TYPE) != type) return RT_RX_BAD_TYPE;
+  if (len != size || rt_get_u32(b + RT_HDR_LENGTH) != size) return RT_RX_BAD_SIZE;
+  if (!rt_crc_ok(b, len)) return RT_RX_BAD_CRC;
+  return RT_RX_ACCEPTED;
+}"""
+
+
+def _codec(p: T.Packet) -> list[str]:
+    """rt_<packet>_put (the whole packet of a struct) and rt_<packet>_get (seq and the body of a
+    packet rt_check_packet accepted, into the struct)."""
+    fn, mac, st = p.c_name.lower(), f"RT_{p.c_name}", p.struct
+    put = [
+        "",
+        f"/* {p.name}: writes the whole packet of s (header, body, CRC) into b; returns {mac}_SIZE */",
+        f"static inline size_t rt_{fn}_put(const {st}* s, uint8_t* b) {{",
+        f"  rt_put_header(b, RT_MSG_{p.c_name}, {mac}_SIZE, s->seq);",
+    ]
+    get = [
+        f"/* {p.name}: seq and the fields of a packet rt_check_packet accepted, into s */",
+        f"static inline void rt_{fn}_get(const uint8_t* b, {st}* s) {{",
+        "  s->seq = rt_get_u32(b + RT_HDR_SEQ);",
+    ]
+    for f in p.fields:
+        at, m = f"b + {mac}_{_c_name(f.name)}", f"s->{f.c_member()}"
+        if f.shape:
+            first = m + "[0]" * (len(f.shape) - 1)
+            put.append(f"  rt_put_f64s({at}, {first}, {mac}_{_c_name(f.name)}_COUNT);")
+            get.append(f"  rt_get_f64s({at}, {first}, {mac}_{_c_name(f.name)}_COUNT);")
+        elif f.type == "i32":
+            put.append(f"  rt_put_u32({at}, (uint32_t){m});")
+            get.append(f"  {m} = (int32_t)rt_get_u32({at});")
+        else:
+            put.append(f"  rt_put_{f.type}({at}, {m});")
+            get.append(f"  {m} = rt_get_{f.type}({at});")
+    return put + [f"  return rt_seal(b, {mac}_SIZE);", "}"] + get + ["}"]
 
 
 def _end(fields) -> tuple[int, int]:

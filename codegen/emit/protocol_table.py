@@ -39,13 +39,18 @@ TYPES = {
 class Field:
     """name: the contract name (packet field, C struct member, Python key); type: a key of TYPES;
     shape: () one value, (k,) or (a, b) values in C order; "n" in it: the joint count;
-    meaning: the README's text; member: the C struct member if it differs (None: none in the
-    decoded struct, e.g. the header's constants)."""
+    meaning: the README's text; member: where the decoded struct holds it, if not in a member of
+    its own name: a path into a struct the packet's struct embeds (STATE's q is `in.q`, the
+    controller's CtlInput), so a robot input reaches the controller without a hand-written copy."""
 
     name: str
     type: str
     shape: tuple = ()
     meaning: str = ""
+    member: str = ""
+
+    def c_member(self) -> str:
+        return self.member or self.name
 
     def count(self, n: int) -> int:
         c = 1
@@ -75,7 +80,8 @@ class Field:
 class Packet:
     """name: the README's and Python's name (STATE); code: the header's type; c_name: its
     RT_MSG_ and RT_<c_name>_ macros; struct: the C struct of the decoded packet (None: none);
-    direction, when: for the README's heading."""
+    direction, when: for the README's heading; embeds: structs the decoded packet holds whole
+    (the fields whose member starts with their name go there)."""
 
     name: str
     code: int
@@ -83,8 +89,9 @@ class Packet:
     direction: str
     when: str
     fields: tuple[Field, ...]
-    struct: str | None = None
+    struct: str
     doc: str = ""
+    embeds: tuple[tuple[str, str], ...] = ()  # (C type, member): structs inside the decoded one
 
 
 HEADER = (
@@ -108,12 +115,16 @@ PACKETS = (
         (
             Field("t_sample_ns", "u64", (), "robot clock when the sensors were sampled [ns]; must increase"),
             Field("t_send_ns", "u64", (), "robot clock when the packet was sent [ns] (logged, not checked)"),
-            Field("q", "f64", ("n",), "joint positions [rad], joint order below"),
-            Field("dq", "f64", ("n",), "joint velocities [rad/s]"),
-            Field("tau", "f64", ("n",), "joint torques [N m]"),
-            Field("wrench", "f64", (2, 6), "left F/T fx fy fz mx my mz, then right F/T [N, N m]"),
+            Field("q", "f64", ("n",), "joint positions [rad], joint order below", member="in.q"),
+            Field("dq", "f64", ("n",), "joint velocities [rad/s]", member="in.dq"),
+            Field("tau", "f64", ("n",), "joint torques [N m]", member="in.tau"),
+            Field("wrench", "f64", (2, 6), "left F/T fx fy fz mx my mz, then right F/T [N, N m]", member="in.wrench"),
             Field("robot_flags", "u32", (), "bit 0: servos enabled (following commands); other bits: send 0"),
         ),
+        struct="RtState",
+        doc="A decoded STATE packet: the sensor fields straight into the controller's input (in.t = t_sample_ns "
+        "[s], set by the receiver).",
+        embeds=(("CtlInput", "in"),),
     ),
     Packet(
         "COMMAND",
@@ -157,6 +168,8 @@ PACKETS = (
         "runtime -> robot",
         "every 10 ms in STARTUP",
         (Field("t_send_ns", "u64", (), "runtime clock at sending [ns]"),),
+        struct="RtHello",
+        doc="A HELLO packet.",
     ),
     Packet(
         "OPERATOR_REQUEST",
@@ -280,6 +293,11 @@ def check_table() -> None:
     for p in PACKETS:
         names = [f.name for f in all_fields(p)]
         assert len(set(names)) == len(names), f"{p.name}: field names repeat"
+        homes = {m for _, m in p.embeds}
+        for f in p.fields:
+            assert not f.shape or f.type == "f64", f"{p.name}.{f.name}: arrays are f64 (the codecs' one array type)"
+            home = f.c_member().split(".")[0] if "." in f.c_member() else None
+            assert home is None or home in homes, f"{p.name}.{f.name}: member {f.member} is in no embedded struct"
         for n in (1, 2, 13, 14):
             for f in all_fields(p):
                 width = TYPES[f.type][1]

@@ -3,9 +3,11 @@
  *
  * Every datagram is one packet, little-endian, IEEE-754 binary64 for reals, with a 16-byte
  * header and a CRC-32 (IEEE 802.3, as zlib.crc32) of all bytes before it as its last 4 bytes.
- * The packets' fields, offsets, sizes and constants are protocol_layout.h, generated (with the
- * tables of README.md and the formats of sim/rt_protocol.py) from codegen/emit/protocol_table.py:
- * edit the table and run `make generate`, never the layout by hand.
+ * The packets' fields, offsets, sizes, constants, decoded structs and codecs are
+ * protocol_layout.h, generated (with the tables of README.md and the formats of
+ * sim/rt_protocol.py) from codegen/emit/protocol_table.py: edit the table and run
+ * `make generate`, never the layout by hand. A STATE field the table maps into CtlInput (its
+ * `member`) reaches the controller with no other edit here.
  *
  * The receiver (RtRx) classifies every datagram: malformed (short or wrong length, magic,
  * version, type or CRC), duplicate (the seq last accepted), out of order (an older seq), stale
@@ -29,13 +31,8 @@
    stop where you are: q_cmd and dq_cmd are NaN (a fault before any state passed the checks: no
    pose to command). */
 
-/* A decoded STATE packet. */
-typedef struct {
-  uint32_t seq;
-  uint64_t t_sample_ns, t_send_ns;
-  uint32_t robot_flags;
-  CtlInput in; /* in.t = t_sample_ns [s] */
-} RtState;
+/* The decoded packets (RtState, RtCommand, RtHello, RtOpRequest, RtOpReply) and their codecs
+   (rt_<packet>_put, rt_<packet>_get, rt_check_packet) are generated into protocol_layout.h. */
 
 /* The state receiver: counters and the last accepted state. */
 typedef struct {
@@ -68,8 +65,8 @@ int rt_decode_op_request(const uint8_t* buf, size_t len, RtOpRequest* r);
 
 /* For bindings (tests): sizeof(RtRx), the counters. */
 unsigned long rt_rx_size(void);
-/* sizeof of the structs a binding mirrors ("RtState", "RtRx", "RtCommand", "RtOpRequest",
-   "RtOpReply"; 0 for another name): a ctypes mirror checks its layout against it at load. */
+/* sizeof of the structs a binding mirrors ("RtState", "RtRx", "RtCommand", "RtHello",
+   "RtOpRequest", "RtOpReply"; 0 for another name): a ctypes mirror checks its layout against it at load. */
 unsigned long rt_struct_size(const char* name);
 unsigned long long rt_rx_count(const RtRx* rx, int result);
 unsigned long long rt_rx_lost(const RtRx* rx);

@@ -66,7 +66,8 @@
 
 #include <stdint.h>
 
-#include "ctl.h" /* CTL_N */
+#include "ctl.h" /* CTL_N, CtlInput */
+#include "wire.h" /* byte order, CRC */
 
 #define RT_PROTO_MAGIC 0x54525857u
 #define RT_PROTO_VERSION 1
@@ -167,6 +168,14 @@ typedef enum {
 #define RT_OP_REPLY_SIZE 76
 
 /* the decoded packets (the header's constants left out) */
+/* A decoded STATE packet: the sensor fields straight into the controller's input (in.t = t_sample_ns [s], set by the receiver). */
+typedef struct {
+  uint32_t seq;
+  uint64_t t_sample_ns;
+  uint64_t t_send_ns;
+  uint32_t robot_flags;
+  CtlInput in; /* q, dq, tau, wrench */
+} RtState;
 /* A COMMAND packet before encoding (grasp_mode, grasp_status: CtlOutput.mode, .mode_status). */
 typedef struct {
   uint32_t seq;
@@ -184,6 +193,11 @@ typedef struct {
   uint32_t grasp_mode;
   uint32_t grasp_status;
 } RtCommand;
+/* A HELLO packet. */
+typedef struct {
+  uint32_t seq;
+  uint64_t t_send_ns;
+} RtHello;
 /* A decoded OPERATOR_REQUEST. */
 typedef struct {
   uint32_t seq;
@@ -208,6 +222,151 @@ typedef struct {
   uint64_t tick;
   uint64_t t_state_ns;
 } RtOpReply;
+
+/* the header of a packet of `type` and `length` bytes */
+static inline void rt_put_header(uint8_t* b, uint16_t type, uint32_t length, uint32_t seq) {
+  rt_put_u32(b + RT_HDR_MAGIC, RT_PROTO_MAGIC);
+  rt_put_u16(b + RT_HDR_VERSION, RT_PROTO_VERSION);
+  rt_put_u16(b + RT_HDR_TYPE, type);
+  rt_put_u32(b + RT_HDR_LENGTH, length);
+  rt_put_u32(b + RT_HDR_SEQ, seq);
+}
+
+/* What a datagram of len bytes is, checked as a packet of `type` and `size` bytes: RT_RX_ACCEPTED
+   or the RT_RX_BAD_* of the first thing wrong (size, magic, version, type, length field, CRC). */
+static inline int rt_check_packet(const uint8_t* b, size_t len, uint16_t type, size_t size) {
+  if (len < RT_HEADER_SIZE) return RT_RX_BAD_SIZE;
+  if (rt_get_u32(b + RT_HDR_MAGIC) != RT_PROTO_MAGIC) return RT_RX_BAD_MAGIC;
+  if (rt_get_u16(b + RT_HDR_VERSION) != RT_PROTO_VERSION) return RT_RX_BAD_VERSION;
+  if (rt_get_u16(b + RT_HDR_TYPE) != type) return RT_RX_BAD_TYPE;
+  if (len != size || rt_get_u32(b + RT_HDR_LENGTH) != size) return RT_RX_BAD_SIZE;
+  if (!rt_crc_ok(b, len)) return RT_RX_BAD_CRC;
+  return RT_RX_ACCEPTED;
+}
+
+/* STATE: writes the whole packet of s (header, body, CRC) into b; returns RT_STATE_SIZE */
+static inline size_t rt_state_put(const RtState* s, uint8_t* b) {
+  rt_put_header(b, RT_MSG_STATE, RT_STATE_SIZE, s->seq);
+  rt_put_u64(b + RT_STATE_T_SAMPLE_NS, s->t_sample_ns);
+  rt_put_u64(b + RT_STATE_T_SEND_NS, s->t_send_ns);
+  rt_put_f64s(b + RT_STATE_Q, s->in.q, RT_STATE_Q_COUNT);
+  rt_put_f64s(b + RT_STATE_DQ, s->in.dq, RT_STATE_DQ_COUNT);
+  rt_put_f64s(b + RT_STATE_TAU, s->in.tau, RT_STATE_TAU_COUNT);
+  rt_put_f64s(b + RT_STATE_WRENCH, s->in.wrench[0], RT_STATE_WRENCH_COUNT);
+  rt_put_u32(b + RT_STATE_ROBOT_FLAGS, s->robot_flags);
+  return rt_seal(b, RT_STATE_SIZE);
+}
+/* STATE: seq and the fields of a packet rt_check_packet accepted, into s */
+static inline void rt_state_get(const uint8_t* b, RtState* s) {
+  s->seq = rt_get_u32(b + RT_HDR_SEQ);
+  s->t_sample_ns = rt_get_u64(b + RT_STATE_T_SAMPLE_NS);
+  s->t_send_ns = rt_get_u64(b + RT_STATE_T_SEND_NS);
+  rt_get_f64s(b + RT_STATE_Q, s->in.q, RT_STATE_Q_COUNT);
+  rt_get_f64s(b + RT_STATE_DQ, s->in.dq, RT_STATE_DQ_COUNT);
+  rt_get_f64s(b + RT_STATE_TAU, s->in.tau, RT_STATE_TAU_COUNT);
+  rt_get_f64s(b + RT_STATE_WRENCH, s->in.wrench[0], RT_STATE_WRENCH_COUNT);
+  s->robot_flags = rt_get_u32(b + RT_STATE_ROBOT_FLAGS);
+}
+
+/* COMMAND: writes the whole packet of s (header, body, CRC) into b; returns RT_COMMAND_SIZE */
+static inline size_t rt_command_put(const RtCommand* s, uint8_t* b) {
+  rt_put_header(b, RT_MSG_COMMAND, RT_COMMAND_SIZE, s->seq);
+  rt_put_u64(b + RT_COMMAND_T_SEND_NS, s->t_send_ns);
+  rt_put_u64(b + RT_COMMAND_T_STATE_NS, s->t_state_ns);
+  rt_put_u32(b + RT_COMMAND_STATE_SEQ, s->state_seq);
+  rt_put_u32(b + RT_COMMAND_MODE, s->mode);
+  rt_put_u32(b + RT_COMMAND_SAFETY_REASON, s->safety_reason);
+  rt_put_u32(b + RT_COMMAND_CTL_STATUS, (uint32_t)s->ctl_status);
+  rt_put_f64s(b + RT_COMMAND_Q_CMD, s->q_cmd, RT_COMMAND_Q_CMD_COUNT);
+  rt_put_f64s(b + RT_COMMAND_DQ_CMD, s->dq_cmd, RT_COMMAND_DQ_CMD_COUNT);
+  rt_put_f64s(b + RT_COMMAND_TAU_L_HAT, s->tau_l_hat, RT_COMMAND_TAU_L_HAT_COUNT);
+  rt_put_f64(b + RT_COMMAND_INTERNAL_FORCE_TARGET, s->internal_force_target);
+  rt_put_f64(b + RT_COMMAND_INTERNAL_FORCE, s->internal_force);
+  rt_put_u32(b + RT_COMMAND_GRASP_MODE, s->grasp_mode);
+  rt_put_u32(b + RT_COMMAND_GRASP_STATUS, s->grasp_status);
+  return rt_seal(b, RT_COMMAND_SIZE);
+}
+/* COMMAND: seq and the fields of a packet rt_check_packet accepted, into s */
+static inline void rt_command_get(const uint8_t* b, RtCommand* s) {
+  s->seq = rt_get_u32(b + RT_HDR_SEQ);
+  s->t_send_ns = rt_get_u64(b + RT_COMMAND_T_SEND_NS);
+  s->t_state_ns = rt_get_u64(b + RT_COMMAND_T_STATE_NS);
+  s->state_seq = rt_get_u32(b + RT_COMMAND_STATE_SEQ);
+  s->mode = rt_get_u32(b + RT_COMMAND_MODE);
+  s->safety_reason = rt_get_u32(b + RT_COMMAND_SAFETY_REASON);
+  s->ctl_status = (int32_t)rt_get_u32(b + RT_COMMAND_CTL_STATUS);
+  rt_get_f64s(b + RT_COMMAND_Q_CMD, s->q_cmd, RT_COMMAND_Q_CMD_COUNT);
+  rt_get_f64s(b + RT_COMMAND_DQ_CMD, s->dq_cmd, RT_COMMAND_DQ_CMD_COUNT);
+  rt_get_f64s(b + RT_COMMAND_TAU_L_HAT, s->tau_l_hat, RT_COMMAND_TAU_L_HAT_COUNT);
+  s->internal_force_target = rt_get_f64(b + RT_COMMAND_INTERNAL_FORCE_TARGET);
+  s->internal_force = rt_get_f64(b + RT_COMMAND_INTERNAL_FORCE);
+  s->grasp_mode = rt_get_u32(b + RT_COMMAND_GRASP_MODE);
+  s->grasp_status = rt_get_u32(b + RT_COMMAND_GRASP_STATUS);
+}
+
+/* HELLO: writes the whole packet of s (header, body, CRC) into b; returns RT_HELLO_SIZE */
+static inline size_t rt_hello_put(const RtHello* s, uint8_t* b) {
+  rt_put_header(b, RT_MSG_HELLO, RT_HELLO_SIZE, s->seq);
+  rt_put_u64(b + RT_HELLO_T_SEND_NS, s->t_send_ns);
+  return rt_seal(b, RT_HELLO_SIZE);
+}
+/* HELLO: seq and the fields of a packet rt_check_packet accepted, into s */
+static inline void rt_hello_get(const uint8_t* b, RtHello* s) {
+  s->seq = rt_get_u32(b + RT_HDR_SEQ);
+  s->t_send_ns = rt_get_u64(b + RT_HELLO_T_SEND_NS);
+}
+
+/* OPERATOR_REQUEST: writes the whole packet of s (header, body, CRC) into b; returns RT_OP_REQUEST_SIZE */
+static inline size_t rt_op_request_put(const RtOpRequest* s, uint8_t* b) {
+  rt_put_header(b, RT_MSG_OP_REQUEST, RT_OP_REQUEST_SIZE, s->seq);
+  rt_put_u32(b + RT_OP_REQUEST_REQUEST, s->request);
+  rt_put_u32(b + RT_OP_REQUEST_FLAGS, s->flags);
+  rt_put_f64s(b + RT_OP_REQUEST_PREGRASP, s->pregrasp[0], RT_OP_REQUEST_PREGRASP_COUNT);
+  rt_put_f64s(b + RT_OP_REQUEST_MOVE_OFFSET, s->move_offset, RT_OP_REQUEST_MOVE_OFFSET_COUNT);
+  return rt_seal(b, RT_OP_REQUEST_SIZE);
+}
+/* OPERATOR_REQUEST: seq and the fields of a packet rt_check_packet accepted, into s */
+static inline void rt_op_request_get(const uint8_t* b, RtOpRequest* s) {
+  s->seq = rt_get_u32(b + RT_HDR_SEQ);
+  s->request = rt_get_u32(b + RT_OP_REQUEST_REQUEST);
+  s->flags = rt_get_u32(b + RT_OP_REQUEST_FLAGS);
+  rt_get_f64s(b + RT_OP_REQUEST_PREGRASP, s->pregrasp[0], RT_OP_REQUEST_PREGRASP_COUNT);
+  rt_get_f64s(b + RT_OP_REQUEST_MOVE_OFFSET, s->move_offset, RT_OP_REQUEST_MOVE_OFFSET_COUNT);
+}
+
+/* OPERATOR_REPLY: writes the whole packet of s (header, body, CRC) into b; returns RT_OP_REPLY_SIZE */
+static inline size_t rt_op_reply_put(const RtOpReply* s, uint8_t* b) {
+  rt_put_header(b, RT_MSG_OP_REPLY, RT_OP_REPLY_SIZE, s->seq);
+  rt_put_u32(b + RT_OP_REPLY_REQUEST_SEQ, s->request_seq);
+  rt_put_u32(b + RT_OP_REPLY_REQUEST, s->request);
+  rt_put_u32(b + RT_OP_REPLY_RESULT, s->result);
+  rt_put_u32(b + RT_OP_REPLY_GRASP_MODE, s->grasp_mode);
+  rt_put_u32(b + RT_OP_REPLY_GRASP_STATUS, s->grasp_status);
+  rt_put_u32(b + RT_OP_REPLY_MODE_ANSWER, s->mode_answer);
+  rt_put_u32(b + RT_OP_REPLY_SAFETY_STATE, s->safety_state);
+  rt_put_u32(b + RT_OP_REPLY_SAFETY_REASON, s->safety_reason);
+  rt_put_u32(b + RT_OP_REPLY_CTL_STATUS, (uint32_t)s->ctl_status);
+  rt_put_u32(b + RT_OP_REPLY_STATE_SEQ, s->state_seq);
+  rt_put_u64(b + RT_OP_REPLY_TICK, s->tick);
+  rt_put_u64(b + RT_OP_REPLY_T_STATE_NS, s->t_state_ns);
+  return rt_seal(b, RT_OP_REPLY_SIZE);
+}
+/* OPERATOR_REPLY: seq and the fields of a packet rt_check_packet accepted, into s */
+static inline void rt_op_reply_get(const uint8_t* b, RtOpReply* s) {
+  s->seq = rt_get_u32(b + RT_HDR_SEQ);
+  s->request_seq = rt_get_u32(b + RT_OP_REPLY_REQUEST_SEQ);
+  s->request = rt_get_u32(b + RT_OP_REPLY_REQUEST);
+  s->result = rt_get_u32(b + RT_OP_REPLY_RESULT);
+  s->grasp_mode = rt_get_u32(b + RT_OP_REPLY_GRASP_MODE);
+  s->grasp_status = rt_get_u32(b + RT_OP_REPLY_GRASP_STATUS);
+  s->mode_answer = rt_get_u32(b + RT_OP_REPLY_MODE_ANSWER);
+  s->safety_state = rt_get_u32(b + RT_OP_REPLY_SAFETY_STATE);
+  s->safety_reason = rt_get_u32(b + RT_OP_REPLY_SAFETY_REASON);
+  s->ctl_status = (int32_t)rt_get_u32(b + RT_OP_REPLY_CTL_STATUS);
+  s->state_seq = rt_get_u32(b + RT_OP_REPLY_STATE_SEQ);
+  s->tick = rt_get_u64(b + RT_OP_REPLY_TICK);
+  s->t_state_ns = rt_get_u64(b + RT_OP_REPLY_T_STATE_NS);
+}
 
 /* compile-time checks: every packet fits a datagram, ends with its CRC, its fields aligned */
 typedef char rt_layout_check_0[(RT_STATE_SIZE <= RT_MAX_PACKET) ? 1 : -1];

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen.control.status import QP
 from sim.controller import NJ
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -44,6 +45,7 @@ class PlLoop(ctypes.Structure):
         ("step", P), ("state", P), ("params", P), ("inp", P), ("out", P),
         ("in_t", I), ("in_q", I), ("in_dq", I), ("in_tau", I), ("in_wrench", I),
         ("out_q_cmd", I), ("out_tau_l_hat", I), ("out_ift", I), ("out_if", I), ("out_status", I), ("out_qp_status", I),
+        ("nqp", I), ("qp_solved", I), ("qp_skipped", I),
         ("nsub", I), ("control_dt", D), ("actuators", I * NJ), ("latency", I), ("ctrl0", D * NJ),
         ("q_adr", I * NJ), ("dq_adr", I * NJ), ("tau_adr", I * NJ), ("ft_site", I * 2), ("ft_adr", (I * 6) * 2),
         ("ft_mass_com", (D * 4) * 2), ("gravity", D * 3), ("q_resolution", D),
@@ -118,6 +120,7 @@ def run_ticks(
     L.out_q_cmd, L.out_tau_l_hat = Out.q_cmd.offset, Out.tau_l_hat.offset
     L.out_ift, L.out_if = Out.internal_force_target.offset, Out.internal_force.offset
     L.out_status, L.out_qp_status = Out.status.offset, Out.qp_status.offset
+    L.nqp, L.qp_solved, L.qp_skipped = Out.qp_status.size // ctypes.sizeof(ctypes.c_int), QP["SOLVED"], QP["SKIPPED"]
     L.out_mode, L.out_mode_status = Out.mode.offset, Out.mode_status.offset
     # a controller without a friction estimate (the wall-clock robot server's): -1, logged NaN
     L.out_mu, L.out_mu_conf = (

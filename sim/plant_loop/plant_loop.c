@@ -46,6 +46,7 @@ typedef struct {
   void *state, *params, *in, *out;
   int in_t, in_q, in_dq, in_tau, in_wrench;
   int out_q_cmd, out_tau_l_hat, out_ift, out_if, out_status, out_qp_status;
+  int nqp, qp_solved, qp_skipped; /* the controller's QPs (int statuses at out_qp_status) and the two fine codes */
   /* plant */
   int nsub;
   double control_dt;
@@ -247,7 +248,7 @@ int pl_run(PlLoop* L, const mjModel* m, mjData* d, int k0, int k1) {
     L->mu_confidence[k] = L->out_mu_conf >= 0 ? *AT(L->out, L->out_mu_conf) : NAN;
     const int* qs = (const int*)((char*)L->out + L->out_qp_status);
     int fails = 0;
-    for (int i = 0; i < 3; i++) fails += qs[i] != 0 && qs[i] != 4;
+    for (int i = 0; i < L->nqp; i++) fails += qs[i] != L->qp_solved && qs[i] != L->qp_skipped;
     L->qp_failures[k] = fails;
     /* the ground truth of the same instant */
     if (L->tau_l_true) {

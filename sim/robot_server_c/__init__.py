@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen.control.qps import QP_NAMES
 from sim import disturbances, metrics, runner, scenarios
 from sim import rt_protocol as proto
 from sim.controller import NJ
@@ -66,15 +67,7 @@ class RsIn(ctypes.Structure):
 class RsOut(ctypes.Structure):
     _fields_ = [
         ("q_cmd", D * NJ), ("tau_l_hat", D * NJ), ("internal_force_target", D), ("internal_force", D),
-        ("status", I), ("qp_status", I * 3), ("mode", I), ("mode_status", I),
-    ]  # fmt: skip
-
-
-class RsCommand(ctypes.Structure):
-    _fields_ = [
-        ("seq", U32), ("state_seq", U32), ("mode", U32), ("reason", U32), ("status", I32),
-        ("q_cmd", D * NJ), ("dq_cmd", D * NJ), ("tau_l_hat", D * NJ), ("ift", D), ("ifc", D),
-        ("grasp_mode", U32), ("grasp_status", U32),
+        ("status", I), ("qp_status", I * len(QP_NAMES)), ("mode", I), ("mode_status", I),
     ]  # fmt: skip
 
 
@@ -98,7 +91,7 @@ class RsServer(ctypes.Structure):  # robot_server.c's RsServer, field for field
         ("tick", I), ("stopped", I), ("have_cmd", I), ("braking", I), ("behind", I),
         ("t0_ns", I64), ("last_end_ns", I64),
         ("hold_q", D * NJ), ("brake_q", D * NJ), ("frozen", D * 6), ("frozen_set", I),
-        ("last", RsCommand),
+        ("last", proto.LAYOUTS["COMMAND"].ctypes_struct()),  # RtCommand
     ]  # fmt: skip
 
 

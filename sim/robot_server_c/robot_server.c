@@ -33,16 +33,9 @@
 #include <sys/socket.h>
 #include <time.h>
 
-#define RS_NJ 14
-#define RS_MAGIC 0x54525857u
-#define RS_VERSION 1
-#define RS_STATE 1
-#define RS_COMMAND 2
-#define RS_HELLO 3
-#define RS_STATE_SIZE 472
-#define RS_COMMAND_SIZE 412
-#define RS_MODE_STOP 2
-#define RS_MODE_BRAKE 3
+#include "protocol_layout.h" /* the packets, their codecs (generated from the protocol's one table) */
+
+#define RS_NJ CTL_N
 #define RS_FAULT_NONE 0
 #define RS_FAULT_NAN 1
 #define RS_FAULT_FROZEN 2
@@ -54,16 +47,9 @@ typedef struct {
 
 typedef struct {
   double q_cmd[RS_NJ], tau_l_hat[RS_NJ], internal_force_target, internal_force;
-  int status, qp_status[3];
+  int status, qp_status[CTL_NQP];
   int mode, mode_status; /* the COMMAND's grasp_mode and grasp_status (-1, 0 before one) */
 } RsOut;
-
-typedef struct {
-  uint32_t seq, state_seq, mode, reason;
-  int32_t status;
-  double q_cmd[RS_NJ], dq_cmd[RS_NJ], tau_l_hat[RS_NJ], ift, ifc;
-  uint32_t grasp_mode, grasp_status;
-} RsCommand;
 
 typedef struct {
   /* set from Python */
@@ -97,7 +83,7 @@ typedef struct {
   int64_t t0_ns, last_end_ns;
   double hold_q[RS_NJ], brake_q[RS_NJ], frozen[6];
   int frozen_set;
-  RsCommand last;
+  RtCommand last;
 } RsServer;
 
 static int64_t now_ns(void) {
@@ -106,86 +92,30 @@ static int64_t now_ns(void) {
   return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
-static uint32_t crc_table[256];
-static int crc_ready;
-
-/* IEEE 802.3 CRC-32 (zlib.crc32), the protocol's */
-static uint32_t crc32_ieee(const uint8_t* p, size_t n) {
-  if (!crc_ready) {
-    for (uint32_t i = 0; i < 256; i++) {
-      uint32_t c = i;
-      for (int k = 0; k < 8; k++) c = c & 1 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      crc_table[i] = c;
-    }
-    crc_ready = 1;
-  }
-  uint32_t c = 0xFFFFFFFFu;
-  for (size_t i = 0; i < n; i++) c = crc_table[(c ^ p[i]) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
-
-/* little-endian stores and loads (the protocol's byte order; memcpy keeps them aligned-safe) */
-static void put_u16(uint8_t* p, uint16_t v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
-static void put_u32(uint8_t* p, uint32_t v) { for (int i = 0; i < 4; i++) p[i] = (uint8_t)(v >> (8 * i)); }
-static void put_u64(uint8_t* p, uint64_t v) { for (int i = 0; i < 8; i++) p[i] = (uint8_t)(v >> (8 * i)); }
-static uint32_t get_u32(const uint8_t* p) {
-  return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-static uint16_t get_u16(const uint8_t* p) { return (uint16_t)(p[0] | p[1] << 8); }
-static void put_f64s(uint8_t* p, const double* v, int n) {
-  for (int i = 0; i < n; i++) {
-    uint64_t u;
-    memcpy(&u, v + i, 8);
-    put_u64(p + 8 * i, u);
-  }
-}
-static void get_f64s(const uint8_t* p, double* v, int n) {
-  for (int i = 0; i < n; i++) {
-    uint64_t u = 0;
-    for (int b = 0; b < 8; b++) u |= (uint64_t)p[8 * i + b] << (8 * b);
-    memcpy(v + i, &u, 8);
-  }
-}
-
 static void encode_state(uint8_t* p, uint32_t seq, uint64_t t_sample, uint64_t t_send, const RsIn* in,
                          const double wrench[12]) {
-  put_u32(p, RS_MAGIC);
-  put_u16(p + 4, RS_VERSION);
-  put_u16(p + 6, RS_STATE);
-  put_u32(p + 8, RS_STATE_SIZE);
-  put_u32(p + 12, seq);
-  put_u64(p + 16, t_sample);
-  put_u64(p + 24, t_send);
-  put_f64s(p + 32, in->q, RS_NJ);
-  put_f64s(p + 144, in->dq, RS_NJ);
-  put_f64s(p + 256, in->tau, RS_NJ);
-  put_f64s(p + 368, wrench, 12);
-  put_u32(p + 464, 1u); /* servos enabled */
-  put_u32(p + 468, crc32_ieee(p, 468));
+  RtState st;
+  memset(&st, 0, sizeof(st));
+  st.seq = seq;
+  st.t_sample_ns = t_sample;
+  st.t_send_ns = t_send;
+  memcpy(st.in.q, in->q, sizeof(st.in.q));
+  memcpy(st.in.dq, in->dq, sizeof(st.in.dq));
+  memcpy(st.in.tau, in->tau, sizeof(st.in.tau));
+  memcpy(st.in.wrench, wrench, sizeof(st.in.wrench));
+  st.robot_flags = 1u; /* servos enabled */
+  rt_state_put(&st, p);
 }
 
 /* 1: a well-formed COMMAND; 0: not one (malformed); -1: a HELLO */
-static int decode(const uint8_t* p, ssize_t n, RsCommand* c) {
-  if (n >= 16 && get_u32(p) == RS_MAGIC && get_u16(p + 6) == RS_HELLO) return -1;
-  if (n != RS_COMMAND_SIZE || get_u32(p) != RS_MAGIC || get_u16(p + 4) != RS_VERSION ||
-      get_u16(p + 6) != RS_COMMAND || get_u32(p + 8) != RS_COMMAND_SIZE || get_u32(p + 408) != crc32_ieee(p, 408))
-    return 0;
-  c->seq = get_u32(p + 12);
-  c->state_seq = get_u32(p + 32);
-  c->mode = get_u32(p + 36);
-  c->reason = get_u32(p + 40);
-  c->status = (int32_t)get_u32(p + 44);
-  get_f64s(p + 48, c->q_cmd, RS_NJ);
-  get_f64s(p + 160, c->dq_cmd, RS_NJ);
-  get_f64s(p + 272, c->tau_l_hat, RS_NJ);
-  get_f64s(p + 384, &c->ift, 1);
-  get_f64s(p + 392, &c->ifc, 1);
-  c->grasp_mode = get_u32(p + 400);
-  c->grasp_status = get_u32(p + 404);
+static int decode(const uint8_t* p, ssize_t n, RtCommand* c) {
+  if (rt_check_packet(p, (size_t)n, RT_MSG_HELLO, RT_HELLO_SIZE) == RT_RX_ACCEPTED) return -1;
+  if (rt_check_packet(p, (size_t)n, RT_MSG_COMMAND, RT_COMMAND_SIZE) != RT_RX_ACCEPTED) return 0;
+  rt_command_get(p, c);
   return 1;
 }
 
-static void record(RsServer* S, const RsCommand* c) {
+static void record(RsServer* S, const RtCommand* c) {
   if (S->n_rec >= S->rec_cap) {
     S->records_dropped++;
     return;
@@ -195,8 +125,8 @@ static void record(RsServer* S, const RsCommand* c) {
   S->rec_seq[i] = c->seq;
   S->rec_state_seq[i] = c->state_seq;
   S->rec_mode[i] = (int32_t)c->mode;
-  S->rec_reason[i] = (int32_t)c->reason;
-  S->rec_status[i] = c->status;
+  S->rec_reason[i] = (int32_t)c->safety_reason;
+  S->rec_status[i] = c->ctl_status;
   memcpy(S->rec_q_cmd + RS_NJ * i, c->q_cmd, sizeof(c->q_cmd));
   memcpy(S->rec_dq_cmd + RS_NJ * i, c->dq_cmd, sizeof(c->dq_cmd));
 }
@@ -215,7 +145,7 @@ static int drain(RsServer* S, uint32_t seq) {
       S->foreign++;
       continue;
     }
-    RsCommand c;
+    RtCommand c;
     int kind = decode(buf, n, &c);
     if (kind < 0) {
       S->hellos++;
@@ -231,7 +161,7 @@ static int drain(RsServer* S, uint32_t seq) {
     S->last = c;
     S->have_cmd = 1;
     if (c.state_seq == seq) answered = 1;
-    if (c.mode == RS_MODE_STOP || c.mode == RS_MODE_BRAKE) {
+    if (c.mode == RT_MODE_STOP || c.mode == RT_MODE_BRAKE) {
       S->stopped = 1;
       S->stop_tick = S->tick + 1;
     }
@@ -291,7 +221,7 @@ int rs_step(void* state, const void* params, void* vin, void* vout) {
       if (!S->frozen_set) memcpy(S->frozen, w, sizeof(S->frozen)), S->frozen_set = 1;
       memcpy(w, S->frozen, sizeof(S->frozen));
     }
-    uint8_t pkt[RS_STATE_SIZE];
+    uint8_t pkt[RT_STATE_SIZE];
     struct sockaddr_in to;
     memset(&to, 0, sizeof(to));
     to.sin_family = AF_INET;
@@ -300,7 +230,7 @@ int rs_step(void* state, const void* params, void* vin, void* vout) {
     const int64_t sent = now_ns();
     /* t_sample: the simulated time, one tick per ms (exact, increasing: what the checks use) */
     encode_state(pkt, seq, (uint64_t)k * (uint64_t)S->period_ns, (uint64_t)sent, in, w);
-    if (sendto(S->fd, pkt, sizeof(pkt), 0, (struct sockaddr*)&to, sizeof(to)) == RS_STATE_SIZE) S->states_sent++;
+    if (sendto(S->fd, pkt, sizeof(pkt), 0, (struct sockaddr*)&to, sizeof(to)) == RT_STATE_SIZE) S->states_sent++;
     if (k < S->ticks_cap) S->late_ns[k] = sent - due, S->answer_ns[k] = -1;
     S->ticks_paced++;
     /* wait for the answer until wait_ns after the deadline: a late tick waits less, one past
@@ -322,24 +252,24 @@ int rs_step(void* state, const void* params, void* vin, void* vout) {
   S->tick++;
   /* the command to the servos: the newest; none yet: the first pose; BRAKE: where it is */
   const double* q = S->hold_q;
-  if (S->have_cmd && S->last.mode == RS_MODE_BRAKE) {
+  if (S->have_cmd && S->last.mode == RT_MODE_BRAKE) {
     if (!S->braking) memcpy(S->brake_q, in->q, sizeof(S->brake_q)), S->braking = 1;
     q = S->brake_q;
   } else if (S->have_cmd) {
     q = S->last.q_cmd;
   }
   memcpy(out->q_cmd, q, sizeof(out->q_cmd));
-  if (S->have_cmd && S->last.mode != RS_MODE_BRAKE) {
+  if (S->have_cmd && S->last.mode != RT_MODE_BRAKE) {
     memcpy(out->tau_l_hat, S->last.tau_l_hat, sizeof(out->tau_l_hat));
-    out->internal_force_target = S->last.ift;
-    out->internal_force = S->last.ifc;
-    out->status = S->last.status;
+    out->internal_force_target = S->last.internal_force_target;
+    out->internal_force = S->last.internal_force;
+    out->status = S->last.ctl_status;
   } else {
     memset(out->tau_l_hat, 0, sizeof(out->tau_l_hat));
     out->internal_force_target = out->internal_force = NAN;
     out->status = 0;
   }
-  out->qp_status[0] = out->qp_status[1] = out->qp_status[2] = 0;
+  memset(out->qp_status, 0, sizeof(out->qp_status));
   out->mode = S->have_cmd ? (int)S->last.grasp_mode : -1;
   out->mode_status = S->have_cmd ? (int)S->last.grasp_status : 0;
   S->last_end_ns = now_ns();
