@@ -161,7 +161,7 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     h += ["/* Work area that fits every generated function (casadi's *_work). */"]
     h += [f"#define CTL_SZ_{k.upper()} {v}" for k, v in sizes.items()] + [""]
     h += ["/* The generated functions, by stage. */"]
-    for stage in ("check", "sense", "task", "level1_active", "nullspace", "command"):
+    for stage in (f.name() for f in cf.stages()):
         h.append(f"#define CTL_FN_{stage.upper()} {name}_{stage}")
     h.append("")
     h += [
