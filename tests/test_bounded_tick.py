@@ -50,7 +50,7 @@ def test_an_overload_is_infeasible_on_every_tick_for_both_solvers(overloaded_run
 
 
 def test_no_tick_of_the_overload_calls_osqp(overloaded_runs):
-    assert all(out["qp_iter"] == [0, 0, 0] for _, _, out in overloaded_runs)
+    assert all(not any(out["qp_iter"]) for _, _, out in overloaded_runs)
     assert min(out["qp_exact_steps"][0] for _, _, out in overloaded_runs) > 0  # the dual solver decided
 
 
@@ -62,8 +62,8 @@ def test_the_overloaded_ticks_match_the_reference(overloaded_runs, controller_fu
     assert overloaded_runs[-1][2]["internal_force_target"] == pytest.approx(f_max)  # squeezing with the most
 
 
-def _replay_corpus() -> list[list[int]]:
-    """qp_status then qp_iter of every tick of the ctl_step corpus replayed by the harness (fuzz_replay.c)."""
+def _replay_corpus() -> list[tuple[list[int], list[int]]]:
+    """(qp_status, qp_iter) of every tick of the ctl_step corpus replayed by the harness (fuzz_replay.c)."""
     subprocess.run(["make", "-s", "-C", str(FUZZ), "replay"], check=True, capture_output=True)
     corpus = sorted(str(p) for p in (FUZZ / "corpus" / "ctl_step").iterdir())
     r = subprocess.run(
@@ -71,7 +71,7 @@ def _replay_corpus() -> list[list[int]]:
         capture_output=True, text=True, check=True, env={"FUZZ_VERBOSE": "1"},
     )  # fmt: skip
     ticks = re.findall(r"qp_status ([\d ]+), qp_iter ([\d ]+)", r.stderr)  # CTL_NQP numbers each
-    return [[int(v) for v in (st + " " + it).split()] for st, it in ticks]
+    return [([int(v) for v in st.split()], [int(v) for v in it.split()]) for st, it in ticks]
 
 
 def test_no_tick_of_the_fuzz_corpus_calls_osqp():
@@ -79,7 +79,8 @@ def test_no_tick_of_the_fuzz_corpus_calls_osqp():
     the regularisation at 0), kN wrenches: each QP solved, proven infeasible or failed at once on
     data that is not finite, never handed to OSQP."""
     ticks = _replay_corpus()
-    reached = [t for t in ticks if t[0] != QP["SKIPPED"] or t[1] != QP["SKIPPED"]]
+    assert all(len(st) == len(it) == len(QP_NAMES) for st, it in ticks)
+    reached = [st for st, _ in ticks if st[0] != QP["SKIPPED"] or st[1] != QP["SKIPPED"]]
     assert len(reached) > 1000  # the corpus reaches the QPs (not only the input check)
-    assert sum(t[0] == QP["INFEASIBLE"] for t in reached) > 100
-    assert all(t[3:] == [0, 0, 0] for t in ticks), "OSQP ran on a tick of the fuzz corpus"
+    assert sum(st[0] == QP["INFEASIBLE"] for st in reached) > 100
+    assert all(not any(it) for _, it in ticks), "OSQP ran on a tick of the fuzz corpus"
