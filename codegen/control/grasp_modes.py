@@ -55,6 +55,34 @@ MODE_STATUS = [
     ("LOST", "the object was lost: squeeze zero, OPEN (latched until a GRASP is accepted)"),
     ("NOT_PLACED", "PLACE found no support within place_extra past its offset: the object still held, CLAMP"),
 ]
+# What each mode and request does (runtime_c/rt/README.md's code tables are generated from these)
+MODE_DOC = {
+    "OPEN": "the hands held where they are, no squeeze",
+    "APPROACH": "each contact frame moving to its pre-grasp pose (at most approach_speed)",
+    "CLOSE": (
+        "the plates moving along their normals at close_speed until both read contact, then the squeeze ramping to "
+        "its target"
+    ),
+    "CLAMP": "the paper's controller: the object held",
+    "LIFT": "CLAMP with the object reference moving by the offset",
+    "PLACE": "the same, down to a touch-down",
+    "RELEASE": "the squeeze ramping to zero, then the plates opening by release_gap",
+}
+REQUEST_DOC = {
+    "NONE": "no request (never sent: INVALID)",
+    "GRASP": (
+        "from OPEN: APPROACH the pre-grasp poses, then CLOSE along the plate normals until both touch, squeeze up -> "
+        "CLAMP"
+    ),
+    "LIFT": "from CLAMP: move the object by move_offset on a smooth profile, then CLAMP",
+    "PLACE": "from CLAMP: the same, then on along the offset slowly until the object stands (touch-down), then CLAMP",
+    "RELEASE": "from CLAMP with the object supported: the squeeze ramps to zero, then the plates open -> OPEN",
+    "STOP": (
+        "stop the motion: APPROACH and CLOSE -> OPEN (the hands held); LIFT and PLACE -> CLAMP (the object held where "
+        "it is); RELEASE -> CLAMP during its squeeze ramp, OPEN once the plates open; in OPEN and CLAMP accepted, "
+        "nothing moves"
+    ),
+}
 MODE = {name: k for k, name in enumerate(MODES)}
 REQUEST = {name: k for k, name in enumerate(REQUESTS)}
 MODE_STATUS_CODE = {name: k for k, (name, _) in enumerate(MODE_STATUS)}

@@ -196,6 +196,16 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     h += ["  CTL_REQUEST_COUNT", "} CtlRequest;", "", "typedef enum {"]
     h += [f"  CTL_MODE_STATUS_{n} = {k}," for k, (n, _) in enumerate(MODE_STATUS)]
     h += ["  CTL_MODE_STATUS_COUNT", "} CtlModeStatus;", ""]
+    h += ["/* their names and the mode statuses' messages, as initialisers (the runtime's logs and replies) */"]
+    h += [
+        f"#define CTL_MODE_NAMES {{{', '.join(_c_string(n) for n in MODES)}}}",
+        f"#define CTL_REQUEST_NAMES {{{', '.join(_c_string(n) for n in REQUESTS)}}}",
+        f"#define CTL_MODE_STATUS_NAMES {{{', '.join(_c_string(n) for n, _ in MODE_STATUS)}}}",
+        "#define CTL_MODE_STATUS_MESSAGES { \\",
+        *(f"    {_c_string(m)}, \\" for _, m in MODE_STATUS),
+        "  }",
+        "",
+    ]
     h += [
         "typedef struct {",
         "  const char* name;",

@@ -13,6 +13,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from codegen.control.grasp_modes import MODE_DOC, MODE_STATUS, MODES, REQUEST_DOC, REQUESTS
+from codegen.control.status import CONTROLLER_STATUS
 from codegen.emit import protocol_table as T
 from codegen.emit.stamp import GENERATOR, VERSION
 
@@ -24,6 +26,21 @@ BEGIN = "<!-- protocol tables {}: generated from codegen/emit/protocol_table.py 
 END = "<!-- end of protocol tables {} -->"
 # README blocks: the robot link's packets, the operator's
 README_BLOCKS = {"robot": ("header", "STATE", "COMMAND", "HELLO"), "operator": ("OPERATOR_REQUEST", "OPERATOR_REPLY")}
+CODES_BEGIN = "<!-- codes {}: generated from {} by `make generate`; do not edit -->"
+CODES_END = "<!-- end of codes {} -->"
+
+
+def code_tables() -> dict[str, tuple[str, list[tuple[int, str, str]]]]:
+    """The README's code tables: key -> (their definition, rows of code, name, meaning). The
+    runtime's own codes are the protocol table's; the controller's are the spec's."""
+    return {
+        "safety_reason": (TABLE, [(k, name, meaning) for k, name, meaning, _ in T.SAFETY_REASONS]),
+        "ctl_status": ("codegen/control/status.py", [(k, n, m) for k, (n, m) in enumerate(CONTROLLER_STATUS)]),
+        "result": (TABLE, list(T.OP_RESULTS)),
+        "request": ("codegen/control/grasp_modes.py", [(k, n, REQUEST_DOC[n]) for k, n in enumerate(REQUESTS)]),
+        "grasp_mode": ("codegen/control/grasp_modes.py", [(k, n, MODE_DOC[n]) for k, n in enumerate(MODES)]),
+        "grasp_status": ("codegen/control/grasp_modes.py", [(k, n, m) for k, (n, m) in enumerate(MODE_STATUS)]),
+    }
 
 
 def _c_expr(a: int, b: int) -> str:
@@ -106,7 +123,7 @@ def render_header() -> str:
         L.append(f"  {c} = {k}," + (f" /* {meaning} */" if meaning else ""))
     L += ["  RT_RX_RESULT_COUNT", "} RtRxResult;"]
     L.append("#define RT_RX_RESULT_NAMES {" + ", ".join(f'"{name}"' for _, name, _, _ in T.RX_RESULTS) + "}")
-    L.append("")
+    L += ["", *_code_enums(), ""]
     L.append("/* header */")
     hdr, end = _macros("RT_HDR", T.HEADER)
     L += hdr
@@ -135,6 +152,31 @@ def render_header() -> str:
         L.append(f"typedef char rt_layout_doc_{k}[RT_{p.c_name}_SIZE == {T.size(p, n)} ? 1 : -1];")
     L += ["#endif", "", "#endif /* RT_PROTOCOL_LAYOUT_H */", ""]
     return "\n".join(L)
+
+
+def _c_str(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _names(macro: str, texts) -> list[str]:
+    return [f"#define {macro} {{ \\", *(f"    {_c_str(t)}, \\" for t in texts), "  }"]
+
+
+def _code_enums() -> list[str]:
+    """The runtime's codes on the wire: safety states, safety reasons, operator results (C enums,
+    their names and the reasons' messages as initialisers)."""
+    L = ["/* The runtime's safety state (OPERATOR_REPLY.safety_state) */", "typedef enum {"]
+    L += [f"  {c} = {k}," for k, _, c in T.SAFETY_STATES] + ["  RT_STATE_COUNT", "} RtSafetyState;"]
+    L.append("#define RT_SAFETY_STATE_NAMES {" + ", ".join(_c_str(n) for _, n, _ in T.SAFETY_STATES) + "}")
+    L += ["/* Why the runtime left RUN (COMMAND and OPERATOR_REPLY's safety_reason; README: safety_reason codes) */"]
+    L += ["typedef enum {"] + [f"  RT_REASON_{n.upper()} = {k}," for k, n, _, _ in T.SAFETY_REASONS]
+    L += ["  RT_REASON_COUNT", "} RtReason;"]
+    L += _names("RT_REASON_NAMES", (n for _, n, _, _ in T.SAFETY_REASONS))
+    L += _names("RT_REASON_MESSAGES", (m for _, _, _, m in T.SAFETY_REASONS))
+    L += ["/* OPERATOR_REPLY.result (README: result codes); 0: none (never sent) */", "enum {"]
+    L += [f"  RT_OP_{n.upper()} = {k}," for k, n, _ in T.OP_RESULTS] + ["  RT_OP_RESULT_COUNT", "};"]
+    L.append('#define RT_OP_RESULT_NAMES {"none", ' + ", ".join(_c_str(n) for _, n, _ in T.OP_RESULTS) + "}")
+    return L
 
 
 def _struct(p: T.Packet) -> list[str]:
@@ -231,15 +273,25 @@ def render_readme_block(key: str) -> str:
     return "\n".join(out)
 
 
+def _code_table(rows: list[tuple[int, str, str]]) -> str:
+    out = ["| code | name | meaning |", "| --- | --- | --- |"]
+    return "\n".join(out + [f"| {k} | {name} | {meaning} |" for k, name, meaning in rows])
+
+
+def _replace(text: str, begin: str, end: str, body: str) -> str:
+    if text.count(begin) != 1 or text.count(end) != 1:
+        raise ValueError(f"{README_PATH}: needs exactly one `{begin}` and one `{end}`")
+    head, rest = text.split(begin)
+    _, tail = rest.split(end)
+    return f"{head}{begin}\n\n{body}\n\n{end}{tail}"
+
+
 def render_readme(text: str) -> str:
     """`text` with every block between the markers replaced by its fresh rendering."""
     for key in README_BLOCKS:
-        begin, end = BEGIN.format(key), END.format(key)
-        if text.count(begin) != 1 or text.count(end) != 1:
-            raise ValueError(f"{README_PATH}: needs exactly one `{begin}` and one `{end}`")
-        head, rest = text.split(begin)
-        _, tail = rest.split(end)
-        text = f"{head}{begin}\n\n{render_readme_block(key)}\n\n{end}{tail}"
+        text = _replace(text, BEGIN.format(key), END.format(key), render_readme_block(key))
+    for key, (source, rows) in code_tables().items():
+        text = _replace(text, CODES_BEGIN.format(key, source), CODES_END.format(key), _code_table(rows))
     return text
 
 

@@ -290,6 +290,13 @@ def check_table() -> None:
     structs and every reader assume it) or whose names repeat."""
     codes = [p.code for p in PACKETS]
     assert len(set(codes)) == len(codes), "packet codes repeat"
+    code_tables = (("SAFETY_STATES", SAFETY_STATES, 0), ("SAFETY_REASONS", SAFETY_REASONS, 0),
+                   ("OP_RESULTS", OP_RESULTS, 1), ("MODES", MODES, 0), ("RX_RESULTS", RX_RESULTS, 0))  # fmt: skip
+    for name, rows, first in code_tables:
+        assert [r[0] for r in rows] == list(range(first, first + len(rows))), (
+            f"{name}: codes not {first}, {first + 1}, ..."
+        )
+        assert len({r[1] for r in rows}) == len(rows), f"{name}: names repeat"
     for p in PACKETS:
         names = [f.name for f in all_fields(p)]
         assert len(set(names)) == len(names), f"{p.name}: field names repeat"
@@ -304,6 +311,136 @@ def check_table() -> None:
                 assert offsets(p, n)[f.name] % width == 0, f"{p.name}.{f.name} is not {width}-byte aligned for n={n}"
             assert struct.calcsize(struct_format(p, n)) == size(p, n)
             assert size(p, n) <= MAX_PACKET, f"{p.name}: {size(p, n)} bytes for n={n}, more than {MAX_PACKET}"
+
+
+# The runtime's safety states (RtSafetyState; OPERATOR_REPLY.safety_state, stats_json): (code, name, C enum)
+SAFETY_STATES = (
+    (0, "startup", "RT_STARTUP"),
+    (1, "run", "RT_RUN"),
+    (2, "hold", "RT_HOLD"),
+    (3, "stopped", "RT_STOPPED"),
+)
+# Why the runtime left RUN (RtReason; COMMAND and OPERATOR_REPLY's safety_reason, stats_json's reason):
+# (code, name: the stats' and logs' identifier, meaning: the README's, message: what the runtime prints)
+SAFETY_REASONS = (
+    (0, "none", "running", "running"),
+    (1, "sensor_not_finite", "a sensor value is NaN or infinite", "a sensor value is NaN or infinite"),
+    (
+        2,
+        "sensor_out_of_range",
+        "a sensor value is outside its plausible range",
+        "a sensor value is outside its plausible range",
+    ),
+    (
+        3,
+        "sensor_frozen",
+        "a sensor group repeats its values bit for bit",
+        "a sensor repeats its values bit for bit (frozen)",
+    ),
+    (4, "controller_input", "ctl_step rejected its input", "the controller rejected its input"),
+    (
+        5,
+        "level1_failed",
+        "the level-1 QP (15) failed (or the controller is not initialised)",
+        "the level-1 QP (15) failed (or the controller is not initialised)",
+    ),
+    (
+        6,
+        "qp_failures",
+        (
+            "friction or level-2 QP failures on `qp_fail_cycles` ticks in a row (an infeasible friction QP after "
+            "the grasp is not one)"
+        ),
+        "QP failures on consecutive ticks",
+    ),
+    (7, "no_fresh_state", "no fresh robot state for `stale_cycles` cycles", "no fresh robot state for too many cycles"),
+    (
+        8,
+        "link_loss",
+        "more than `link_loss_max` states lost within `link_window` cycles",
+        "too many robot states missing in the link window",
+    ),
+    (9, "output_not_finite", "the controller's output is not finite", "the controller's output is not finite"),
+    (10, "signal", "SIGINT/SIGTERM: shutting down", "SIGINT/SIGTERM: shutting down"),
+    (11, "duration", "end of the configured `duration_s`", "end of the configured duration"),
+    (
+        12,
+        "startup_timeout",
+        "no robot state within `startup_timeout_s` (nothing is commanded)",
+        "no robot state at start-up",
+    ),
+    (
+        13,
+        "controller_param",
+        "a controller parameter is outside its allowed range",
+        "a controller parameter is outside its allowed range",
+    ),
+    (
+        14,
+        "object_lost",
+        "the controller lost the object",
+        "the controller lost the object (squeeze collapsed or plates closed past the grasp)",
+    ),
+    (
+        15,
+        "sensor_rate",
+        "a joint moved faster than plausible since the last state, or its dq disagrees",
+        "a measured joint moved faster than plausible since the last state, or its dq disagrees with that motion",
+    ),
+    (
+        16,
+        "servos_disabled",
+        "robot_flags bit 0 clear (in RUN, or through all of STARTUP)",
+        "the robot reports its servos disabled (robot_flags bit 0 clear)",
+    ),
+)
+# OPERATOR_REPLY.result: (code, name, meaning); 0 is no result (never sent)
+OP_RESULTS = (
+    (
+        1,
+        "queued",
+        (
+            "received and valid: it goes into the controller's input on control tick `tick` (the next one; one "
+            "later right after another request's tick). ANSWERED follows once that tick ran"
+        ),
+    ),
+    (
+        2,
+        "answered",
+        (
+            "the controller ran it on `tick`: grasp_status is its verdict (ACCEPTED, or a REFUSED_*: nothing "
+            "changed), grasp_mode the mode after it"
+        ),
+    ),
+    (
+        3,
+        "event",
+        (
+            "no request (request_seq 0): the grasp mode or its status changed by itself on `tick` (APPROACH -> "
+            "CLOSE, CLOSE -> CLAMP, LIFT -> CLAMP, CLOSE -> OPEN with NO_CONTACT, ...), or the safety state changed"
+            " (`tick`: the next control tick)"
+        ),
+    ),
+    (
+        4,
+        "not_running",
+        (
+            "the runtime is not in RUN (safety_state, safety_reason say where it is): nothing was done; also the "
+            "second reply of a QUEUED request when the runtime left RUN before its tick, or on it (the safety layer"
+            " did not take that tick's output: the robot holds)"
+        ),
+    ),
+    (5, "busy", "a request is already waiting for its tick: nothing was done (wait for its ANSWERED)"),
+    (
+        6,
+        "invalid",
+        (
+            "an unknown request code, flags not 0, or a value the controller's own input check rejects (not finite;"
+            " a pre-grasp position beyond 5 m or rotation beyond 2 pi per axis; an offset beyond 1 m per axis): "
+            "nothing was done, nothing tripped"
+        ),
+    ),
+)
 
 
 check_table()

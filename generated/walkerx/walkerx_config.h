@@ -329,6 +329,22 @@ typedef enum {
   CTL_MODE_STATUS_COUNT
 } CtlModeStatus;
 
+/* their names and the mode statuses' messages, as initialisers (the runtime's logs and replies) */
+#define CTL_MODE_NAMES {"OPEN", "APPROACH", "CLOSE", "CLAMP", "LIFT", "PLACE", "RELEASE"}
+#define CTL_REQUEST_NAMES {"NONE", "GRASP", "LIFT", "PLACE", "RELEASE", "STOP"}
+#define CTL_MODE_STATUS_NAMES {"NONE", "ACCEPTED", "REFUSED", "REFUSED_LOADED", "REFUSED_TOO_FAR", "NO_CONTACT", "NOT_REACHED", "LOST", "NOT_PLACED"}
+#define CTL_MODE_STATUS_MESSAGES { \
+    "no request yet", \
+    "the last request was accepted", \
+    "the last request is not allowed from the mode it came in: nothing changed", \
+    "RELEASE refused: the plates carry more than release_load_max (the object is not supported)", \
+    "LIFT or PLACE refused: the offset is longer than move_offset_max", \
+    "CLOSE found no contact on both plates within close_travel: stopped, OPEN", \
+    "APPROACH did not reach the pre-grasp poses within approach_time_max: stopped, OPEN", \
+    "the object was lost: squeeze zero, OPEN (latched until a GRASP is accepted)", \
+    "PLACE found no support within place_extra past its offset: the object still held, CLAMP", \
+  }
+
 typedef struct {
   const char* name;
   int offset;

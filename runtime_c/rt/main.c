@@ -478,7 +478,7 @@ static void write_stats(FILE* f) {
   for (k = 1; k < RT_OP_RESULT_COUNT; ++k)
     fprintf(f, "%s\"%s\": %llu", k > 1 ? ", " : "", rt_op_result_name(k), op.results[k]);
   fprintf(f, "}, \"answers\": {");
-  for (k = 0; k < RT_MODE_STATUS_COUNT; ++k)
+  for (k = 0; k < CTL_MODE_STATUS_COUNT; ++k)
     fprintf(f, "%s\"%s\": %llu", k ? ", " : "", rt_mode_status_name(k), op.mode_status_count[k]);
   fprintf(f, "}},\n  \"log\": {\"path\": ");
   json_string(f, cfg.log_csv);

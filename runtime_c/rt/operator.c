@@ -70,14 +70,14 @@ int rt_op_check(const RtOpRequest* r) {
   const double* arg[CTL_SZ_ARG];
   double code = 0.0, index = -1.0, *res[CTL_SZ_RES];
   int j, k;
-  if (r->request < 1 || r->request >= RT_REQUEST_COUNT || r->flags != 0) return 1;
+  if (r->request < 1 || r->request >= CTL_REQUEST_COUNT || r->flags != 0) return 1;
   memset(u, 0, sizeof(u));
   for (k = 0; k < CTL_N; ++k) u[CTL_U_Q + k] = 0.5 * (ctl_q_min[k] + ctl_q_max[k]);
   u[CTL_U_MODE_REQUEST] = (double)r->request;
-  if (r->request == RT_REQUEST_GRASP)
+  if (r->request == CTL_REQUEST_GRASP)
     for (j = 0; j < 2; ++j)
       for (k = 0; k < 6; ++k) u[CTL_U_PREGRASP + 6 * j + k] = r->pregrasp[j][k];
-  if (r->request == RT_REQUEST_LIFT || r->request == RT_REQUEST_PLACE)
+  if (r->request == CTL_REQUEST_LIFT || r->request == CTL_REQUEST_PLACE)
     for (k = 0; k < 3; ++k) u[CTL_U_MOVE_OFFSET + k] = r->move_offset[k];
   memset(arg, 0, sizeof(arg));
   memset(res, 0, sizeof(res));
@@ -164,8 +164,8 @@ void rt_op_apply(RtOperator* op, CtlInput* in) {
     return;
   }
   in->mode_request = (int)op->pend.request;
-  if (op->pend.request == RT_REQUEST_GRASP) memcpy(in->pregrasp, op->pend.pregrasp, sizeof(in->pregrasp));
-  if (op->pend.request == RT_REQUEST_LIFT || op->pend.request == RT_REQUEST_PLACE)
+  if (op->pend.request == CTL_REQUEST_GRASP) memcpy(in->pregrasp, op->pend.pregrasp, sizeof(in->pregrasp));
+  if (op->pend.request == CTL_REQUEST_LIFT || op->pend.request == CTL_REQUEST_PLACE)
     for (k = 0; k < 3; ++k) in->move_offset[k] = op->pend.move_offset[k];
   op->last_code = op->pend.request;
   op->act = op->pend;
@@ -200,7 +200,7 @@ static void record_mode(RtOperator* op, const RtOpView* v, int request) {
 
 void rt_op_after_tick(RtOperator* op, const RtOpView* v) {
   const int answered = op->active;
-  if (v->grasp_status >= 0 && v->grasp_status < RT_MODE_STATUS_COUNT && answered)
+  if (v->grasp_status >= 0 && v->grasp_status < CTL_MODE_STATUS_COUNT && answered)
     op->mode_status_count[v->grasp_status]++;
   record_mode(op, v, answered ? (int)op->act.request : 0);
   if (op->fd < 0) return;
@@ -228,40 +228,27 @@ void rt_op_end_cycle(RtOperator* op, const RtOpView* v) {
 }
 
 const char* rt_op_result_name(int r) {
-  static const char* const names[RT_OP_RESULT_COUNT] = {"none",        "queued", "answered", "event",
-                                                        "not_running", "busy",   "invalid"};
+  static const char* const names[RT_OP_RESULT_COUNT] = RT_OP_RESULT_NAMES;
   return r >= 0 && r < RT_OP_RESULT_COUNT ? names[r] : "unknown";
 }
 
-/* grasp_modes.py's REQUESTS, MODES and MODE_STATUS (tests/test_runtime_operator.py compares) */
+/* grasp_modes.py's REQUESTS, MODES and MODE_STATUS, generated into the spec's config header */
 const char* rt_request_name(int k) {
-  static const char* const names[RT_REQUEST_COUNT] = {"NONE", "GRASP", "LIFT", "PLACE", "RELEASE", "STOP"};
-  return k >= 0 && k < RT_REQUEST_COUNT ? names[k] : "unknown";
+  static const char* const names[CTL_REQUEST_COUNT] = CTL_REQUEST_NAMES;
+  return k >= 0 && k < CTL_REQUEST_COUNT ? names[k] : "unknown";
 }
 
 const char* rt_grasp_mode_name(int k) {
-  static const char* const names[RT_GRASP_MODE_COUNT] = {"OPEN", "APPROACH", "CLOSE", "CLAMP",
-                                                         "LIFT", "PLACE",    "RELEASE"};
-  return k >= 0 && k < RT_GRASP_MODE_COUNT ? names[k] : "unknown";
+  static const char* const names[CTL_MODE_COUNT] = CTL_MODE_NAMES;
+  return k >= 0 && k < CTL_MODE_COUNT ? names[k] : "unknown";
 }
 
-static const char* const status_names[RT_MODE_STATUS_COUNT] = {
-    "NONE", "ACCEPTED", "REFUSED", "REFUSED_LOADED", "REFUSED_TOO_FAR", "NO_CONTACT", "NOT_REACHED", "LOST",
-    "NOT_PLACED"};
-static const char* const status_messages[RT_MODE_STATUS_COUNT] = {
-    "no request yet",
-    "the last request was accepted",
-    "the last request is not allowed from the mode it came in: nothing changed",
-    "RELEASE refused: the plates carry more than release_load_max (the object is not supported)",
-    "LIFT or PLACE refused: the offset is longer than move_offset_max",
-    "CLOSE found no contact on both plates within close_travel: stopped, OPEN",
-    "APPROACH did not reach the pre-grasp poses within approach_time_max: stopped, OPEN",
-    "the object was lost: squeeze zero, OPEN (latched until a GRASP is accepted)",
-    "PLACE found no support within place_extra past its offset: the object still held, CLAMP"};
+static const char* const status_names[CTL_MODE_STATUS_COUNT] = CTL_MODE_STATUS_NAMES;
+static const char* const status_messages[CTL_MODE_STATUS_COUNT] = CTL_MODE_STATUS_MESSAGES;
 
-const char* rt_mode_status_name(int k) { return k >= 0 && k < RT_MODE_STATUS_COUNT ? status_names[k] : "unknown"; }
+const char* rt_mode_status_name(int k) { return k >= 0 && k < CTL_MODE_STATUS_COUNT ? status_names[k] : "unknown"; }
 const char* rt_mode_status_message(int k) {
-  return k >= 0 && k < RT_MODE_STATUS_COUNT ? status_messages[k] : "unknown";
+  return k >= 0 && k < CTL_MODE_STATUS_COUNT ? status_messages[k] : "unknown";
 }
 
 void rt_mode_event_describe(const RtModeEvent* e, char* buf, unsigned long n) {

@@ -22,23 +22,11 @@
 #include "ctl.h"
 #include "protocol.h"
 
-/* OPERATOR_REPLY result codes */
-enum {
-  RT_OP_QUEUED = 1,      /* received and valid: it goes into the input of control tick `tick` */
-  RT_OP_ANSWERED = 2,    /* the controller ran it on `tick`: grasp_status is its verdict */
-  RT_OP_EVENT = 3,       /* no request: the grasp mode, its status or the safety state changed */
-  RT_OP_NOT_RUNNING = 4, /* the runtime is not in RUN (safety_state): nothing done */
-  RT_OP_BUSY = 5,        /* a request is already waiting for its tick: nothing done */
-  RT_OP_INVALID = 6,     /* unknown request code, flags not 0, or a value the controller's input
-                            check rejects: nothing done */
-  RT_OP_RESULT_COUNT
-};
+/* The OPERATOR_REPLY result codes (RT_OP_QUEUED ... RT_OP_INVALID) are generated into
+   protocol_layout.h from codegen/emit/protocol_table.py, with their names and meanings. */
 
-/* CtlInput.mode_request codes and CtlOutput.mode / mode_status (grasp_modes.py's order) */
-enum { RT_REQUEST_NONE = 0, RT_REQUEST_GRASP = 1, RT_REQUEST_LIFT = 2, RT_REQUEST_PLACE = 3, RT_REQUEST_RELEASE = 4,
-       RT_REQUEST_STOP = 5, RT_REQUEST_COUNT };
-#define RT_GRASP_MODE_COUNT 7
-#define RT_MODE_STATUS_COUNT 9
+/* The request, mode and mode status codes are the spec's (CTL_REQUEST_*, CTL_MODE_*,
+   CTL_MODE_STATUS_*: grasp_modes.py, generated into its config header). */
 #define RT_MODE_EVENTS_MAX 64
 
 /* What the controller and the safety layer are doing, for a reply. */
@@ -76,7 +64,7 @@ typedef struct {
   /* counters */
   unsigned long long datagrams, foreign, truncated, malformed, send_errors;
   unsigned long long results[RT_OP_RESULT_COUNT];
-  unsigned long long requests_applied, mode_status_count[RT_MODE_STATUS_COUNT];
+  unsigned long long requests_applied, mode_status_count[CTL_MODE_STATUS_COUNT];
 } RtOperator;
 
 /* Binds local_address:port for the operator (port 0: no operator socket, fd -1), requests taken

@@ -93,6 +93,86 @@ typedef enum {
 } RtRxResult;
 #define RT_RX_RESULT_NAMES {"accepted", "bad_size", "bad_magic", "bad_version", "bad_type", "bad_crc", "duplicate", "out_of_order", "stale"}
 
+/* The runtime's safety state (OPERATOR_REPLY.safety_state) */
+typedef enum {
+  RT_STARTUP = 0,
+  RT_RUN = 1,
+  RT_HOLD = 2,
+  RT_STOPPED = 3,
+  RT_STATE_COUNT
+} RtSafetyState;
+#define RT_SAFETY_STATE_NAMES {"startup", "run", "hold", "stopped"}
+/* Why the runtime left RUN (COMMAND and OPERATOR_REPLY's safety_reason; README: safety_reason codes) */
+typedef enum {
+  RT_REASON_NONE = 0,
+  RT_REASON_SENSOR_NOT_FINITE = 1,
+  RT_REASON_SENSOR_OUT_OF_RANGE = 2,
+  RT_REASON_SENSOR_FROZEN = 3,
+  RT_REASON_CONTROLLER_INPUT = 4,
+  RT_REASON_LEVEL1_FAILED = 5,
+  RT_REASON_QP_FAILURES = 6,
+  RT_REASON_NO_FRESH_STATE = 7,
+  RT_REASON_LINK_LOSS = 8,
+  RT_REASON_OUTPUT_NOT_FINITE = 9,
+  RT_REASON_SIGNAL = 10,
+  RT_REASON_DURATION = 11,
+  RT_REASON_STARTUP_TIMEOUT = 12,
+  RT_REASON_CONTROLLER_PARAM = 13,
+  RT_REASON_OBJECT_LOST = 14,
+  RT_REASON_SENSOR_RATE = 15,
+  RT_REASON_SERVOS_DISABLED = 16,
+  RT_REASON_COUNT
+} RtReason;
+#define RT_REASON_NAMES { \
+    "none", \
+    "sensor_not_finite", \
+    "sensor_out_of_range", \
+    "sensor_frozen", \
+    "controller_input", \
+    "level1_failed", \
+    "qp_failures", \
+    "no_fresh_state", \
+    "link_loss", \
+    "output_not_finite", \
+    "signal", \
+    "duration", \
+    "startup_timeout", \
+    "controller_param", \
+    "object_lost", \
+    "sensor_rate", \
+    "servos_disabled", \
+  }
+#define RT_REASON_MESSAGES { \
+    "running", \
+    "a sensor value is NaN or infinite", \
+    "a sensor value is outside its plausible range", \
+    "a sensor repeats its values bit for bit (frozen)", \
+    "the controller rejected its input", \
+    "the level-1 QP (15) failed (or the controller is not initialised)", \
+    "QP failures on consecutive ticks", \
+    "no fresh robot state for too many cycles", \
+    "too many robot states missing in the link window", \
+    "the controller's output is not finite", \
+    "SIGINT/SIGTERM: shutting down", \
+    "end of the configured duration", \
+    "no robot state at start-up", \
+    "a controller parameter is outside its allowed range", \
+    "the controller lost the object (squeeze collapsed or plates closed past the grasp)", \
+    "a measured joint moved faster than plausible since the last state, or its dq disagrees with that motion", \
+    "the robot reports its servos disabled (robot_flags bit 0 clear)", \
+  }
+/* OPERATOR_REPLY.result (README: result codes); 0: none (never sent) */
+enum {
+  RT_OP_QUEUED = 1,
+  RT_OP_ANSWERED = 2,
+  RT_OP_EVENT = 3,
+  RT_OP_NOT_RUNNING = 4,
+  RT_OP_BUSY = 5,
+  RT_OP_INVALID = 6,
+  RT_OP_RESULT_COUNT
+};
+#define RT_OP_RESULT_NAMES {"none", "queued", "answered", "event", "not_running", "busy", "invalid"}
+
 /* header */
 #define RT_HDR_MAGIC 0
 #define RT_HDR_VERSION 4

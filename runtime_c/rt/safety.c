@@ -306,38 +306,17 @@ void rt_safety_command(RtSafety* s, const CtlOutput* out, RtSafeCommand* cmd) {
 int rt_safety_done(const RtSafety* s) { return s->state == RT_STOPPED && s->stop_count >= s->stop_cycles; }
 
 const char* rt_safety_state_name(int state) {
-  static const char* const names[RT_STATE_COUNT] = {"startup", "run", "hold", "stopped"};
+  static const char* const names[RT_STATE_COUNT] = RT_SAFETY_STATE_NAMES;
   return state >= 0 && state < RT_STATE_COUNT ? names[state] : "unknown";
 }
 
 const char* rt_safety_reason_name(int r) {
-  static const char* const names[RT_REASON_COUNT] = {
-      "none", "sensor_not_finite", "sensor_out_of_range", "sensor_frozen", "controller_input", "level1_failed",
-      "qp_failures", "no_fresh_state", "link_loss", "output_not_finite", "signal", "duration", "startup_timeout",
-      "controller_param", "object_lost", "sensor_rate", "servos_disabled"};
+  static const char* const names[RT_REASON_COUNT] = RT_REASON_NAMES;
   return r >= 0 && r < RT_REASON_COUNT ? names[r] : "unknown";
 }
 
 const char* rt_safety_reason_message(int r) {
-  static const char* const msgs[RT_REASON_COUNT] = {
-      "running",
-      "a sensor value is NaN or infinite",
-      "a sensor value is outside its plausible range",
-      "a sensor repeats its values bit for bit (frozen)",
-      "the controller rejected its input",
-      "the level-1 QP (15) failed (or the controller is not initialised)",
-      "QP failures on consecutive ticks",
-      "no fresh robot state for too many cycles",
-      "too many robot states missing in the link window",
-      "the controller's output is not finite",
-      "SIGINT/SIGTERM: shutting down",
-      "end of the configured duration",
-      "no robot state at start-up",
-      "a controller parameter is outside its allowed range",
-      "the controller lost the object (squeeze collapsed or plates closed past the grasp)",
-      "a measured joint moved faster than plausible since the last state, or its dq disagrees with that motion",
-      "the robot reports its servos disabled (robot_flags bit 0 clear)",
-  };
+  static const char* const msgs[RT_REASON_COUNT] = RT_REASON_MESSAGES;
   return r >= 0 && r < RT_REASON_COUNT ? msgs[r] : "unknown";
 }
 

@@ -32,28 +32,8 @@
 #include "ctl.h"
 #include "protocol.h"
 
-typedef enum { RT_STARTUP = 0, RT_RUN = 1, RT_HOLD = 2, RT_STOPPED = 3, RT_STATE_COUNT } RtSafetyState;
-
-typedef enum {
-  RT_REASON_NONE = 0,
-  RT_REASON_SENSOR_NOT_FINITE = 1,
-  RT_REASON_SENSOR_OUT_OF_RANGE = 2,
-  RT_REASON_SENSOR_FROZEN = 3,
-  RT_REASON_CONTROLLER_INPUT = 4,   /* ctl_step's own input check */
-  RT_REASON_LEVEL1_FAILED = 5,
-  RT_REASON_QP_FAILURES = 6,
-  RT_REASON_NO_FRESH_STATE = 7,
-  RT_REASON_LINK_LOSS = 8,
-  RT_REASON_OUTPUT_NOT_FINITE = 9,
-  RT_REASON_SIGNAL = 10,
-  RT_REASON_DURATION = 11,
-  RT_REASON_STARTUP_TIMEOUT = 12,
-  RT_REASON_CONTROLLER_PARAM = 13,  /* ctl_step's parameter check */
-  RT_REASON_OBJECT_LOST = 14,       /* ctl_step reports the object lost (latched in the controller) */
-  RT_REASON_SENSOR_RATE = 15,       /* a joint jumped since the last state, or dq disagrees with q */
-  RT_REASON_SERVOS_DISABLED = 16,   /* robot_flags bit 0 clear: the robot does not follow commands */
-  RT_REASON_COUNT
-} RtReason;
+/* RtSafetyState (RT_STARTUP ... RT_STOPPED) and RtReason (RT_REASON_*) are the protocol's codes,
+   generated into protocol_layout.h from codegen/emit/protocol_table.py with their names. */
 
 #define RT_MAX_TRANSITIONS 8
 #define RT_FLAG_SERVOS_ENABLED 1u /* robot_flags bit 0 */
