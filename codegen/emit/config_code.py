@@ -24,6 +24,7 @@ from codegen.control.layout import Layout
 from codegen.control.signals import param_ranges, param_values
 from codegen.control.stages import QP_NAMES, ControllerFunctions
 from codegen.control.status import CONTROLLER_STATUS, QP_STATUS
+from codegen.emit.c_text import c_string
 from codegen.emit.casadi_code import work_sizes
 from codegen.emit.osqp_code import settings
 
@@ -44,10 +45,6 @@ def _array(values) -> str:
 
 def _ints(values) -> str:
     return "{" + ", ".join(str(int(v)) for v in values) + "}"
-
-
-def _c_string(s: str) -> str:
-    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 def _layout_macros(tag: str, layout: Layout) -> list[str]:
@@ -104,7 +101,7 @@ def _qp_table_macros(shapes: dict, osqp_settings: dict) -> list[str]:
         "   the doubles from entry k to entry k + 1. */",
         f"#define CTL_QP_DATA_STARTS {{{starts}, {total}}}",
     ]
-    names = ", ".join(_c_string(qp) for qp in QP_NAMES)
+    names = ", ".join(c_string(qp) for qp in QP_NAMES)
     limits = ", ".join(str(osqp_settings[qp]["max_iter"]) for qp in QP_NAMES)
     h += [
         "/* Initialisers of CTL_NQP entries, by QP id: names and OSQP iteration caps. */",
@@ -135,9 +132,9 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
         f"#ifndef {up}_CONFIG_H",
         f"#define {up}_CONFIG_H",
         "",
-        f"#define CTL_ROBOT_NAME {_c_string(name)}",
+        f"#define CTL_ROBOT_NAME {c_string(name)}",
         f'#define CTL_FUNCTIONS_HEADER "{name}_functions.h"',
-        f"#define CTL_SPEC_HASH {_c_string(spec.hash())}",
+        f"#define CTL_SPEC_HASH {c_string(spec.hash())}",
         "",
         "/* The prefix of every external symbol of this controller (its spec's name): CTL_PREFIXED(ctl_step)",
         f"   is {pre}ctl_step. */",
@@ -165,7 +162,7 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
         h.append(f"#define CTL_FN_{stage.upper()} {name}_{stage}")
     h.append("")
     h += [
-        f"#define CTL_QP_SOLVER {_c_string(spec.qp_solver)}  /* the spec's qp_solver */",
+        f"#define CTL_QP_SOLVER {c_string(spec.qp_solver)}  /* the spec's qp_solver */",
         f"#define CTL_QP_EXACT {int(spec.qp_solver != 'osqp')}  /* 1: each QP solved exactly (runtime_c/qp_dual.c),"
         " OSQP where that fails numerically; 0: OSQP alone */",
         "",
@@ -198,11 +195,11 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
     h += ["  CTL_MODE_STATUS_COUNT", "} CtlModeStatus;", ""]
     h += ["/* their names and the mode statuses' messages, as initialisers (the runtime's logs and replies) */"]
     h += [
-        f"#define CTL_MODE_NAMES {{{', '.join(_c_string(n) for n in MODES)}}}",
-        f"#define CTL_REQUEST_NAMES {{{', '.join(_c_string(n) for n in REQUESTS)}}}",
-        f"#define CTL_MODE_STATUS_NAMES {{{', '.join(_c_string(n) for n, _ in MODE_STATUS)}}}",
+        f"#define CTL_MODE_NAMES {{{', '.join(c_string(n) for n in MODES)}}}",
+        f"#define CTL_REQUEST_NAMES {{{', '.join(c_string(n) for n in REQUESTS)}}}",
+        f"#define CTL_MODE_STATUS_NAMES {{{', '.join(c_string(n) for n, _ in MODE_STATUS)}}}",
         "#define CTL_MODE_STATUS_MESSAGES { \\",
-        *(f"    {_c_string(m)}, \\" for _, m in MODE_STATUS),
+        *(f"    {c_string(m)}, \\" for _, m in MODE_STATUS),
         "  }",
         "",
     ]
@@ -259,9 +256,7 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
         f"const CtlParamInfo {pre}ctl_param_info[CTL_N_PARAM_BLOCKS] = {{",
     ]
     for b in cf.p.blocks:
-        c.append(
-            f"  {{{_c_string(b.name)}, {cf.p.offset(b.name)}, {b.size}, {_c_string(b.unit)}, {_c_string(b.doc)}}},"
-        )
+        c.append(f"  {{{c_string(b.name)}, {cf.p.offset(b.name)}, {b.size}, {c_string(b.unit)}, {c_string(b.doc)}}},")
     c += ["};"]
     for qp in QP_NAMES:
         for mat in ("P", "A"):
@@ -269,9 +264,9 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
             c.append(f"const int {pre}ctl_qp_{qp}_{mat}_colptr[] = {_ints(sp.colind())};")
             c.append(f"const int {pre}ctl_qp_{qp}_{mat}_row[] = {_ints(sp.row())};")
     c += [f"const char* const {pre}ctl_status_messages[CTL_STATUS_COUNT] = {{"]
-    c += [f"  {_c_string(m)}," for _, m in CONTROLLER_STATUS] + ["};"]
+    c += [f"  {c_string(m)}," for _, m in CONTROLLER_STATUS] + ["};"]
     c += [f"const char* const {pre}ctl_qp_status_messages[CTL_QP_STATUS_COUNT] = {{"]
-    c += [f"  {_c_string(m)}," for _, m in QP_STATUS] + ["};"]
+    c += [f"  {c_string(m)}," for _, m in QP_STATUS] + ["};"]
     c += [f"const char* {pre}ctl_spec_hash(void) {{ return CTL_SPEC_HASH; }}"]
     folder.mkdir(parents=True, exist_ok=True)
     hp, cp = folder / f"{name}_config.h", folder / f"{name}_config.c"

@@ -22,6 +22,7 @@ from codegen.control.qps import QP_LABELS
 from codegen.control.signals import input_layout, output_layout, param_layout, param_values
 from codegen.control.spec import ControllerSpec
 from codegen.control.status import CONTROLLER_STATUS
+from codegen.emit.c_text import c_string
 from codegen.emit.stamp import GENERATOR, VERSION, stamp_line
 
 DT_TOLERANCE = 1e-9  # [s] how far a communication point may sit from the controller's tick grid
@@ -345,10 +346,6 @@ def build_description(name: str, source_files: list[str]) -> str:
 _KIND_C = {"time": "FMU_TIME", "input": "FMU_INPUT", "output": "FMU_OUTPUT", "status": "FMU_STATUS"}
 
 
-def _c_string(s: str) -> str:
-    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
 def variables_c(spec: ControllerSpec, name: str) -> tuple[str, str]:
     """(fmu_variables.h, fmu_variables.c): the value-reference table the glue reads and writes by."""
     vs = variables(spec)
@@ -361,8 +358,8 @@ def variables_c(spec: ControllerSpec, name: str) -> tuple[str, str]:
         "#ifndef FMU_VARIABLES_H",
         "#define FMU_VARIABLES_H",
         "",
-        f"#define FMU_MODEL_NAME {_c_string(name)}",
-        f"#define FMU_TOKEN {_c_string(spec.hash())}  /* spec hash: GUID / instantiation token */",
+        f"#define FMU_MODEL_NAME {c_string(name)}",
+        f"#define FMU_TOKEN {c_string(spec.hash())}  /* spec hash: GUID / instantiation token */",
         f"#define FMU_NU {u.size}",
         f"#define FMU_NY {y.size}",
         f"#define FMU_NP {p.size}",
@@ -384,7 +381,7 @@ def variables_c(spec: ControllerSpec, name: str) -> tuple[str, str]:
     ]
     c = [stamp, '#include "fmu_variables.h"', "", "const FmuVariable fmu_variables[FMU_N_VARIABLES] = {"]
     for v in vs:
-        c.append(f"  {{{_c_string(v.name)}, {_KIND_C.get(v.kind, 'FMU_PARAMETER')}, {v.offset}}},  /* vr {v.vr} */")
+        c.append(f"  {{{c_string(v.name)}, {_KIND_C.get(v.kind, 'FMU_PARAMETER')}, {v.offset}}},  /* vr {v.vr} */")
     c.append("};")
     return "\n".join(h) + "\n", "\n".join(c) + "\n"
 

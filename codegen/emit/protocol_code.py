@@ -16,6 +16,7 @@ from pathlib import Path
 from codegen.control.grasp_modes import MODE_DOC, MODE_STATUS, MODES, REQUEST_DOC, REQUESTS
 from codegen.control.status import CONTROLLER_STATUS
 from codegen.emit import protocol_table as T
+from codegen.emit.c_text import c_string
 from codegen.emit.stamp import GENERATOR, VERSION
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -154,12 +155,8 @@ def render_header() -> str:
     return "\n".join(L)
 
 
-def _c_str(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
 def _names(macro: str, texts) -> list[str]:
-    return [f"#define {macro} {{ \\", *(f"    {_c_str(t)}, \\" for t in texts), "  }"]
+    return [f"#define {macro} {{ \\", *(f"    {c_string(t)}, \\" for t in texts), "  }"]
 
 
 def _code_enums() -> list[str]:
@@ -167,7 +164,7 @@ def _code_enums() -> list[str]:
     their names and the reasons' messages as initialisers)."""
     L = ["/* The runtime's safety state (OPERATOR_REPLY.safety_state) */", "typedef enum {"]
     L += [f"  {c} = {k}," for k, _, c in T.SAFETY_STATES] + ["  RT_STATE_COUNT", "} RtSafetyState;"]
-    L.append("#define RT_SAFETY_STATE_NAMES {" + ", ".join(_c_str(n) for _, n, _ in T.SAFETY_STATES) + "}")
+    L.append("#define RT_SAFETY_STATE_NAMES {" + ", ".join(c_string(n) for _, n, _ in T.SAFETY_STATES) + "}")
     L += ["/* Why the runtime left RUN (COMMAND and OPERATOR_REPLY's safety_reason; README: safety_reason codes) */"]
     L += ["typedef enum {"] + [f"  RT_REASON_{n.upper()} = {k}," for k, n, _, _ in T.SAFETY_REASONS]
     L += ["  RT_REASON_COUNT", "} RtReason;"]
@@ -175,7 +172,7 @@ def _code_enums() -> list[str]:
     L += _names("RT_REASON_MESSAGES", (m for _, _, _, m in T.SAFETY_REASONS))
     L += ["/* OPERATOR_REPLY.result (README: result codes); 0: none (never sent) */", "enum {"]
     L += [f"  RT_OP_{n.upper()} = {k}," for k, n, _ in T.OP_RESULTS] + ["  RT_OP_RESULT_COUNT", "};"]
-    L.append('#define RT_OP_RESULT_NAMES {"none", ' + ", ".join(_c_str(n) for _, n, _ in T.OP_RESULTS) + "}")
+    L.append('#define RT_OP_RESULT_NAMES {"none", ' + ", ".join(c_string(n) for _, n, _ in T.OP_RESULTS) + "}")
     return L
 
 
