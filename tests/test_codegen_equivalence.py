@@ -32,7 +32,6 @@ from codegen.control.stages import QP_NAMES
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = Path(__file__).resolve().parent / "golden" / "closed_loop_inputs.npz"
 TOLERANCE = {"dq_cmd": 1e-4, "internal_force_target": 1e-3, "tau_l_hat": 1e-6}
-OSQP_TOLERANCE = {"dq_cmd": 1e-2, "internal_force_target": 1e-3, "tau_l_hat": 1e-6}
 QP_SOLVERS = ("exact-then-osqp", "osqp")
 
 
@@ -77,13 +76,9 @@ def _first_failure(values, tol):
     return int(bad[0]) if len(bad) else None
 
 
-def _osqp_alone(request) -> bool:
-    return request.node.callspec.params["runs"] == "osqp"
-
-
 @pytest.mark.parametrize("field", sorted(TOLERANCE))
 def test_field_matches_the_reference(runs, field, request):
-    tol = (OSQP_TOLERANCE if _osqp_alone(request) else TOLERANCE)[field]
+    tol = TOLERANCE[field]  # OSQP alone (osqp_code.OSQP_ALONE) meets the exact solves' tolerances too
     err = np.array([np.max(np.abs(np.atleast_1d(ref[field]) - np.atleast_1d(out[field]))) for ref, _, out in runs])
     tick = _first_failure(err, tol)
     assert tick is None, f"{field}: |C - reference| = {err[tick]:.3e} > {tol:g} first at tick {tick}"

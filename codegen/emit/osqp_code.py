@@ -58,13 +58,19 @@ SETTINGS = {
 # back in one tick take at most 231 + 90 + 42 us, next to a cold tick of ~50 us. OSQP alone
 # converged within these caps on 54 %, 96 % and 92 % of the golden ticks.
 FALLBACK_MAX_ITER = {"friction": 150, "level1": 100, "level2": 100}
+# qp_solver 'osqp': since the internal wrench reference is E w* itself, the friction QP's error
+# reaches dq_cmd through the internal admittance undamped. At SETTINGS (eps 1e-5 / 2e-6) OSQP
+# alone missed the reference's dq_cmd by more than 1e-4 rad/s on 18 of the 9000 golden ticks
+# (6.0e-3 at the hand-over, 2.36 s: level 1's q off by 3.7e-4 from w*); 1e-6 / 1e-7 left 4
+# (3.5e-4); 2e-7 / 2e-8 none, at most 4585 friction iterations (p99 1790), none at the cap.
+OSQP_ALONE = {"friction": {"eps_abs": 2e-7, "eps_rel": 2e-8, "max_iter": 10000}}
 
 
 def settings(qp_solver: str) -> dict:
-    """Each QP's OSQP settings under ControllerSpec.qp_solver: OSQP alone ('osqp') at SETTINGS,
-    as the fallback of the exact solves with the cycle's cap."""
+    """Each QP's OSQP settings under ControllerSpec.qp_solver: OSQP alone ('osqp') at SETTINGS
+    with OSQP_ALONE's changes, as the fallback of the exact solves at SETTINGS with the cycle's cap."""
     if qp_solver == "osqp":
-        return SETTINGS
+        return {name: {**s, **OSQP_ALONE.get(name, {})} for name, s in SETTINGS.items()}
     return {name: {**s, "max_iter": FALLBACK_MAX_ITER[name]} for name, s in SETTINGS.items()}
 
 
