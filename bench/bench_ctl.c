@@ -1,6 +1,6 @@
 /* bench_ctl: times ctl_step over TICKS ticks of a recorded input sequence (cycled, ctl_reset at
    each wrap), built with -DCTL_PROFILE for the per-block breakdown.
-   usage: bench_ctl INPUTS.bin NTICKS_IN_FILE TICKS OUT_TIMES.bin OUT_QPDATA.bin [PERIOD_US [EVICT_MB]]
+   usage: bench_ctl INPUTS.bin NTICKS_IN_FILE TICKS OUT_TIMES.bin OUT_QPDATA.bin PARAMS.bin [PERIOD_US [EVICT_MB]]
    PERIOD_US > 0: one tick per period on absolute deadlines, sleeping in between, as ctl_runtime
    runs them (back to back otherwise); EVICT_MB > 0: before each tick, write that many MB of
    other memory (another process's work between two ticks).
@@ -51,13 +51,13 @@ int main(int argc, char** argv) {
   struct timespec deadline;
   double* inputs;
   FILE *f, *times, *qp;
-  if (argc < 6 || argc > 8) {
-    fprintf(stderr, "usage: bench_ctl INPUTS.bin NTICKS_IN_FILE TICKS OUT_TIMES.bin OUT_QPDATA.bin"
+  if (argc < 7 || argc > 9) {
+    fprintf(stderr, "usage: bench_ctl INPUTS.bin NTICKS_IN_FILE TICKS OUT_TIMES.bin OUT_QPDATA.bin PARAMS.bin"
                     " [PERIOD_US [EVICT_MB]]\n");
     return 2;
   }
-  if (argc > 6) period_ns = 1000L * atol(argv[6]);
-  if (argc > 7) evict_bytes = (size_t)atol(argv[7]) << 20;
+  if (argc > 7) period_ns = 1000L * atol(argv[7]);
+  if (argc > 8) evict_bytes = (size_t)atol(argv[8]) << 20;
   if (evict_bytes && !(other = calloc(evict_bytes, 1))) return 3;
   n_in = atoi(argv[2]);
   ticks = atoi(argv[3]);
@@ -67,7 +67,11 @@ int main(int argc, char** argv) {
   fclose(f);
   times = fopen(argv[4], "wb");
   qp = fopen(argv[5], "wb");
-  ctl_default_params(&params);
+  /* the sequence's own parameters (the golden run's: clamped from the start), not the spec's
+     defaults, which start with open hands and pose no friction QP */
+  f = fopen(argv[6], "rb");
+  if (!f || fread(params.values, sizeof(double), CTL_NP, f) != CTL_NP) return 3;
+  fclose(f);
   if (ctl_init(&state, &params) != CTL_INIT_OK) return 4;
   memset(&in, 0, sizeof(in));
   clock_gettime(CLOCK_MONOTONIC, &deadline);

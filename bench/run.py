@@ -44,6 +44,7 @@ TIMES = np.dtype([("ns", "<i8", 9), ("iter", "<i4", len(QPS)), ("exact", "<i4", 
 # OSQP alone under callgrind: thousands of iterations on an infeasible friction QP (9) and on the
 # corpus' extremes, so each sequence is cut to its first ticks (or files) there
 OSQP_MODE_LIMITS = {"golden": 3000, "infeasible": 100, "fuzz_corpus": 150}
+PARAMS = "params.bin"  # the golden run's parameter vector, for bench_ctl
 
 
 def stats(x_ns: np.ndarray) -> dict:
@@ -95,9 +96,11 @@ def build_osqp_mode() -> tuple[Path, Path]:
 
 
 def run_bench_ctl(exe: Path, inputs: Path, n_in: int, ticks: int, *paced: int) -> np.ndarray:
-    """bench_ctl's per-tick records (TIMES); paced: PERIOD_US [EVICT_MB] (bench_ctl.c)."""
+    """bench_ctl's per-tick records (TIMES), with the golden run's parameters (PARAMS, written
+    beside the inputs); paced: PERIOD_US [EVICT_MB] (bench_ctl.c)."""
     times, qp = exe.parent / "times.bin", exe.parent / "qpdata.bin"
-    args = [str(exe), str(inputs), str(n_in), str(ticks), str(times), str(qp), *map(str, paced)]
+    args = [str(exe), str(inputs), str(n_in), str(ticks), str(times), str(qp), str(inputs.parent / PARAMS)]
+    args += [str(v) for v in paced]
     subprocess.run(args, check=True, capture_output=True)
     return np.fromfile(times, dtype=TIMES)
 
@@ -328,11 +331,11 @@ def main() -> int:
     inputs = BUILD / "inputs.bin"
     BUILD.mkdir(parents=True, exist_ok=True)
     rows.astype("<f8").tofile(inputs)
+    g["params"].astype("<f8").tofile(BUILD / PARAMS)
 
     exe = build_bench()
-    times_path, qp_path = BUILD / "times.bin", BUILD / "qpdata.bin"
-    subprocess.run([str(exe), str(inputs), str(n_in), str(args.ticks), str(times_path), str(qp_path)], check=True)
-    rec = np.fromfile(times_path, dtype=TIMES)
+    qp_path = exe.parent / "qpdata.bin"
+    rec = run_bench_ctl(exe, inputs, n_in, args.ticks)
     total = rec["ns"][:, 0]
 
     cf, patterns = qp_patterns()
