@@ -11,11 +11,10 @@ statuses equal, priority violation of the C below 1e-6.
 
 Both qp_solver modes of the spec run it: 'exact-then-osqp' (the committed generated/, built by
 make lib) and 'osqp' (OSQP's embedded solver alone, generated and built into build/osqp-mode by
-codegen/emit/lib_build.py). 'osqp' meets the issue's tolerances for W*_r,dx (1e-3 N; 7.1e-5 N
-measured) and the statuses; on dq_cmd it is within 1e-4 rad/s on all but 18 of the 9000 ticks
-of the golden sequence recorded with W_r,d = E w* (the start-up and 2.36-2.37 s; 6.0e-3 rad/s at
-worst, p99 1.1e-5), which neither a tighter friction (1e-6) nor level-1 (1e-8) eps changes: its
-dq_cmd tolerance is 1e-2 rad/s, a known miss of the OSQP-only mode (the runtime-hardening issue).
+codegen/emit/lib_build.py). Both meet the same tolerances: for 'osqp' the friction QP runs at
+eps 2e-7 / 2e-8 (osqp_code.OSQP_ALONE), since W_r,d = E w* carries its error into level 1
+through the internal admittance (at 1e-5 / 2e-6, 18 of the 9000 ticks missed dq_cmd by up to
+6.0e-3 rad/s, at the start-up and 2.36-2.37 s).
 """
 
 from __future__ import annotations
