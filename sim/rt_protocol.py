@@ -114,11 +114,10 @@ COMMAND_SIZE = LAYOUTS["COMMAND"].size  # 412
 HELLO_SIZE = LAYOUTS["HELLO"].size  # 28
 OP_REQUEST_SIZE = LAYOUTS["OPERATOR_REQUEST"].size  # 148
 OP_REPLY_SIZE = LAYOUTS["OPERATOR_REPLY"].size  # 76
-# OPERATOR_REPLY results (RT_OP_*), the runtime's safety states and reasons, from the same table
+# OPERATOR_REPLY results (RT_OP_*) and the runtime's safety states, from the same table
 RESULTS = {k: name for k, name, _ in table.OP_RESULTS}
 QUEUED, ANSWERED, EVENT, NOT_RUNNING, BUSY, INVALID = (k for k, _, _ in table.OP_RESULTS)
 SAFETY_STATES = tuple(name for _, name, _ in table.SAFETY_STATES)
-SAFETY_REASONS = tuple(name for _, name, _, _ in table.SAFETY_REASONS)  # by code
 
 
 class ProtocolError(ValueError):

@@ -24,7 +24,7 @@ from codegen.control.layout import Layout
 from codegen.control.signals import param_ranges, param_values
 from codegen.control.stages import QP_NAMES, ControllerFunctions
 from codegen.control.status import CONTROLLER_STATUS, QP_STATUS
-from codegen.emit.c_text import c_string
+from codegen.emit.c_text import c_initialiser_macro, c_string
 from codegen.emit.casadi_code import work_sizes
 from codegen.emit.osqp_code import settings
 
@@ -198,9 +198,7 @@ def generate(cf: ControllerFunctions, folder: Path) -> list[Path]:
         f"#define CTL_MODE_NAMES {{{', '.join(c_string(n) for n in MODES)}}}",
         f"#define CTL_REQUEST_NAMES {{{', '.join(c_string(n) for n in REQUESTS)}}}",
         f"#define CTL_MODE_STATUS_NAMES {{{', '.join(c_string(n) for n, _ in MODE_STATUS)}}}",
-        "#define CTL_MODE_STATUS_MESSAGES { \\",
-        *(f"    {c_string(m)}, \\" for _, m in MODE_STATUS),
-        "  }",
+        *c_initialiser_macro("CTL_MODE_STATUS_MESSAGES", (m for _, m in MODE_STATUS)),
         "",
     ]
     h += [

@@ -16,7 +16,7 @@ from pathlib import Path
 from codegen.control.grasp_modes import MODE_DOC, MODE_STATUS, MODES, REQUEST_DOC, REQUESTS
 from codegen.control.status import CONTROLLER_STATUS
 from codegen.emit import protocol_table as T
-from codegen.emit.c_text import c_string
+from codegen.emit.c_text import c_initialiser_macro, c_string
 from codegen.emit.stamp import GENERATOR, VERSION
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -155,10 +155,6 @@ def render_header() -> str:
     return "\n".join(L)
 
 
-def _names(macro: str, texts) -> list[str]:
-    return [f"#define {macro} {{ \\", *(f"    {c_string(t)}, \\" for t in texts), "  }"]
-
-
 def _code_enums() -> list[str]:
     """The runtime's codes on the wire: safety states, safety reasons, operator results (C enums,
     their names and the reasons' messages as initialisers)."""
@@ -168,8 +164,8 @@ def _code_enums() -> list[str]:
     L += ["/* Why the runtime left RUN (COMMAND and OPERATOR_REPLY's safety_reason; README: safety_reason codes) */"]
     L += ["typedef enum {"] + [f"  RT_REASON_{n.upper()} = {k}," for k, n, _, _ in T.SAFETY_REASONS]
     L += ["  RT_REASON_COUNT", "} RtReason;"]
-    L += _names("RT_REASON_NAMES", (n for _, n, _, _ in T.SAFETY_REASONS))
-    L += _names("RT_REASON_MESSAGES", (m for _, _, _, m in T.SAFETY_REASONS))
+    L += c_initialiser_macro("RT_REASON_NAMES", (n for _, n, _, _ in T.SAFETY_REASONS))
+    L += c_initialiser_macro("RT_REASON_MESSAGES", (m for _, _, _, m in T.SAFETY_REASONS))
     L += ["/* OPERATOR_REPLY.result (README: result codes); 0: none (never sent) */", "enum {"]
     L += [f"  RT_OP_{n.upper()} = {k}," for k, n, _ in T.OP_RESULTS] + ["  RT_OP_RESULT_COUNT", "};"]
     L.append('#define RT_OP_RESULT_NAMES {"none", ' + ", ".join(c_string(n) for _, n, _ in T.OP_RESULTS) + "}")
