@@ -19,6 +19,7 @@ def test_a_box_too_heavy_for_the_safe_cones_is_squeezed_with_normal_force_max_an
     f_max = controller_spec().normal_force_max
     warned = log.status == STATUS["FRICTION_QP_INFEASIBLE"]
     assert warned.sum() > 1000  # every tick once the weight is on the plates
-    assert np.all(log.internal_force_target[warned] == f_max)
+    # the shaping's low-pass reaches f_max to the last bits of its rounding
+    assert np.all(np.abs(log.internal_force_target[warned] - f_max) <= 1e-9)
     assert not m["box_dropped"] and m["box_slip_mm"] < 3.0
     assert m["squeeze_mean_n"][0] > 0.95 * f_max

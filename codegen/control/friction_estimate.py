@@ -69,7 +69,7 @@ SQUEEZE_PUSH_MAX = 0.2
 
 # The estimator's state blocks, in the order estimate() returns them.
 STATE = ("mu_hat", "mu_conf", "probe", "mu_probe", "probe_ref", "probe_peak", "probe_weight", "ratio_f", "support_f",
-         "ratio_ref", "slip_t", "probe_age", "shear_f", "probe_shear", "set_down", "side_f", "probe_side")  # fmt: skip
+         "ratio_ref", "slip_t", "probe_age", "shear_f", "probe_shear", "set_down", "side_f", "probe_side", "probe_slid")  # fmt: skip
 
 
 def fresh(p) -> dict:
@@ -115,7 +115,10 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     on = p["friction_estimation"] > 0.5
     f_n = ca.fmax(-W_c[0] - W_c[6], 1e-3)
     f_t = ca.sqrt(W_c[1] ** 2 + W_c[2] ** 2) + ca.sqrt(W_c[7] ** 2 + W_c[8] ** 2)
-    ratio_f = low_pass(x["ratio_f"], f_t / f_n, p["ratio_filter_s"], dt)
+    # a tick on which a plate lets go (its pads chatter as the object starts to slide) carries
+    # no ratio: the other plate's shear over half the squeeze read as a spike of the friction
+    pressing = ca.logic_and(-W_c[0] >= 0.25 * f_n, -W_c[6] >= 0.25 * f_n)
+    ratio_f = ca.if_else(pressing, low_pass(x["ratio_f"], f_t / f_n, p["ratio_filter_s"], dt), x["ratio_f"])
     support_f = low_pass(x["support_f"], support, p["support_filter_s"], dt)
     shear_f = low_pass(x["shear_f"], f_t, p["support_filter_s"], dt)
     side_f = low_pass(x["side_f"], ca.fabs(W_c[0] - W_c[6]), p["support_filter_s"], dt)
@@ -145,8 +148,11 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     mu_probe = ca.if_else(start, ratio_f, grown)
     # the support to compare with: the weight's low-pass (weight_filter_s), steadier than support_f
     probe_ref = ca.if_else(start, x["weight_f"], x["probe_ref"])
-    peak = ca.if_else(start, ratio_f, ca.fmax(x["probe_peak"], ratio_f))
     drop = (probe_ref - support_f) / ca.fmax(probe_ref, 1e-3)
+    # the ratio held: not once the support is short by twice the slip fraction (the object is
+    # sliding, its plates' forces jolt: the first probe of a 0.4 kg box read 17 % high)
+    slid_far = ca.if_else(start, 0.0, ca.fmax(x["probe_slid"], drop >= 2 * p["slip_fraction"]))
+    peak = ca.if_else(start, ratio_f, ca.if_else(slid_far > 0.5, x["probe_peak"], ca.fmax(x["probe_peak"], ratio_f)))
     # An upward push in a probe reads as a slip (the estimate then errs low: more squeeze); the
     # ratio does not tell them apart in MuJoCo, where the sliding ratio dips by 1-2 % at the onset.
     slid = drop >= p["slip_fraction"]
@@ -162,7 +168,9 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     bound = ca.logic_or(mu_probe >= p["probe_mu_max"], probe_ref / (2 * mu_probe) <= p["probe_force_min"])
     in_probe = ca.logic_and(probing, ca.logic_not(start))
     slip_t_probe = ca.if_else(ca.logic_and(in_probe, slid), x["slip_t"] + dt, 0.0)
-    found = ca.logic_and(in_probe, slip_t_probe >= p["slip_dwell_s"] - 0.5 * dt)
+    # slid: for slip_dwell_s, or at once by twice the slip fraction (the pads' chatter as the object
+    # slides bounces the support back over the line and restarts the dwell: 2.5 mm in one probe)
+    found = ca.logic_and(in_probe, ca.logic_or(slip_t_probe >= p["slip_dwell_s"] - 0.5 * dt, slid_far > 0.5))
     bounded = ca.logic_and(in_probe, ca.logic_and(bound, ca.logic_not(found)))
     aborted = ca.logic_and(probing, ca.logic_or(ca.logic_not(on * can_probe * held), disturbed))
     aborted = ca.logic_and(aborted, ca.logic_not(found))
@@ -179,7 +187,9 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     slip_t_hold = ca.if_else(watch * sliding, x["slip_t"] + dt, ca.fmin(x["slip_t"] + dt, 0.0))
     slip = ca.logic_and(watch, slip_t_hold >= p["slip_dwell_s"] - 0.5 * dt)
 
-    mu_hat = ca.if_else(ca.logic_or(found, bounded), ca.fmax(peak, p["mu_estimate_min"]), x["mu_hat"])
+    # the ratio's low-pass lags the probe's ramp (relative rate probe_rate) by 1 + probe_rate ratio_filter_s
+    lag = 1 + p["probe_rate"] * p["ratio_filter_s"]
+    mu_hat = ca.if_else(ca.logic_or(found, bounded), ca.fmax(peak * lag, p["mu_estimate_min"]), x["mu_hat"])
     # A slip outside a probe lowers the estimate to the ratio measured, but by one safety step at
     # most (to the mu the QP was posed with): an upward push at a squeeze that follows it down
     # reads the same on the wrist sensors. A probe once steady again finds the friction.
@@ -207,5 +217,6 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
         "set_down": set_down,
         "side_f": side_f,
         "probe_side": probe_side,
+        "probe_slid": slid_far,
         "probe_end": ca.logic_or(found, bounded),
     }

@@ -103,6 +103,7 @@ def state_layout(n: int) -> Layout:
             Block("probe_shear", (1, 1), "N", "shear_f when the probe began"),
             Block("side_f", (1, 1), "N", "the plates' normal-force difference (a push along the squeeze), low-passed"),
             Block("probe_side", (1, 1), "N", "side_f when the probe began"),
+            Block("probe_slid", (1, 1), "1", "1 once the probe's support fell short by twice slip_fraction"),
             Block("set_down", (1, 1), "1", "1 from a PLACE until the next LIFT (no probe)"),
         ],
     )

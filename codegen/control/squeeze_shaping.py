@@ -22,12 +22,15 @@ import casadi as ca
 from codegen.control.low_pass import low_pass
 
 
-def squeeze_shaping(raw, x: dict, p: dict, dt: float) -> dict:
+def squeeze_shaping(raw, x: dict, p: dict, dt: float, snap=0.0) -> dict:
     """The next target_f, rate_f, target_peak (the shaped target) [N] and peak_age [s] from the
     QP's target `raw` [N], the state x and the parameters p (casadi dicts); also `want` [N], the
-    led target without the held peak."""
-    target_f = low_pass(x["target_f"], raw, p["squeeze_filter_s"], dt)
-    rate_f = low_pass(x["rate_f"], (target_f - x["target_f"]) / dt, p["squeeze_filter_s"], dt)
+    led target without the held peak. snap (0/1): target_f takes `raw` at once (its rate kept)."""
+    snapped = snap > 0.5
+    target_f = ca.if_else(snapped, raw, low_pass(x["target_f"], raw, p["squeeze_filter_s"], dt))
+    rate_f = ca.if_else(
+        snapped, x["rate_f"], low_pass(x["rate_f"], (target_f - x["target_f"]) / dt, p["squeeze_filter_s"], dt)
+    )
     want = target_f + p["squeeze_lead_s"] * ca.fmax(0.0, rate_f)
     rising = want >= x["target_peak"]
     age = ca.if_else(rising, 0.0, x["peak_age"] + dt)

@@ -407,7 +407,10 @@ def _squeeze_target(ip, xs, k1, w, ok, in_close, dt):
     need = grip_need(k1["W_c"], k1["W_r"][0], xs, ip, dt)
     # armed: once the squeeze is established (before that its own rise reads as a lack)
     from_qp = ca.if_else(ip["squeeze_for_measured"] * xs["armed"] > 0.5, ca.fmax(from_qp, need["need"]), from_qp)
-    shaped = squeeze_shaping(ca.fmin(from_qp, ip["normal_force_max"]), xs, ip, dt)
+    # the tick a friction probe ends: the safe squeeze at once, not through the low-pass (the
+    # object may be sliding; the force loop's own lag remains)
+    probe_ended = (ip["friction_estimation"] > 0.5) * ca.logic_and(xs["probe"] < 0.5, xs["probe_age"] <= 0.5 * dt)
+    shaped = squeeze_shaping(ca.fmin(from_qp, ip["normal_force_max"]), xs, ip, dt, probe_ended)
     # CLOSE ramps towards the QP's target low-passed, without the lead and the held peak: the
     # plates' impact on the object reads as a load for a few ms, which they would hold for
     # squeeze_hold_s.

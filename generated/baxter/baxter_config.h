@@ -30,7 +30,7 @@
 #define CTL_U_PREGRASP 55  /* 6x2 [m | rad] */
 #define CTL_U_MOVE_OFFSET 67  /* 3x1 [m] */
 
-#define CTL_NX 166
+#define CTL_NX 167
 #define CTL_X_INITIALIZED 0  /* 1x1 [1] */
 #define CTL_X_OBS_S 1  /* 14x1 [N m s] */
 #define CTL_X_OBS_R 15  /* 14x1 [N m] */
@@ -90,7 +90,8 @@
 #define CTL_X_PROBE_SHEAR 162  /* 1x1 [N] */
 #define CTL_X_SIDE_F 163  /* 1x1 [N] */
 #define CTL_X_PROBE_SIDE 164  /* 1x1 [N] */
-#define CTL_X_SET_DOWN 165  /* 1x1 [1] */
+#define CTL_X_PROBE_SLID 165  /* 1x1 [1] */
+#define CTL_X_SET_DOWN 166  /* 1x1 [1] */
 
 #define CTL_NP 176
 #define CTL_P_K_A 0  /* 6x1 [N/m | N m/rad] */
@@ -195,8 +196,8 @@
 #define CTL_Y_MU_CONFIDENCE 105  /* 1x1 [1] */
 #define CTL_Y_FRICTION_PROBE 106  /* 1x1 [1] */
 
-#define CTL_NC1 688
-#define CTL_NC2 459
+#define CTL_NC1 689
+#define CTL_NC2 460
 
 /* Work area that fits every generated function (casadi's *_work). */
 #define CTL_SZ_ARG 5
