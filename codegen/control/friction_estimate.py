@@ -158,12 +158,15 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     slid = drop >= p["slip_fraction"]
     # a push from the side loads the plates' shear: the probe would lower the squeeze under it
     probe_shear = ca.if_else(start, shear_f, x["probe_shear"])
-    pushed = shear_f - probe_shear >= p["slip_fraction"] * ca.fmax(probe_ref, 1e-3)
+    # (a rise of at least probe_disturb_min: of a light object's support slip_fraction is the
+    # readings' noise, 0.09 N of a 0.4 kg box ended a probe that had not found its slip)
+    disturb = ca.fmax(p["slip_fraction"] * ca.fmax(probe_ref, 1e-3), p["probe_disturb_min"])
+    pushed = shear_f - probe_shear >= disturb
     # ... and so does a push along the squeeze (SQUEEZE_PUSH_MAX), unless the support drops
     probe_side = ca.if_else(start, side_f, x["probe_side"])
     squeeze_push = ca.logic_and(side_f - probe_side >= SQUEEZE_PUSH_MAX * 0.5 * f_n, drop < 0.5 * p["slip_fraction"])
     pushed = ca.logic_or(pushed, squeeze_push)
-    disturbed = ca.logic_or(-drop >= p["slip_fraction"], pushed)
+    disturbed = ca.logic_or(support_f - probe_ref >= disturb, pushed)
     # lower bound: the QP's mu at its most, or the least squeeze reached (the weight shared by two plates)
     bound = ca.logic_or(mu_probe >= p["probe_mu_max"], probe_ref / (2 * mu_probe) <= p["probe_force_min"])
     in_probe = ca.logic_and(probing, ca.logic_not(start))

@@ -158,7 +158,7 @@ TUNABLE_SCALARS = (
     "move_offset_max", "place_speed", "place_extra", "place_load", "place_dwell_s", "release_ramp_s", "release_gap",
     "release_load_max", "friction_estimation", "friction_safety", "mu_estimate_min", "probe_rate",
     "probe_force_min", "probe_mu_max", "probe_settle_s", "probe_reprobe", "ratio_filter_s", "support_filter_s",
-    "slip_fraction", "slip_dwell_s", "slip_ratio_margin",
+    "slip_fraction", "slip_dwell_s", "slip_ratio_margin", "probe_disturb_min",
 )  # fmt: skip
 
 

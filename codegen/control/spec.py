@@ -157,6 +157,9 @@ class ControllerSpec:
     slip_fraction: float = _f(0.025, "1", 0, 1, "a slip: the support this part below the weight", lo_open=True)
     slip_dwell_s: float = _f(0.01, "s", 0, 1, "a slip: the support that far down this long")
     slip_ratio_margin: float = _f(0.05, "1", 0, 1, "a slip outside a probe: the ratio this part below the QP's mu")
+    probe_disturb_min: float = _f(
+        0.25, "N", 0, 1000, "probe: the least rise of the support or the shear that ends it (a push, a load)"
+    )
     # The grasp lifecycle (codegen/control/grasp_modes.py): the mode the controller starts in,
     # the transitions the operator's requests may take and the modes' speeds, tolerances and guards.
     start_clamped: int = _f(
