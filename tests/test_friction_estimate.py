@@ -18,7 +18,7 @@ P = {"friction_estimation": 1, "friction_safety": SAFETY, "mu": 0.15, "internal_
      "mu_estimate_min": 0.05, "probe_rate": 1.6, "probe_force_min": 2.0, "probe_mu_max": 1.5, "probe_settle_s": 0.3,
      "probe_reprobe": 0.2, "ratio_filter_s": 0.01, "support_filter_s": 0.02, "slip_fraction": 0.025,
      "slip_dwell_s": 0.01, "slip_ratio_margin": 0.05, "weight_band": 0.5, "weight_min": 1.5,
-     "squeeze_hold_s": 0.5}  # fmt: skip
+     "squeeze_hold_s": 0.5, "normal_force_max": 80.0, "probe_disturb_min": 0.25}  # fmt: skip
 
 
 def _grasp(weight: float, p=P) -> dict:
@@ -168,6 +168,78 @@ def test_a_probe_that_reaches_the_least_squeeze_gives_a_lower_bound():
             break
     assert x["probe"] == 0.0 and x["mu_conf"] == 0.5
     assert x["mu_hat"] == pytest.approx(weight / (2 * P["probe_force_min"]), rel=0.05)  # the ratio held
+
+
+def test_until_the_grasps_weight_is_known_the_qp_takes_one_more_safety_factor():
+    """A sliding object is carried by what the friction holds, so with the QP's mu above the true one
+    the support-led squeeze never catches a slide in the hand-over: one more factor until the weight
+    is known, but never more than GRASP_FORCE_SHARE of normal_force_max."""
+    pc = {k: ca.DM(v) for k, v in P.items()}
+    x = {k: ca.DM(v) for k, v in _grasp(3.92).items()}
+    x["weight_at_grasp"] = ca.DM(1.0)
+    assert float(fe.qp_mu(x, pc)) == pytest.approx(0.15 / SAFETY)  # the start 0.2 over the factor twice
+    x["support_f"] = ca.DM(40.0)  # 0.1125 would need 178 N per plate
+    assert float(fe.qp_mu(x, pc)) == pytest.approx(0.15)  # 40 / (2 0.8 80) = 0.31 caps it at the safe one
+    x["support_f"] = ca.DM(16.0)
+    assert float(fe.qp_mu(x, pc)) == pytest.approx(16.0 / (2 * fe.GRASP_FORCE_SHARE * 80.0))
+    x["weight_at_grasp"] = ca.DM(0.0)
+    assert float(fe.qp_mu(x, pc)) == pytest.approx(0.15)
+
+
+def test_a_tick_on_which_a_plate_lets_go_carries_no_ratio():
+    x = _grasp(11.77)
+    x.update(probe_weight=11.77, mu_hat=0.3, ratio_f=0.2)
+    pc = {k: ca.DM(v) for k, v in P.items()}
+    W = _wrenches(25.0, 11.77)
+    W[0] = -3.0  # the left plate's pads chatter off the object: 3 of 28 N
+    out = fe.estimate(W, ca.DM(11.77), {k: ca.DM(v) for k, v in x.items()}, pc, DT, ca.DM(1.0), ca.DM(1.0))
+    assert float(out["ratio_f"]) == 0.2
+    out = fe.estimate(_wrenches(25.0, 11.77), ca.DM(11.77), {k: ca.DM(v) for k, v in x.items()}, pc, DT,
+                      ca.DM(1.0), ca.DM(1.0))  # fmt: skip
+    assert float(out["ratio_f"]) > 0.2  # both pressing: the filter moves towards 11.77 / 50
+
+
+def _probing(weight: float, ticks: int) -> tuple[dict, float]:
+    """A probe started on a steady grasp of `weight` [N] and run `ticks` ticks on a held object."""
+    x = _grasp(weight)
+    qp_mu = P["mu"]
+    for _ in range(ticks):
+        x, info = _step(x, weight / (2 * qp_mu), weight)
+        qp_mu = info["qp_mu"]
+    assert x["probe"] == 1.0
+    return x, qp_mu
+
+
+def test_a_light_objects_support_rising_by_its_noise_does_not_end_a_probe():
+    weight = 3.92  # 0.4 kg: slip_fraction of it is 0.1 N, within the readings' noise
+    x, qp_mu = _probing(weight, 50)
+    for _ in range(100):
+        x, info = _step(x, weight / (2 * qp_mu), weight + 0.15)
+        qp_mu = info["qp_mu"]
+    assert x["probe"] == 1.0  # a 0.15 N rise: still probing
+    for _ in range(100):
+        x, info = _step(x, weight / (2 * qp_mu), weight + 0.4)
+        qp_mu = info["qp_mu"]
+    assert x["probe"] == 0.0 and not info["probe_end"] and x["mu_conf"] == 0.0  # probe_disturb_min: a push
+
+
+def test_a_support_short_by_twice_slip_fraction_ends_the_probe_at_once_with_the_ratio_held_before():
+    """The pads chatter as the object starts to slide: the support bounces back over the slip line
+    (restarting the dwell) and the ratio jolts up. The probe ends on the first tick the support is
+    short by twice slip_fraction, with the largest ratio held before it, corrected for the ratio's
+    low-pass lag on the probe's ramp."""
+    weight = 11.77
+    x, qp_mu = _probing(weight, 100)
+    held, f_n = x["probe_peak"], weight / (2 * qp_mu)
+    for k in range(20):  # the support 40 % down, the ratio 20 % up: support_f falls 2 % a tick
+        x, info = _step(x, 0.5 * f_n, 0.6 * weight)
+        if info["probe_end"]:
+            break
+        held = x["probe_peak"]
+    assert info["probe_end"] and k < 5  # slip_dwell_s alone would take 12 ticks
+    assert x["probe"] == 0.0 and x["mu_conf"] == 1.0
+    assert x["ratio_f"] > held  # the ratio jolting up as it slides is not taken
+    assert x["mu_hat"] == pytest.approx(held * (1 + P["probe_rate"] * P["ratio_filter_s"]))
 
 
 def test_the_spec_rejects_a_safety_factor_below_one_naming_the_field():

@@ -67,6 +67,9 @@ SIDE_LOAD_MAX = 0.5
 # the support has begun to drop: the object's first slide jolts the plates' normal forces apart.
 SQUEEZE_PUSH_MAX = 0.2
 
+# The grasp's extra safety factor (qp_mu) plans at most this part of normal_force_max per plate.
+GRASP_FORCE_SHARE = 0.8
+
 # The estimator's state blocks, in the order estimate() returns them.
 STATE = ("mu_hat", "mu_conf", "probe", "mu_probe", "probe_ref", "probe_peak", "probe_weight", "ratio_f", "support_f",
          "ratio_ref", "slip_t", "probe_age", "shear_f", "probe_shear", "set_down", "side_f", "probe_side", "probe_slid")  # fmt: skip
@@ -83,7 +86,18 @@ def fresh(p) -> dict:
 def qp_mu(x: dict, p: dict):
     """The mu QP (9) is posed with, from the estimator's states x."""
     on = p["friction_estimation"] > 0.5
-    return ca.if_else(on, ca.if_else(x["probe"] > 0.5, x["mu_probe"], x["mu_hat"] / p["friction_safety"]), p["mu"])
+    # Until the grasp's weight is known the friction is the unverified start value, and a slide
+    # does not show: the sliding object is carried by what the friction holds, the support the QP
+    # is posed with follows it, and with a QP mu above the true one the squeeze stays where it
+    # slides (true 0.12 under the start 0.15: 14-17 mm down in the hand-over). One more safety
+    # factor until then keeps the QP's mu below the true one, where the squeeze catches the slide.
+    # The factor asks no more than GRASP_FORCE_SHARE of normal_force_max (a 1.8 kg box at the
+    # start 0.15 would make the QP infeasible in the hand-over: a warning for what is a margin).
+    safe = x["mu_hat"] / p["friction_safety"]
+    lowest = ca.fmin(safe, x["support_f"] / (2 * GRASP_FORCE_SHARE * p["normal_force_max"]))
+    grasp = ca.fmax(safe / p["friction_safety"], lowest)
+    mu_qp = ca.if_else(x["weight_at_grasp"] > 0.5, grasp, safe)
+    return ca.if_else(on, ca.if_else(x["probe"] > 0.5, x["mu_probe"], mu_qp), p["mu"])
 
 
 def cone_turns(W_c, p: dict):
@@ -145,7 +159,9 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     start = on * can_probe * known * steady * changed * carried * (set_down < 0.5) * ca.logic_not(probing)
     grown = ca.if_else(probing, x["mu_probe"] * (1 + p["probe_rate"] * dt), x["mu_probe"])
     # from the ratio held now: the squeeze starts where it is (a step down shakes the support)
-    mu_probe = ca.if_else(start, ratio_f, grown)
+    # (not below the mu the QP takes once the grasp's weight is known: the grasp's extra safety
+    # factor, qp_mu, is no friction the probe need search)
+    mu_probe = ca.if_else(start, ca.fmax(ratio_f, x["mu_hat"] / p["friction_safety"]), grown)
     # the support to compare with: the weight's low-pass (weight_filter_s), steadier than support_f
     probe_ref = ca.if_else(start, x["weight_f"], x["probe_ref"])
     drop = (probe_ref - support_f) / ca.fmax(probe_ref, 1e-3)
