@@ -230,13 +230,14 @@ def test_a_support_short_by_twice_slip_fraction_ends_the_probe_at_once_with_the_
     low-pass lag on the probe's ramp."""
     weight = 11.77
     x, qp_mu = _probing(weight, 100)
-    held, f_n = x["probe_peak"], weight / (2 * qp_mu)
-    for k in range(20):  # the support 40 % down, the ratio 20 % up: support_f falls 2 % a tick
+    held, f_n, ticks = x["probe_peak"], weight / (2 * qp_mu), 0
+    while ticks < 20:  # the support 40 % down, the ratio 20 % up: support_f falls 2 % a tick
         x, info = _step(x, 0.5 * f_n, 0.6 * weight)
+        ticks += 1
         if info["probe_end"]:
             break
         held = x["probe_peak"]
-    assert info["probe_end"] and k < 5  # slip_dwell_s alone would take 12 ticks
+    assert info["probe_end"] and ticks <= 5  # slip_dwell_s alone would take 12 ticks
     assert x["probe"] == 0.0 and x["mu_conf"] == 1.0
     assert x["ratio_f"] > held  # the ratio jolting up as it slides is not taken
     assert x["mu_hat"] == pytest.approx(held * (1 + P["probe_rate"] * P["ratio_filter_s"]))

@@ -72,7 +72,8 @@ GRASP_FORCE_SHARE = 0.8
 
 # The estimator's state blocks, in the order estimate() returns them.
 STATE = ("mu_hat", "mu_conf", "probe", "mu_probe", "probe_ref", "probe_peak", "probe_weight", "ratio_f", "support_f",
-         "ratio_ref", "slip_t", "probe_age", "shear_f", "probe_shear", "set_down", "side_f", "probe_side", "probe_slid")  # fmt: skip
+         "ratio_ref", "slip_t", "probe_age", "shear_f", "probe_shear", "set_down", "side_f", "probe_side",
+         "probe_slid")  # fmt: skip
 
 
 def fresh(p) -> dict:
