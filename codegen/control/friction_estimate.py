@@ -7,31 +7,48 @@ plate's own sensor bias then counts half):
     ratio   = (|f_t,1| + |f_t,2|) / (f_n,1 + f_n,2)     (contact frames: f_n = -f_x)
     support = W_a,z                                      what the plates hold the object up with
 
-low-passed over ratio_filter_s and support_filter_s. mu_hat estimates the TRUE coefficient;
-QP (9) is posed with mu_hat / friction_safety (the paper's 0.2 / 0.15 by default) and starts
-from mu_hat = mu * friction_safety, so the spec's mu is where the QP starts. With the estimate
-on, QP (9)'s pyramid is turned so that a vertex lies on each plate's measured tangential force
-(friction_qp.py): the estimate measures the round cone in that direction.
+low-passed over ratio_filter_s and support_filter_s; a tick on which one plate carries less than
+half its share of the squeeze (its pads chatter off a sliding object) leaves the ratio as it was.
+mu_hat estimates the TRUE coefficient; QP (9) is posed with mu_hat / friction_safety (the paper's
+0.2 / 0.15 by default) and starts from mu_hat = mu * friction_safety, so the spec's mu is where
+the QP starts. With the estimate on, QP (9)'s pyramid is turned so that a vertex lies on each
+plate's measured tangential force (friction_qp.py): the estimate measures the round cone in that
+direction.
+
+The grasp (qp_mu): until the grasp's weight is known the QP takes friction_safety twice (never
+asking more than GRASP_FORCE_SHARE of normal_force_max per plate). The start value is unverified
+then, and a slide does not show: the sliding object is carried by what the friction holds, and the
+squeeze led by that support stays where it slides while the QP's mu is above the true one (true
+0.12 under the start 0.15: 14-17 mm down in the hand-over in 2 of 13 seeds). Below the true mu
+the squeeze the support leads catches the slide.
 
 Probing (CLAMP, the weight known, the support steady for probe_settle_s and not short of the
 weight; again once the support moved probe_reprobe of itself from where the last probe began):
-the QP's mu rises by probe_rate (relative, per second) from the ratio held now, so the squeeze
-falls from where it is towards where the friction no longer carries the object (never below
-probe_force_min; internal_force_min is lifted for the probe only, the shaping holds no peak and
-the object admittance does not comply with a support short of the weight: that is the object
-starting to slide, and lifting the plates off it doubled the slip). The support then stays what
-it was at the start (weight_f, the steadier low-pass) until the object slides. A drop of
-slip_fraction for slip_dwell_s ends the probe: mu_hat is the largest ratio the plates held in it,
-confidence 1, and the squeeze returns to the safe one at once (its lead kept, no peak held for
+the QP's mu rises by probe_rate (relative, per second) from the ratio held now (not below
+mu_hat / friction_safety: the grasp's extra factor is no friction to search), so the squeeze
+falls towards where the friction no longer carries the object (never below probe_force_min;
+internal_force_min is lifted for the probe only, the shaping holds no peak and the object
+admittance does not comply with a support short of the weight: that is the object starting to
+slide, and lifting the plates off it doubled the slip). The support then stays what it was at
+the start (weight_f, the steadier low-pass) until the object slides. A drop of slip_fraction for
+slip_dwell_s, or of twice that at once (the pads' chatter bounces the support back over the line
+and restarts the dwell: 2.5 mm of slip in one probe), ends the probe: mu_hat is the largest ratio
+the plates held in it before the support fell short by twice slip_fraction (after that the
+sliding plates' forces jolt: a first probe read 17 % high), times 1 + probe_rate ratio_filter_s
+(the ratio's low-pass lags the probe's ramp by that factor: without it the squeeze after the
+estimate was 1.35x what the object needs, with it 1.33x), confidence 1; the squeeze returns to
+the safe one at once (stages.py: the shaping's low-pass skipped, its lead kept, no peak held for
 squeeze_hold_s). Reaching probe_mu_max or the least squeeze without a slip gives a lower bound
 (confidence 0.5); a rising support (a load, a push from above) or another mode ends the probe
 without an estimate, and so does a rise of the plates' shear (a push from the side: a 5 N push
 along x in pick-place's hold slid the box 5 mm under a probe) or of their normal-force
-difference (a push along the squeeze, SQUEEZE_PUSH_MAX). No probe starts under a side load
-(SIDE_LOAD_MAX) nor within probe_settle_s of the last one's end, and none once PLACE has set the
-object down, until the next LIFT (nor a slip: the table carries it). An upward push during a
-probe reads as a slip (MuJoCo's sliding ratio dips 1-2 % at the onset, so the ratio cannot tell
-them apart): the estimate then errs low, which squeezes more, and the next probe corrects it.
+difference (a push along the squeeze, SQUEEZE_PUSH_MAX); a rise counts from slip_fraction of the
+support but at least probe_disturb_min (a light object's slip_fraction, 0.09 N of a 0.4 kg box,
+is the readings' noise). No probe starts under a side load (SIDE_LOAD_MAX) nor within
+probe_settle_s of the last one's end, and none once PLACE has set the object down, until the
+next LIFT (nor a slip: the table carries it). An upward push during a probe reads as a slip
+(MuJoCo's sliding ratio dips 1-2 % at the onset, so the ratio cannot tell them apart): the
+estimate then errs low, which squeezes more, and the next probe corrects it.
 
 Slip outside a probe (CLAMP, LIFT): the support short of the weight by slip_fraction for
 slip_dwell_s, the ratio not lower than it was before (an upward push at a held squeeze lowers
@@ -40,10 +57,10 @@ at once to the ratio measured, by one safety step at most (to the mu the QP was 
 the wrist sensors read an upward push whose squeeze follows it down the same way. The next step
 waits squeeze_hold_s; a probe follows once the grasp is steady.
 
-What the wrist sensors cannot show: an object creeping at a steady speed is carried by exactly
-its weight (MuJoCo's soft friction creeps below the cone's edge). With the preset above the true
-friction the box can creep before the first probe (true 0.12 with the paper's 0.15, typical
-noise: 1.2-1.7 mm in 4 of 5 seeds, 25 mm in one, lost later at 1.2 kg).
+What the wrist sensors cannot show: an object sliding at a steady speed is carried by exactly
+the friction, and a sensor bias is not the object's weight. The first probe, on the 0.4 kg box,
+reads the bias of 0.2 N per axis on 4 N of shear: it errs by up to 15-20 % at typical noise (the
+1.2 kg probe then corrects it, 2.8-3.3 s after the grasp).
 
 friction_estimation = 0 is the paper's fixed mu: QP (9) is posed as before (unturned pyramid),
 the estimate stays at its start.

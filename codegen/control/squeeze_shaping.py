@@ -1,6 +1,8 @@
 """Shaping of the squeeze target W*_r,dx from QP (9): safe through transients, economical at rest.
 
-    target_f     the QP's target low-passed over squeeze_filter_s (sensor noise off the target)
+    target_f     the QP's target low-passed over squeeze_filter_s (sensor noise off the target);
+                 `snap` (a friction probe ending) lets it rise to the QP's target at once: the
+                 object may be sliding, and the low-pass cost 25 ms of the return (2 mm of slip)
     rate_f       its rate, low-passed over the same time
     want         target_f + squeeze_lead_s * max(0, rate_f): the force loop (10), (11) lags a
                  rising load by about its 30 ms time constant, so the squeeze is led

@@ -62,16 +62,21 @@ the simulation tests):
   "upward push" off the sliding box: 2.2 mm in one probe, now 0.4-1.0 mm each); the shaping's
   peaks within squeeze_hold_band (0.5 N) of the target not held (the held noise peaks cost 1 %
   of squeeze in the load phases; the fixed mu keeps them: true mu 0.155 slid 8.3 mm without
-  them, 0.44 mm with). Results, 5 seeds each: true
-  0.2 / 0.3 / 0.5 estimated within -1 / +6 % at the end (0.199-0.205, 0.299-0.317, 0.505-0.525),
-  settled 1.2-1.6 s after the grasp (one 0.2 seed 3.05 s: its 0.4 kg probe read +17 %, the
-  sensors' biases on 2 N of shear); slip 1.3-2.1 mm (both probes); the mean squeeze of the load
-  phases after the estimate 1.30-1.35x m g / (2 mu) (two 0.2 seeds 1.351 and 1.354; the fixed
-  0.15 squeezes 1.37-1.40x at 0.2, 2.05-2.10x at 0.3 and 3.42-3.48x at 0.5); a preset above
-  the true 0.12 is caught in 4 of 5 seeds (slip 1.2-1.7 mm, estimate 0.118-0.122), in one the
-  box creeps 25 mm before the first probe and is lost at 1.2 kg. Each probe's slip makes the box
-  chatter on the pads (1-18 ms of ticks with one plate's pads all off the box, never a grasp
-  loss).
+  them, 0.44 mm with); the held ratio times 1 + probe_rate ratio_filter_s (the filter's lag on
+  the probe's ramp: without it the squeeze after the estimate reached 1.354x the need, with it
+  at most 1.35x over 55 runs); the probe ended at once by twice slip_fraction (the chatter's
+  bouncing support restarted the dwell: 2.5 mm in one probe, now at most 2.0 mm for both
+  probes); a rise ends a probe from probe_disturb_min = 0.25 N up (0.09 N, slip_fraction of
+  the 0.4 kg box, ended first probes on noise). Results (campaigns/friction.toml, 5 seeds, and
+  seeds 6-13 at 0.2-0.5): the estimate at the end within -2.5 / +9 % of the true 0.2-0.5,
+  settled 0-1.6 s after the grasp, or 2.9-3.1 s where the 0.4 kg probe read more than 15 % off
+  (bias 0.2 N per axis on 4 N of shear; the 1.2 kg probe corrects it; 3 of 55 runs over 3 s);
+  slip 0.5-1.6 mm (both probes); the mean squeeze of the load phases after the estimate
+  1.27-1.35x m g / (2 mu) (the fixed 0.15 squeezes 1.37-1.40x at 0.2, 2.05-2.10x at 0.3 and
+  3.42-3.48x at 0.5); a preset above the true 0.12 is caught in 13 of 13 seeds (slip 0.9-2.7 mm,
+  estimate 0.117-0.128: the grasp's extra safety factor keeps the hand-over from sliding, 14-17 mm
+  in 2 seeds without it). A probe's slip makes the box chatter on the pads at light squeeze
+  (0-10 ms of ticks with one plate's pads all off the box, never a grasp loss).
 """
 
 from __future__ import annotations
