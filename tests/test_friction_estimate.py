@@ -182,7 +182,9 @@ def test_until_the_grasps_weight_is_known_the_qp_takes_one_more_safety_factor():
     assert float(fe.qp_mu(x, pc)) == pytest.approx(0.15)  # 40 / (2 0.8 80) = 0.31 caps it at the safe one
     x["support_f"] = ca.DM(16.0)
     assert float(fe.qp_mu(x, pc)) == pytest.approx(16.0 / (2 * fe.GRASP_FORCE_SHARE * 80.0))
-    x["weight_at_grasp"] = ca.DM(0.0)
+    x["set_down"] = ca.DM(1.0)  # PLACE restarts the weight estimate: a set-down, not a grasp
+    assert float(fe.qp_mu(x, pc)) == pytest.approx(0.15)
+    x["weight_at_grasp"], x["set_down"] = ca.DM(0.0), ca.DM(0.0)
     assert float(fe.qp_mu(x, pc)) == pytest.approx(0.15)
 
 

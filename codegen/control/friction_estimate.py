@@ -114,7 +114,10 @@ def qp_mu(x: dict, p: dict):
     safe = x["mu_hat"] / p["friction_safety"]
     lowest = ca.fmin(safe, x["support_f"] / (2 * GRASP_FORCE_SHARE * p["normal_force_max"]))
     grasp = ca.fmax(safe / p["friction_safety"], lowest)
-    mu_qp = ca.if_else(x["weight_at_grasp"] > 0.5, grasp, safe)
+    # (a grasp's weight, not PLACE's: setting the object down restarts the weight estimate, and more
+    # squeeze there left the plates carrying 1.4 N of a box on the table, above release_load_max)
+    grasping = ca.logic_and(x["weight_at_grasp"] > 0.5, x["set_down"] < 0.5)
+    mu_qp = ca.if_else(grasping, grasp, safe)
     return ca.if_else(on, ca.if_else(x["probe"] > 0.5, x["mu_probe"], mu_qp), p["mu"])
 
 
