@@ -36,9 +36,9 @@ and restarts the dwell: 2.5 mm of slip in one probe), ends the probe: mu_hat is 
 the plates held in it before the support fell short by twice slip_fraction (after that the
 sliding plates' forces jolt: a first probe read 17 % high), times 1 + probe_rate ratio_filter_s
 (the ratio's low-pass lags the probe's ramp by that factor: without it the squeeze after the
-estimate was 1.35x what the object needs, with it 1.33x), confidence 1; the squeeze returns to
-the safe one at once (stages.py: the shaping's low-pass skipped, its lead kept, no peak held for
-squeeze_hold_s). Reaching probe_mu_max or the least squeeze without a slip gives a lower bound
+estimate reached 1.354x what the object needs, with it at most 1.349x over 55 runs), confidence 1;
+the squeeze returns to the safe one at once (stages.py: the shaping's low-pass skipped, its lead
+kept, no peak held for squeeze_hold_s). Reaching probe_mu_max or the least squeeze without a slip gives a lower bound
 (confidence 0.5); a rising support (a load, a push from above) or another mode ends the probe
 without an estimate, and so does a rise of the plates' shear (a push from the side: a 5 N push
 along x in pick-place's hold slid the box 5 mm under a probe) or of their normal-force
@@ -101,6 +101,11 @@ def fresh(p) -> dict:
     return out
 
 
+def _safe_mu(x: dict, p: dict):
+    """The mu QP (9) is posed with once the grasp's weight is known and no probe runs."""
+    return x["mu_hat"] / p["friction_safety"]
+
+
 def qp_mu(x: dict, p: dict):
     """The mu QP (9) is posed with, from the estimator's states x."""
     on = p["friction_estimation"] > 0.5
@@ -111,7 +116,7 @@ def qp_mu(x: dict, p: dict):
     # factor until then keeps the QP's mu below the true one, where the squeeze catches the slide.
     # The factor asks no more than GRASP_FORCE_SHARE of normal_force_max (a 1.8 kg box at the
     # start 0.15 would make the QP infeasible in the hand-over: a warning for what is a margin).
-    safe = x["mu_hat"] / p["friction_safety"]
+    safe = _safe_mu(x, p)
     lowest = ca.fmin(safe, x["support_f"] / (2 * GRASP_FORCE_SHARE * p["normal_force_max"]))
     grasp = ca.fmax(safe / p["friction_safety"], lowest)
     # (a grasp's weight, not PLACE's: setting the object down restarts the weight estimate, and more
@@ -182,7 +187,7 @@ def estimate(W_c, support, x: dict, p: dict, dt: float, can_probe, can_slip) -> 
     # from the ratio held now: the squeeze starts where it is (a step down shakes the support)
     # (not below the mu the QP takes once the grasp's weight is known: the grasp's extra safety
     # factor, qp_mu, is no friction the probe need search)
-    mu_probe = ca.if_else(start, ca.fmax(ratio_f, x["mu_hat"] / p["friction_safety"]), grown)
+    mu_probe = ca.if_else(start, ca.fmax(ratio_f, _safe_mu(x, p)), grown)
     # the support to compare with: the weight's low-pass (weight_filter_s), steadier than support_f
     probe_ref = ca.if_else(start, x["weight_f"], x["probe_ref"])
     drop = (probe_ref - support_f) / ca.fmax(probe_ref, 1e-3)
