@@ -31,7 +31,7 @@ ROBOT_SERVER_C := build/sim/librobot_server.so
 include runtime_c/warnings.mk  # WARN: the compiler warning policy of every C build
 MUJOCO_DIR  = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/mujoco))
 
-.PHONY: help setup demo test test-fast bench soak envelope-quick friction envelope models check-models generate check-generated lib libs check-gen plant-loop robot-server-c fmu runtime bundle exporter fuzz lint format clean distclean
+.PHONY: help setup demo test test-fast bench soak envelope-quick friction friction-wide envelope models check-models generate check-generated lib libs check-gen plant-loop robot-server-c fmu runtime bundle exporter fuzz lint format clean distclean
 
 help:
 	@sed -n 's/^## //p' $(MAKEFILE_LIST)
@@ -98,6 +98,11 @@ envelope-quick: setup lib
 friction: setup lib
 	rm -rf $(RESULTS)/friction
 	$(PY) -m sim sweep friction --robot $(ROBOT) --workers 2 --out $(RESULTS)/friction
+
+## friction-wide    the friction estimate on the seeds friction.toml does not use (campaigns/friction-wide.toml, 144 runs, about 2 minutes) -> results/friction-wide/
+friction-wide: setup lib
+	rm -rf $(RESULTS)/friction-wide
+	$(PY) -m sim sweep friction-wide --robot $(ROBOT) --workers 2 --out $(RESULTS)/friction-wide
 
 ## envelope         the 500-run envelope campaign (campaigns/envelope.toml) on 2 workers -> results/envelope/; RESUME=1 keeps its rows
 envelope: setup lib
