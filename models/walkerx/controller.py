@@ -70,13 +70,18 @@ the simulation tests):
   the 0.4 kg box, ended first probes on noise). Results (campaigns/friction.toml, 5 seeds, and
   seeds 6-13 at 0.2-0.5): the estimate at the end within -2.5 / +9 % of the true 0.2-0.5,
   settled 0-1.6 s after the grasp, or 2.9-3.1 s where the 0.4 kg probe read more than 15 % off
-  (bias 0.2 N per axis on 4 N of shear; the 1.2 kg probe corrects it; 3 of 55 runs over 3 s);
+  (bias 0.2 N per axis on 4 N of shear; the 1.2 kg probe corrects it; 3 of 55 runs over 3 s,
+  and 10 of 40 at 0.4-0.5 on seeds 6-25, campaigns/friction-wide.toml, up to 3.19 s);
   slip 0.5-1.6 mm (both probes); the mean squeeze of the load phases after the estimate
   1.27-1.35x m g / (2 mu) (the fixed 0.15 squeezes 1.37-1.40x at 0.2, 2.05-2.10x at 0.3 and
   3.42-3.48x at 0.5); a preset above the true 0.12 is caught in 13 of 13 seeds (slip 0.9-2.7 mm,
   estimate 0.117-0.128: the grasp's extra safety factor keeps the hand-over from sliding, 14-17 mm
   in 2 seeds without it). A probe's slip makes the box chatter on the pads at light squeeze
-  (0-10 ms of ticks with one plate's pads all off the box, never a grasp loss).
+  (0-10 ms of ticks with one plate's pads all off the box, never a grasp loss; 18 of 24 push
+  runs of friction-wide have such ticks, which the stable-clamping targets count). The chatter is
+  MuJoCo's: a minimal model (tests/test_contact_sliding.py: a 0.4 kg box between two force-driven
+  plates, four sphere pads each, no controller) loses all of a plate's contacts on single steps
+  from the slide's first 40 um.
 """
 
 from __future__ import annotations
