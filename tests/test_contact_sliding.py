@@ -16,6 +16,7 @@ import numpy as np
 
 from models.clamp_scene import CONTACT_SOLIMP, CONTACT_SOLREF, IMPRATIO, PAD_RADIUS, TIMESTEP
 from models.xmlfmt import num, nums
+from sim.runner import GripForces
 
 BOX_MASS = 0.4  # [kg]
 BOX_HALF = (0.1, 0.14, 0.1)  # [m], the plates squeeze along y
@@ -26,9 +27,9 @@ RATE = 1.6  # [1/s] relative fall of the squeeze, as a friction probe lowers it
 
 def _model() -> mujoco.MjModel:
     plates = ""
-    for side, y in (("L", 1.0), ("R", -1.0)):
+    for side, y in (("left", 1.0), ("right", -1.0)):
         pads = "".join(
-            f'<geom name="{side}{k}" type="sphere" size="{num(PAD_RADIUS)}" pos="{x} 0 {z}" mass="0"'
+            f'<geom name="{side}_pad{k}" type="sphere" size="{num(PAD_RADIUS)}" pos="{x} 0 {z}" mass="0"'
             ' contype="0" conaffinity="0"/>'
             for k, (x, z) in enumerate(PAD_XZ)
         )
@@ -38,17 +39,17 @@ def _model() -> mujoco.MjModel:
             f'<inertial pos="0 0 0" mass="2" diaginertia="0.01 0.01 0.01"/>{pads}</body>'
         )
     pairs = "".join(
-        f'<pair geom1="{side}{k}" geom2="box" condim="3" friction="{MU} {MU} 0 0 0"'
+        f'<pair geom1="{side}_pad{k}" geom2="object_geom" condim="3" friction="{MU} {MU} 0 0 0"'
         f' solref="{nums(CONTACT_SOLREF)}" solimp="{nums(CONTACT_SOLIMP)}"/>'
-        for side in "LR"
+        for side in ("left", "right")
         for k in range(len(PAD_XZ))
     )
     xml = (
         f'<mujoco><option timestep="{num(TIMESTEP)}" integrator="implicitfast" cone="elliptic"'
         f' impratio="{num(IMPRATIO)}"/><worldbody>{plates}'
-        f'<body name="boxb"><freejoint/><geom name="box" type="box" size="{nums(BOX_HALF)}"'
+        f'<body name="boxb"><freejoint/><geom name="object_geom" type="box" size="{nums(BOX_HALF)}"'
         f' mass="{BOX_MASS}" contype="0" conaffinity="0"/></body></worldbody>'
-        f'<contact>{pairs}</contact><actuator><motor joint="Lj"/><motor joint="Rj"/></actuator></mujoco>'
+        f'<contact>{pairs}</contact><actuator><motor joint="leftj"/><motor joint="rightj"/></actuator></mujoco>'
     )
     return mujoco.MjModel.from_xml_string(xml)
 
@@ -56,7 +57,7 @@ def _model() -> mujoco.MjModel:
 def test_a_sliding_box_loses_a_plates_contacts_on_single_steps():
     m = _model()
     d = mujoco.MjData(m)
-    pads = {side: {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{side}{k}") for k in range(4)} for side in "LR"}
+    grip = GripForces(m)  # what the closed loop's contact_lost_ms counts
     z_adr = m.jnt_qposadr[2] + 2  # the box's height
     need = BOX_MASS * 9.81 / (2 * MU)  # per plate
     hold_s = 0.5
@@ -67,18 +68,15 @@ def test_a_sliding_box_loses_a_plates_contacts_on_single_steps():
         force = 2 * need * np.exp(-RATE * max(0.0, t - hold_s))
         d.ctrl[:] = (-force, force)  # each plate pushed towards the box
         mujoco.mj_step(m, d)
-        touching = {side: 0 for side in "LR"}
-        for c in d.contact[: d.ncon]:
-            for side in "LR":
-                touching[side] += c.dist < 0 and (c.geom1 in pads[side] or c.geom2 in pads[side])
+        touching = grip(d)[1].min()  # the pads of the plate with fewer in contact
         if t < 0.4:
             continue
         if z0 is None:
             z0 = d.qpos[z_adr]
         slid = z0 - d.qpos[z_adr]
         if force >= 1.1 * need:
-            stuck_touching.append(min(touching.values()))
-        if min(touching.values()) == 0 and first_loss_slide is None:
+            stuck_touching.append(touching)
+        if touching == 0 and first_loss_slide is None:
             first_loss_slide = slid
         if slid > 0.005:
             break
