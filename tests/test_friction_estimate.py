@@ -201,13 +201,17 @@ def test_a_tick_on_which_a_plate_lets_go_carries_no_ratio():
     assert float(out["ratio_f"]) > 0.2  # both pressing: the filter moves towards 11.77 / 50
 
 
+def _held(x: dict, qp_mu: float, weight: float, support: float, ticks: int) -> tuple[dict, float, dict]:
+    """`ticks` ticks of a held object of `weight` [N], squeezed as QP (9) asks, reading `support`."""
+    for _ in range(ticks):
+        x, info = _step(x, weight / (2 * qp_mu), support)
+        qp_mu = info["qp_mu"]
+    return x, qp_mu, info
+
+
 def _probing(weight: float, ticks: int) -> tuple[dict, float]:
     """A probe started on a steady grasp of `weight` [N] and run `ticks` ticks on a held object."""
-    x = _grasp(weight)
-    qp_mu = P["mu"]
-    for _ in range(ticks):
-        x, info = _step(x, weight / (2 * qp_mu), weight)
-        qp_mu = info["qp_mu"]
+    x, qp_mu, _ = _held(_grasp(weight), P["mu"], weight, weight, ticks)
     assert x["probe"] == 1.0
     return x, qp_mu
 
@@ -215,13 +219,9 @@ def _probing(weight: float, ticks: int) -> tuple[dict, float]:
 def test_a_light_objects_support_rising_by_its_noise_does_not_end_a_probe():
     weight = 3.92  # 0.4 kg: slip_fraction of it is 0.1 N, within the readings' noise
     x, qp_mu = _probing(weight, 50)
-    for _ in range(100):
-        x, info = _step(x, weight / (2 * qp_mu), weight + 0.15)
-        qp_mu = info["qp_mu"]
+    x, qp_mu, _ = _held(x, qp_mu, weight, weight + 0.15, 100)
     assert x["probe"] == 1.0  # a 0.15 N rise: still probing
-    for _ in range(100):
-        x, info = _step(x, weight / (2 * qp_mu), weight + 0.4)
-        qp_mu = info["qp_mu"]
+    x, qp_mu, info = _held(x, qp_mu, weight, weight + 0.4, 100)
     assert x["probe"] == 0.0 and not info["probe_end"] and x["mu_conf"] == 0.0  # probe_disturb_min: a push
 
 
